@@ -1,0 +1,2 @@
+"""Fabrication files: precursor DXF, STL wedge bonding platforms, placement
+sheet and report."""
