@@ -1,0 +1,247 @@
+"""The 2D layout view: the YZ projection, y to the right, z up, in mm.
+
+It shows the domain boundary D-bar, each ribbon's projected centroid line and
+the design's sample points as draggable handles; a toggle shows the flat
+precursor outlines instead, with their dimensions. Like the 3D view it takes
+plain arrays; a ``clamp`` callback (the surface domain's) keeps handles in D.
+
+Scene coordinates are (y, -z): Qt's y axis points down, and flipping the data
+rather than the view keeps text upright.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from PySide6.QtCore import QPointF, QRectF, Qt, Signal
+from PySide6.QtGui import QBrush, QColor, QPainter, QPainterPath, QPen
+from PySide6.QtWidgets import (
+    QGraphicsEllipseItem,
+    QGraphicsItem,
+    QGraphicsPathItem,
+    QGraphicsScene,
+    QGraphicsSimpleTextItem,
+    QGraphicsView,
+    QWidget,
+)
+
+HANDLE_PX = 12  # handle diameter on screen, independent of zoom
+
+#: clamp(y, z) -> (y, z, moved): the nearest admissible point and whether it moved
+Clamp = Callable[[float, float], tuple[float, float, bool]]
+
+
+def to_scene(y: float, z: float) -> QPointF:
+    return QPointF(float(y), -float(z))
+
+
+def polyline_path(points: np.ndarray, closed: bool = False) -> QPainterPath:
+    path = QPainterPath()
+    pts = np.asarray(points, dtype=float)
+    if len(pts) == 0:
+        return path
+    path.moveTo(to_scene(*pts[0]))
+    for y, z in pts[1:]:
+        path.lineTo(to_scene(y, z))
+    if closed:
+        path.closeSubpath()
+    return path
+
+
+class Handle(QGraphicsEllipseItem):
+    """A sample point the designer drags; reports to its view."""
+
+    def __init__(self, view: LayoutView, index: int, name: str, movable: bool) -> None:
+        r = HANDLE_PX / 2
+        super().__init__(-r, -r, 2 * r, 2 * r)
+        self._view = view
+        self.index = index
+        self.name = name
+        self.movable = movable
+        self.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIgnoresTransformations)
+        self.setFlag(QGraphicsItem.GraphicsItemFlag.ItemSendsGeometryChanges)
+        self.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIsMovable, movable)
+        self.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIsSelectable, movable)
+        colour = QColor("#d04020") if movable else QColor("#808080")
+        self.setBrush(QBrush(colour))
+        self.setPen(QPen(Qt.GlobalColor.black, 1))
+        self.setZValue(10)
+        self.setToolTip(name if movable else f"{name} (on the rim, fixed)")
+        if movable:
+            self.setCursor(Qt.CursorShape.OpenHandCursor)
+        label = QGraphicsSimpleTextItem(name, self)
+        label.setPos(r + 2, -2 * r)
+
+    @property
+    def yz(self) -> tuple[float, float]:
+        p = self.pos()
+        return float(p.x()), -float(p.y())
+
+    def itemChange(self, change, value):  # noqa: N802 -- Qt's name
+        if change == QGraphicsItem.GraphicsItemChange.ItemPositionChange and self._view.clamp:
+            if not self._view.syncing:
+                y, z, moved = self._view.clamp(value.x(), -value.y())
+                if moved:
+                    self._view.clamped.emit(self.name)
+                value = to_scene(y, z)
+        elif change == QGraphicsItem.GraphicsItemChange.ItemPositionHasChanged:
+            if not self._view.syncing:
+                self._view.pointMoved.emit(self.index, *self.yz)
+        return super().itemChange(change, value)
+
+    def mousePressEvent(self, event) -> None:  # noqa: N802
+        super().mousePressEvent(event)
+        if self.movable:
+            self._view.dragStarted.emit(self.index)
+
+    def mouseReleaseEvent(self, event) -> None:  # noqa: N802
+        super().mouseReleaseEvent(event)
+        if self.movable:
+            self._view.dragFinished.emit(self.index)
+
+
+class LayoutView(QGraphicsView):
+    """YZ projection with draggable sample points, or the flat precursor."""
+
+    pointMoved = Signal(int, float, float)  # handle index, y, z (mm), while dragging
+    dragStarted = Signal(int)
+    dragFinished = Signal(int)
+    clamped = Signal(str)  # a handle was held inside D
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.setScene(QGraphicsScene(self))
+        self.setRenderHint(QPainter.RenderHint.Antialiasing)
+        self.setDragMode(QGraphicsView.DragMode.NoDrag)
+        self.setMinimumSize(260, 220)
+        self.clamp: Clamp | None = None
+        self.syncing = False
+        self.handles: list[Handle] = []
+        self._boundary_item: QGraphicsPathItem | None = None
+        self._line_items: list[QGraphicsPathItem] = []
+        self._precursor_items: list[QGraphicsItem] = []
+        self._show_precursor = False
+        self._boundary = np.zeros((0, 2))
+        self._precursor: list[np.ndarray] = []
+
+    # -- content -------------------------------------------------------------
+    def set_domain(self, boundary: np.ndarray, clamp: Clamp | None) -> None:
+        """The domain boundary D-bar (closed polyline (M, 2)) and its clamp."""
+        self._boundary = np.asarray(boundary, dtype=float)
+        self.clamp = clamp
+        if self._boundary_item is not None:
+            self.scene().removeItem(self._boundary_item)
+        pen = QPen(QColor("#204080"), 0)  # cosmetic: 1 px at any zoom
+        self._boundary_item = self.scene().addPath(
+            polyline_path(self._boundary, closed=True), pen, QBrush(QColor(32, 64, 128, 20))
+        )
+        self._fit()
+
+    def set_centroid_lines(self, lines: list[np.ndarray]) -> None:
+        """Every ribbon's projected centroid line, (N, 2) of (y, z) each."""
+        for item in self._line_items:
+            self.scene().removeItem(item)
+        pen = QPen(QColor("#303030"), 0)
+        self._line_items = [self.scene().addPath(polyline_path(p), pen) for p in lines]
+        for item in self._line_items:
+            item.setVisible(not self._show_precursor)
+
+    def set_points(self, points: np.ndarray, names: list[str], movable: list[bool]) -> None:
+        """Place the sample-point handles (recreated only if their number changed)."""
+        points = np.asarray(points, dtype=float)
+        if len(self.handles) != len(points) or [h.name for h in self.handles] != list(names):
+            for h in self.handles:
+                self.scene().removeItem(h)
+            self.handles = [
+                Handle(self, i, names[i], bool(movable[i])) for i in range(len(points))
+            ]
+            for h in self.handles:
+                self.scene().addItem(h)
+                h.setVisible(not self._show_precursor)
+        self.syncing = True
+        try:
+            for h, (y, z) in zip(self.handles, points, strict=True):
+                if h.yz != (float(y), float(z)):
+                    h.setPos(to_scene(y, z))
+        finally:
+            self.syncing = False
+
+    def set_precursor(self, outlines: list[np.ndarray]) -> None:
+        """Flat precursor outlines (closed polylines (M, 2) in mm)."""
+        self._precursor = [np.asarray(o, dtype=float) for o in outlines]
+        if self._show_precursor:
+            self._draw_precursor()
+
+    def show_precursor(self, on: bool) -> None:
+        """Toggle between the YZ layout and the flat precursor."""
+        self._show_precursor = bool(on)
+        for item in [*self._line_items, *self.handles]:
+            item.setVisible(not on)
+        if self._boundary_item is not None:
+            self._boundary_item.setVisible(not on)
+        if on:
+            self._draw_precursor()
+        else:
+            self._clear_precursor()
+        self._fit()
+
+    @property
+    def showing_precursor(self) -> bool:
+        return self._show_precursor
+
+    def handle_view_pos(self, index: int):
+        """Where handle ``index`` is on the viewport (for tests and tooltips)."""
+        return self.mapFromScene(self.handles[index].pos())
+
+    # -- internals -----------------------------------------------------------
+    def _clear_precursor(self) -> None:
+        for item in self._precursor_items:
+            self.scene().removeItem(item)
+        self._precursor_items = []
+
+    def _draw_precursor(self) -> None:
+        self._clear_precursor()
+        if not self._precursor:
+            return
+        pen = QPen(QColor("#a03000"), 0)
+        brush = QBrush(QColor(220, 120, 40, 60))
+        for outline in self._precursor:
+            self._precursor_items.append(
+                self.scene().addPath(polyline_path(outline, closed=True), pen, brush)
+            )
+        allpts = np.vstack(self._precursor)
+        (ymin, zmin), (ymax, zmax) = allpts.min(axis=0), allpts.max(axis=0)
+        self._precursor_items += self._dimension(ymin, ymax, zmin, horizontal=True)
+        self._precursor_items += self._dimension(zmin, zmax, ymax, horizontal=False)
+
+    def _dimension(self, a: float, b: float, at: float, horizontal: bool) -> list[QGraphicsItem]:
+        """A dimension line with its length in mm, just outside the outlines."""
+        span = max(b - a, 1e-9)
+        gap = 0.06 * span + 1.0
+        pen = QPen(QColor("#000000"), 0)
+        if horizontal:
+            p, q = to_scene(a, at - gap), to_scene(b, at - gap)
+        else:
+            p, q = to_scene(at + gap, a), to_scene(at + gap, b)
+        line = self.scene().addLine(p.x(), p.y(), q.x(), q.y(), pen)
+        text = QGraphicsSimpleTextItem(f"{b - a:.1f} mm")
+        text.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIgnoresTransformations)
+        text.setPos((p + q) / 2)
+        self.scene().addItem(text)
+        return [line, text]
+
+    def _fit(self) -> None:
+        rect = self.scene().itemsBoundingRect()
+        if self._boundary_item is not None and not self._show_precursor:
+            rect = self._boundary_item.boundingRect()
+        if rect.isEmpty():
+            return
+        m = 0.08 * max(rect.width(), rect.height())
+        rect = QRectF(rect).adjusted(-m, -m, m, m)
+        self.setSceneRect(rect)
+        self.fitInView(rect, Qt.AspectRatioMode.KeepAspectRatio)
+
+    def resizeEvent(self, event) -> None:  # noqa: N802
+        super().resizeEvent(event)
+        self._fit()

@@ -1,0 +1,246 @@
+"""The 3D view: target surface, target centroid lines, assembled ribbons, wedges.
+
+It takes plain arrays (no core objects), so it can be fed by the live solve,
+the optimiser's best design or a loaded project alike. Every VTK object is
+created and changed here, on the GUI thread. Redraws copy new coordinates into
+the existing PolyData when the topology is unchanged, which is the common
+case while a handle is dragged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyvista as pv
+from PySide6.QtCore import Signal
+from PySide6.QtWidgets import QVBoxLayout, QWidget
+from pyvistaqt import QtInteractor
+
+
+@dataclass(frozen=True)
+class RibbonDraw:
+    """One assembled ribbon as the view draws it."""
+
+    points: np.ndarray  # (N, 3) centroid, mm
+    e2: np.ndarray  # (N, 3) in-plane width direction of the section
+    width: np.ndarray  # (N,) mm
+    u1: np.ndarray  # (N,) out-of-plane displacement, mm (colour)
+
+
+@dataclass(frozen=True)
+class WedgeDraw:
+    """A bonding wedge drawn as an oriented box."""
+
+    center: np.ndarray  # (3,) mm
+    axes: np.ndarray  # (3, 3) rows: length, width, height directions (unit)
+    size: tuple[float, float, float]  # mm along those directions
+
+
+CAMERAS = {
+    # the platform is the YZ plane, X out of plane: "top" looks down -X
+    "top": ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
+    "side": ((0.0, -1.0, 0.0), (1.0, 0.0, 0.0)),
+    "iso": ((1.0, -1.0, 0.8), (1.0, 0.0, 0.0)),
+}
+
+
+def strip_mesh(ribbons: list[RibbonDraw]) -> pv.PolyData:
+    """A quad strip per ribbon, its real width wide: points ± w/2·e2."""
+    pts, faces, u1 = [], [], []
+    offset = 0
+    for r in ribbons:
+        n = len(r.points)
+        half = (0.5 * np.asarray(r.width, dtype=float))[:, None] * np.asarray(r.e2, dtype=float)
+        side = np.empty((2 * n, 3))
+        side[0::2] = r.points - half
+        side[1::2] = r.points + half
+        pts.append(side)
+        u1.append(np.repeat(np.asarray(r.u1, dtype=float), 2))
+        i = offset + 2 * np.arange(n - 1)
+        faces.append(np.column_stack([np.full(n - 1, 4), i, i + 1, i + 3, i + 2]))
+        offset += 2 * n
+    if not pts:
+        return pv.PolyData()
+    mesh = pv.PolyData(np.vstack(pts), np.vstack(faces).ravel())
+    mesh.point_data["U1 (mm)"] = np.concatenate(u1)
+    return mesh
+
+
+def lines_mesh(lines: list[np.ndarray]) -> pv.PolyData:
+    """Polylines (each (N, 3)) as one PolyData."""
+    lines = [np.asarray(p, dtype=float) for p in lines if len(p) >= 2]
+    if not lines:
+        return pv.PolyData()
+    pts = np.vstack(lines)
+    cells, offset = [], 0
+    for p in lines:
+        cells.append(np.concatenate([[len(p)], offset + np.arange(len(p))]))
+        offset += len(p)
+    mesh = pv.PolyData(pts)
+    mesh.lines = np.concatenate(cells)
+    return mesh
+
+
+def wedges_mesh(wedges: list[WedgeDraw]) -> pv.PolyData:
+    """Oriented boxes, merged."""
+    meshes = []
+    corners = np.array(
+        [[sx, sy, sz] for sz in (-0.5, 0.5) for sy in (-0.5, 0.5) for sx in (-0.5, 0.5)]
+    )
+    for w in wedges:
+        local = corners * np.asarray(w.size, dtype=float)
+        world = w.center + local @ np.asarray(w.axes, dtype=float)
+        # hexahedron corner order: bottom square then top square, counter-clockwise
+        order = [0, 1, 3, 2, 4, 5, 7, 6]
+        grid = pv.UnstructuredGrid(
+            np.array([8, *range(8)]), np.array([pv.CellType.HEXAHEDRON]), world[order]
+        )
+        meshes.append(grid.extract_surface())
+    if not meshes:
+        return pv.PolyData()
+    return pv.merge(meshes) if len(meshes) > 1 else meshes[0]
+
+
+def surface_mesh(X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> pv.PolyData:
+    """The target surface from its drawing grid; NaN points (outside D) dropped."""
+    X, Y, Z = (np.asarray(a, dtype=float) for a in (X, Y, Z))
+    valid = np.isfinite(X) & np.isfinite(Y) & np.isfinite(Z)
+    grid = pv.StructuredGrid(np.where(valid, X, 0.0), np.where(valid, Y, 0.0),
+                             np.where(valid, Z, 0.0))
+    grid.point_data["X (mm)"] = np.where(valid, X, 0.0).ravel(order="F")
+    keep = valid.ravel(order="F")
+    if not keep.all():
+        grid = grid.extract_points(keep, adjacent_cells=False)
+    return grid.extract_surface()
+
+
+class View3D(QWidget):
+    """pyvistaqt interactor showing the target and the assembled shape."""
+
+    rendered = Signal()  # after each redraw of the assembled shape
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        self.plotter = QtInteractor(self, auto_update=False)
+        layout.addWidget(self.plotter.interactor)
+        self.plotter.set_background("white")
+        self.plotter.add_axes(xlabel="X", ylabel="Y", zlabel="Z")
+        self._surface_actor = None
+        self._target_actor = None
+        self._ribbon_mesh: pv.PolyData | None = None
+        self._ribbon_actor = None
+        self._wedge_actor = None
+        self._best_actor = None
+        self._camera_set = False
+        self.draw_count = 0  # redraws of the assembled shape (tests, rate measurement)
+        self.in_place_count = 0  # of which updated existing PolyData in place
+
+    # -- content -----------------------------------------------------------
+    def set_surface(self, X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> None:
+        """Draw the target surface translucent, coloured by X."""
+        if self._surface_actor is not None:
+            self.plotter.remove_actor(self._surface_actor, render=False)
+        mesh = surface_mesh(X, Y, Z)
+        self._surface_actor = self.plotter.add_mesh(
+            mesh, scalars="X (mm)", cmap="viridis", opacity=0.35, show_scalar_bar=False,
+            name="surface", render=False, pickable=False,
+        )
+        if not self._camera_set:
+            self.set_camera("iso")
+            self._camera_set = True
+        self.plotter.render()
+
+    def set_target_lines(self, lines: list[np.ndarray]) -> None:
+        """Draw the target centroid lines (dark dashes on the surface)."""
+        if self._target_actor is not None:
+            self.plotter.remove_actor(self._target_actor, render=False)
+            self._target_actor = None
+        mesh = lines_mesh(lines)
+        if mesh.n_points:
+            self._target_actor = self.plotter.add_mesh(
+                mesh, color="black", line_width=2, name="target", render=False
+            )
+        self.plotter.render()
+
+    def set_ribbons(self, ribbons: list[RibbonDraw], wedges: list[WedgeDraw] = ()) -> None:
+        """Draw the assembled ribbons (strip meshes coloured by U1) and the wedges."""
+        new = strip_mesh(ribbons)
+        if (
+            self._ribbon_mesh is not None
+            and new.n_points
+            and self._ribbon_mesh.n_points == new.n_points
+            and self._ribbon_mesh.n_cells == new.n_cells
+        ):
+            # same topology: copy coordinates and colours into the drawn mesh
+            self._ribbon_mesh.points[:] = new.points
+            self._ribbon_mesh.point_data["U1 (mm)"][:] = new.point_data["U1 (mm)"]
+            self._ribbon_mesh.Modified()
+            self.in_place_count += 1
+        elif new.n_points:
+            if self._ribbon_actor is not None:
+                self.plotter.remove_actor(self._ribbon_actor, render=False)
+            self._ribbon_mesh = new
+            self._ribbon_actor = self.plotter.add_mesh(
+                new, scalars="U1 (mm)", cmap="coolwarm", name="ribbons", render=False,
+                scalar_bar_args={"title": "U1 (mm)", "vertical": True,
+                                 "position_x": 0.88, "position_y": 0.2},
+                smooth_shading=True,
+            )
+        if self._ribbon_mesh is not None and new.n_points:
+            u = new.point_data["U1 (mm)"]
+            lo, hi = float(np.min(u)), float(np.max(u))
+            self.plotter.update_scalar_bar_range((lo, hi if hi > lo else lo + 1e-9))
+        self._set_wedges(list(wedges))
+        self.plotter.render()
+        self.draw_count += 1
+        self.rendered.emit()
+
+    def _set_wedges(self, wedges: list[WedgeDraw]) -> None:
+        if self._wedge_actor is not None:
+            self.plotter.remove_actor(self._wedge_actor, render=False)
+            self._wedge_actor = None
+        mesh = wedges_mesh(wedges)
+        if mesh.n_points:
+            self._wedge_actor = self.plotter.add_mesh(
+                mesh, color="#c8a060", name="wedges", render=False, opacity=0.9
+            )
+
+    def set_best(self, lines: list[np.ndarray] | None) -> None:
+        """The optimiser's best design so far, as thin green centroid lines."""
+        if self._best_actor is not None:
+            self.plotter.remove_actor(self._best_actor, render=False)
+            self._best_actor = None
+        if lines:
+            mesh = lines_mesh(lines)
+            if mesh.n_points:
+                self._best_actor = self.plotter.add_mesh(
+                    mesh, color="#10a010", line_width=3, name="best", render=False
+                )
+        self.plotter.render()
+
+    def clear_ribbons(self) -> None:
+        for actor in (self._ribbon_actor, self._wedge_actor):
+            if actor is not None:
+                self.plotter.remove_actor(actor, render=False)
+        self._ribbon_actor = self._wedge_actor = self._ribbon_mesh = None
+        self.plotter.render()
+
+    # -- camera and output ---------------------------------------------------
+    def set_camera(self, name: str) -> None:
+        vector, up = CAMERAS[name]
+        self.plotter.view_vector(vector, viewup=up)
+        self.plotter.reset_camera()
+        self.plotter.render()
+
+    def screenshot(self, path: str | Path) -> None:
+        """Save the 3D view alone as a PNG."""
+        self.plotter.render()
+        self.plotter.interactor.grab().save(str(path))
+
+    def close_view(self) -> None:
+        """Finalize VTK before the widget goes (pyvistaqt's close order)."""
+        self.plotter.close()
