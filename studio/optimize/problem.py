@@ -34,14 +34,16 @@ class Evaluation:
     extra: dict = field(default_factory=dict)  # e.g. max strain, solver iterations
 
     def to_dict(self) -> dict:
-        """JSON-able form (numpy scalars turned into floats)."""
-        return {
-            "fitness": float(self.fitness),
-            "errors": {k: float(v) for k, v in self.errors.items()},
-            "ok": bool(self.ok),
-            "message": str(self.message),
-            "extra": _jsonable(self.extra),
-        }
+        """Strict-JSON form (numpy values made plain, NaN made None)."""
+        return _jsonable(
+            {
+                "fitness": float(self.fitness),
+                "errors": {k: float(v) for k, v in self.errors.items()},
+                "ok": bool(self.ok),
+                "message": str(self.message),
+                "extra": self.extra,
+            }
+        )
 
 
 @runtime_checkable
@@ -74,13 +76,15 @@ def failed(problem: Problem, message: str, **extra) -> Evaluation:
 
 
 def _jsonable(value):
-    """Turn numpy scalars/arrays inside dicts and lists into plain Python."""
+    """Plain-Python, strict-JSON form of dicts/lists of numpy values."""
     if isinstance(value, dict):
         return {str(k): _jsonable(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
         return [_jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
-        return value.tolist()
+        return _jsonable(value.tolist())
     if isinstance(value, np.generic):
-        return value.item()
+        value = value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None  # strict JSON has no NaN or Infinity
     return value

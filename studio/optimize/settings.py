@@ -1,0 +1,89 @@
+"""Settings of one AGA run: plain, picklable, JSON-able data."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass, fields, replace
+
+#: the fields that shape the search itself; a resumed run takes these from its
+#: checkpoint so that it continues exactly the run that wrote it
+ALGORITHM_FIELDS = (
+    "population",
+    "seed",
+    "k1",
+    "k2",
+    "k3",
+    "k4",
+    "pm_floor",
+    "eta_crossover",
+    "eta_mutation",
+    "tournament",
+    "elite",
+)
+
+
+@dataclass(frozen=True)
+class AGASettings:
+    """Parameters of the adaptive GA; the defaults are the paper's (50 x 50)."""
+
+    population: int = 50
+    generations: int = 50  # generations after the initial population
+    seed: int = 1
+    workers: int | None = None  # None: os.cpu_count(); 1: evaluate in this process
+    # Srinivas & Patnaik's constants (see studio.optimize.adaptive)
+    k1: float = 1.0
+    k2: float = 0.5
+    k3: float = 1.0
+    k4: float = 0.5
+    pm_floor: float = 0.005
+    # distribution indices of SBX crossover and polynomial mutation: ~15-20
+    # keeps children near their parents, as is usual for a few real variables
+    eta_crossover: float = 15.0
+    eta_mutation: float = 20.0
+    tournament: int = 3
+    elite: int = 1  # best individuals copied unchanged into the next generation
+    checkpoint: str | None = None  # path written after every generation
+    refine: bool = False  # local search from the GA's best, kept only if better
+    refine_method: str = "Nelder-Mead"  # or "Powell"
+    refine_budget: int = 60  # evaluations of the local search
+    # evaluations sent to the map at a time; cancel and pause are checked
+    # between chunks. None: 2 per worker
+    chunk: int | None = None
+    mp_context: str = "spawn"  # or "forkserver"; never "fork" (a GUI parent's Qt)
+
+    def __post_init__(self) -> None:
+        if self.population < 2:
+            raise ValueError("population must be at least 2")
+        if self.generations < 0:
+            raise ValueError("generations must be >= 0")
+        if not 0 <= self.elite < self.population:
+            raise ValueError("elite must be in [0, population)")
+        if self.tournament < 1:
+            raise ValueError("tournament size must be >= 1")
+        if self.workers is not None and self.workers < 1:
+            raise ValueError("workers must be >= 1")
+        if self.refine_method not in ("Nelder-Mead", "Powell"):
+            raise ValueError("refine_method must be 'Nelder-Mead' or 'Powell'")
+        if self.mp_context not in ("spawn", "forkserver"):
+            raise ValueError("mp_context must be 'spawn' or 'forkserver'")
+
+    @property
+    def n_workers(self) -> int:
+        """The number of evaluation processes (1: in-process)."""
+        return self.workers if self.workers is not None else max(1, os.cpu_count() or 1)
+
+    @property
+    def chunk_size(self) -> int:
+        return self.chunk if self.chunk is not None else 2 * self.n_workers
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> AGASettings:
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in names})
+
+    def with_algorithm_of(self, other: AGASettings) -> AGASettings:
+        """These settings with the search-shaping fields taken from ``other``."""
+        return replace(self, **{name: getattr(other, name) for name in ALGORITHM_FIELDS})
