@@ -1,0 +1,376 @@
+"""The centroid line r(S) of a ribbon on its target surface, in its own arc length.
+
+The designer draws the projection p(u) = (Y, Z) of the centroid on the YZ plane
+(an interpolating cubic through the sample points, chord-length parameter u).
+Lifting it as X = lift(Y, Z) is useless at a vertical rim (the hemisphere's
+height has infinite slope there), so the curve is integrated instead as the
+intersection of the vertical cylinder over p(u) with the surface: its unit
+tangent t = unit(n x c), n the surface normal, c = (0, -Z', Y') the cylinder's
+horizontal normal. The state (u, X) then moves smoothly in S right through the
+rim (hemisphere: u = r sin(S/r)).
+
+The same integration carries the flat precursor's centroid (psi, y, z): psi' =
+-kappa1, (y, z)' = (cos psi, sin psi), so the flat curve has exactly the
+target's arc length and in-plane curvature with the integrator's accuracy.
+
+kappa1 needs the curve's acceleration r'' = alpha n + beta (n x t): alpha is
+the surface's normal curvature along t (from a 4th-order finite difference of
+the normal field), and the cylinder fixes r'' . c_hat = kp |t_YZ|^2 (kp the
+signed curvature of p), which gives beta = kappa1 without a Frenet frame.
+"""
+
+from __future__ import annotations
+
+import math
+from bisect import bisect_right
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.interpolate import make_interp_spline
+
+from studio.design.errors import DesignError
+
+#: integration tolerance (relative; absolute is RTOL times the curve's size): 1e-11
+#: keeps Ls to ~1e-10 relative at ~2x the speed of 1e-12
+RTOL = 1e-11
+#: finite-difference step of the normal field, relative to the curve's size
+FD_STEP = 2e-4
+#: |e1 . X| above which a rim counts as horizontal (the curve then meets X = 0
+#: tangentially and the end is found on the projection parameter instead)
+HORIZONTAL_RIM = 0.9
+
+
+@dataclass(frozen=True)
+class ProjectionPath:
+    """The cubic projection p(u) = (Y, Z) through the sample points, mm.
+
+    ``knots`` holds the chord-length parameter of each sample point (mm).
+    """
+
+    points: np.ndarray  # (P, 2) sample points in order, mm
+    knots: np.ndarray  # (P,) chord-length parameter of each point, mm
+    breaks: np.ndarray  # (B,) polynomial break points
+    coef: np.ndarray  # (4, B-1, 2) cubic coefficients, highest power first
+
+    @property
+    def length(self) -> float:
+        """Parameter length U (the chord-length sum), mm."""
+        return float(self.knots[-1])
+
+    def evaluate(self, u) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """p, p', p'' at parameters u (m,) -> three (m, 2) arrays (extrapolates)."""
+        u = np.asarray(u, dtype=float)
+        i = np.clip(np.searchsorted(self.breaks, u, side="right") - 1, 0, len(self.breaks) - 2)
+        d = (u - self.breaks[i])[:, None]
+        c0, c1, c2, c3 = (self.coef[j, i] for j in range(4))
+        p = ((c0 * d + c1) * d + c2) * d + c3
+        dp = (3.0 * c0 * d + 2.0 * c1) * d + c2
+        ddp = 6.0 * c0 * d + 2.0 * c1
+        return p, dp, ddp
+
+
+def projection_path(points) -> ProjectionPath:
+    """Interpolating cubic (not-a-knot) through (P >= 4, 2) points in mm, chord-length u."""
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 4:
+        raise DesignError("the centroid line needs at least 4 projection points (y, z)")
+    chord = np.hypot(*np.diff(pts, axis=0).T)
+    scale = float(np.max(np.abs(pts))) or 1.0
+    if np.any(chord <= 1e-9 * scale):
+        k = int(np.argmin(chord))
+        raise DesignError(f"sample points {k} and {k + 1} of the centroid line coincide")
+    knots = np.concatenate([[0.0], np.cumsum(chord)])
+    spl = make_interp_spline(knots, pts, k=3)
+    breaks = np.unique(spl.t)
+    left = breaks[:-1]
+    # Taylor coefficients at each piece's left end (BSpline is right-continuous there)
+    coef = np.stack([spl(left, nu=3) / 6.0, spl(left, nu=2) / 2.0, spl(left, nu=1), spl(left)])
+    return ProjectionPath(points=pts, knots=knots, breaks=breaks, coef=coef)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # np.cross costs ~10x more than this for small arrays
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
+
+
+def _unit(a: np.ndarray) -> np.ndarray:
+    return a / np.linalg.norm(a, axis=-1, keepdims=True)
+
+
+# 4th-order central difference: offsets (in steps) and weights
+_FD_OFFSETS = np.array([-2.0, -1.0, 1.0, 2.0])
+_FD_WEIGHTS = np.array([1.0, -8.0, 8.0, -1.0]) / 12.0
+
+
+class SurfaceField:
+    """The surface normal field near the surface, with its spatial derivative.
+
+    Uses only ``surface.normal``: at points off the surface (the integrator's
+    trial stages, the difference stencil) it answers with the normal of the
+    surface point of the same (y, z) where ``normal`` itself gives none.
+    """
+
+    def __init__(self, surface, scale: float):
+        self.surface = surface
+        self.h = FD_STEP * scale
+        # stencil: the point itself, then 4 offsets along each axis; diff maps
+        # the 13 normals to the derivative along each axis (3, 13)
+        steps = self.h * _FD_OFFSETS
+        self.offsets = np.concatenate(
+            [np.zeros((1, 3)), (steps[None, :, None] * np.eye(3)[:, None, :]).reshape(12, 3)]
+        )
+        self.diff = np.zeros((3, 13))
+        for j in range(3):
+            self.diff[j, 1 + 4 * j : 5 + 4 * j] = _FD_WEIGHTS / self.h
+
+    def normal(self, P: np.ndarray) -> np.ndarray:
+        """Unit normal e1 (eq. 3) at points (m, 3) near the surface."""
+        n = np.asarray(self.surface.normal(P), dtype=float)
+        bad = ~np.all(np.isfinite(n), axis=1)
+        if bad.any():
+            Q = P[bad].copy()
+            Q[:, 0] = self.surface.lift(Q[:, 1], Q[:, 2])
+            n = n.copy()
+            n[bad] = self.surface.normal(Q)
+        return n
+
+    def normal_and_jacobian(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """n (m, 3) and dn/dx (m, 3, 3) with J[k, i, j] = d n_i / d x_j."""
+        m = len(P)
+        nn = self.normal((P[:, None, :] + self.offsets[None, :, :]).reshape(-1, 3))
+        nn = nn.reshape(m, len(self.offsets), 3)
+        return nn[:, 0], np.einsum("jo,moi->mij", self.diff, nn)
+
+
+@dataclass(frozen=True)
+class LocalGeometry:
+    """Frame and curvatures of the centroid at m states (arrays over m)."""
+
+    points: np.ndarray  # (m, 3) r, mm
+    e1: np.ndarray  # (m, 3) surface normal
+    e3: np.ndarray  # (m, 3) unit tangent, forward along u
+    du_dS: np.ndarray  # (m,)
+    kappa2: np.ndarray  # (m,) r'' . e1, normal curvature, 1/mm
+    kappa1: np.ndarray  # (m,) -e3' . e2, in-plane (geodesic) curvature, 1/mm
+
+    @property
+    def e2(self) -> np.ndarray:
+        return _cross(self.e3, self.e1)
+
+    @property
+    def acceleration(self) -> np.ndarray:
+        """r'' = e3' (m, 3), 1/mm."""
+        return self.kappa2[:, None] * self.e1 - self.kappa1[:, None] * self.e2
+
+
+def local_geometry(field: SurfaceField, path: ProjectionPath, u, X) -> LocalGeometry:
+    """Frame and curvatures at states (u, X) (m,) of the centroid ODE."""
+    u = np.atleast_1d(np.asarray(u, dtype=float))
+    X = np.atleast_1d(np.asarray(X, dtype=float))
+    p, dp, ddp = path.evaluate(u)
+    P = np.column_stack([X, p])
+    n, J = field.normal_and_jacobian(P)
+    zero = np.zeros_like(u)
+    c_hat = _unit(np.column_stack([zero, -dp[:, 1], dp[:, 0]]))
+    t = _unit(_cross(n, c_hat))
+    speed2 = np.einsum("mi,mi->m", dp, dp)
+    du_dS = np.einsum("mi,mi->m", t[:, 1:], dp) / speed2
+    # signed curvature of the projection, positive towards c_hat (its left normal)
+    kp = (dp[:, 0] * ddp[:, 1] - dp[:, 1] * ddp[:, 0]) / speed2**1.5
+    k_cyl = kp * np.einsum("mi,mi->m", t[:, 1:], t[:, 1:])
+    k_surf = -np.einsum("mi,mij,mj->m", t, J, t)
+    s = _cross(n, t)  # = -e2
+    a = np.einsum("mi,mi->m", n, c_hat)
+    b = np.einsum("mi,mi->m", s, c_hat)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa1 = (k_cyl - k_surf * a) / b
+    return LocalGeometry(points=P, e1=n, e3=t, du_dS=du_dS, kappa2=k_surf, kappa1=kappa1)
+
+
+@dataclass(frozen=True)
+class CentroidLine:
+    """The integrated centroid: dense solutions from the start point both ways.
+
+    Global arc length S runs from 0 at the curve's start (the end at u = 0) to
+    ``length`` at its end. The state is (u, X, psi, y_flat, z_flat). A
+    ``symmetric`` line was integrated on its forward half only: its backward
+    half is the rotation by pi about the X axis through the start point
+    (u -> 2 u0 - u, flat point -> 2 O - flat point, X and psi unchanged).
+    """
+
+    path: ProjectionPath
+    field: SurfaceField
+    backward: object  # scipy OdeSolution, S_int in [-s_back, 0]; None if symmetric
+    forward: object  # scipy OdeSolution, S_int in [0, s_fwd]
+    s_back: float
+    s_fwd: float
+    start_u: float
+    start_yz: np.ndarray  # (2,)
+    symmetric: bool = False
+
+    @property
+    def length(self) -> float:
+        """Arc length Ls of the centroid, mm."""
+        return self.s_back + self.s_fwd
+
+    @property
+    def start_S(self) -> float:
+        """Global arc length of the integration's start point (O), mm."""
+        return self.s_back
+
+    def state(self, S) -> np.ndarray:
+        """The ODE state at global arc lengths S (m,) -> (m, 5)."""
+        S = np.clip(np.atleast_1d(np.asarray(S, dtype=float)), 0.0, self.length)
+        s = S - self.s_back
+        out = np.empty((len(S), 5))
+        back = s < 0.0
+        if (~back).any():
+            out[~back] = self.forward(s[~back]).T
+        if back.any():
+            if self.symmetric:
+                y = self.forward(-s[back]).T
+                y[:, 0] = 2.0 * self.start_u - y[:, 0]
+                y[:, 3:] = 2.0 * self.start_yz - y[:, 3:]
+                out[back] = y
+            else:
+                out[back] = self.backward(s[back]).T
+        return out
+
+    def geometry(self, S) -> LocalGeometry:
+        """Frame and curvatures at global arc lengths S (m,)."""
+        y = self.state(S)
+        return local_geometry(self.field, self.path, y[:, 0], y[:, 1])
+
+
+class _ScalarRhs:
+    """The centroid ODE's right-hand side for one state, in Python floats.
+
+    Same formulas as ``local_geometry`` (kept in step by a test): the
+    integrator calls this ~10^3 times per ribbon, where numpy's per-call cost
+    on 3-vectors would dominate; only the normal stencil stays vectorised.
+    """
+
+    def __init__(self, field: SurfaceField, path: ProjectionPath):
+        self.field = field
+        self.breaks = path.breaks.tolist()
+        self.last = len(self.breaks) - 2
+        self.coef = [[tuple(c) for c in path.coef[j]] for j in range(4)]
+
+    def __call__(self, _s, y):
+        out = self._rhs(y, self.field.surface.normal)
+        if not np.all(np.isfinite(out)):  # off the surface's own normal field: fall back
+            out = self._rhs(y, self.field.normal)
+        return out
+
+    def _rhs(self, y, normal):
+        u, X, psi = float(y[0]), float(y[1]), float(y[2])
+        i = min(max(bisect_right(self.breaks, u) - 1, 0), self.last)
+        d = u - self.breaks[i]
+        (a0y, a0z), (a1y, a1z), (a2y, a2z), (a3y, a3z) = (c[i] for c in self.coef)
+        py = ((a0y * d + a1y) * d + a2y) * d + a3y
+        pz = ((a0z * d + a1z) * d + a2z) * d + a3z
+        dy = (3.0 * a0y * d + 2.0 * a1y) * d + a2y
+        dz = (3.0 * a0z * d + 2.0 * a1z) * d + a2z
+        ddy = 6.0 * a0y * d + 2.0 * a1y
+        ddz = 6.0 * a0z * d + 2.0 * a1z
+        f = self.field
+        nn = np.asarray(normal(np.array([X, py, pz]) + f.offsets), dtype=float)
+        (n0, n1, n2), = nn[:1].tolist()
+        J = (f.diff @ nn).tolist()  # J[j][i] = d n_i / d x_j
+        sp2 = dy * dy + dz * dz
+        sp = math.sqrt(sp2)
+        cy, cz = -dz / sp, dy / sp  # c_hat = (0, cy, cz)
+        tx, ty, tz = n1 * cz - n2 * cy, -n0 * cz, n0 * cy
+        tn = math.sqrt(tx * tx + ty * ty + tz * tz)
+        tx, ty, tz = tx / tn, ty / tn, tz / tn
+        du = (ty * dy + tz * dz) / sp2
+        kp = (dy * ddz - dz * ddy) / (sp2 * sp)
+        k_cyl = kp * (ty * ty + tz * tz)
+        Jt = [J[0][k] * tx + J[1][k] * ty + J[2][k] * tz for k in range(3)]
+        k_surf = -(tx * Jt[0] + ty * Jt[1] + tz * Jt[2])
+        sy, sz = n2 * tx - n0 * tz, n0 * ty - n1 * tx  # s = n x t (c_hat has no x part)
+        a = n1 * cy + n2 * cz
+        b = sy * cy + sz * cz
+        kappa1 = (k_cyl - k_surf * a) / b if b != 0.0 else math.nan
+        return np.array([du, tx, -kappa1, math.cos(psi), math.sin(psi)])
+
+
+def _end_event(field: SurfaceField, path: ProjectionPath, u_end: float, x_end: float, sign: float):
+    """Terminal event of one direction: X reaches the rim height, or, for a
+    horizontal rim (where X touches it tangentially), u reaches its end."""
+    P_end = np.array([[x_end, *path.evaluate([u_end])[0][0]]])
+    horizontal = abs(field.normal(P_end)[0, 0]) > HORIZONTAL_RIM
+    if horizontal:
+
+        def event(_s, y):
+            return sign * (u_end - y[0])
+    else:
+
+        def event(_s, y):
+            return y[1] - x_end
+
+    event.terminal = True
+    event.direction = -1.0
+    return event
+
+
+def integrate_centroid(
+    surface,
+    path: ProjectionPath,
+    start_knot: int,
+    psi0: float | None = None,
+    symmetric: bool = False,
+    rtol: float = RTOL,
+) -> CentroidLine:
+    """Integrate the centroid over ``path`` from its sample point ``start_knot``
+    to both ends of the path (the rim of D), carrying the flat centroid.
+
+    The flat centroid starts at the start point's (y, z) with direction psi0
+    (rad in the YZ plane from +Y; default: the target tangent's horizontal
+    direction there). ``symmetric`` integrates the forward half only; it is
+    right only for a path and surface symmetric under rotation by pi about
+    the X axis through the start point (the central strategy).
+    """
+    U = path.length
+    lift = surface.lift
+    u0 = float(path.knots[start_knot])
+    y0, z0 = path.points[start_knot]
+    X0 = float(np.asarray(lift(np.array([y0]), np.array([z0]))).ravel()[0])
+    if not np.isfinite(X0):
+        raise DesignError(f"the centre point ({y0:g}, {z0:g}) lies outside D")
+    ends = path.points[[0, -1]]
+    x_ends = np.asarray(lift(ends[:, 0], ends[:, 1]), dtype=float).ravel()
+    x_ends = np.where(np.isfinite(x_ends), x_ends, 0.0)
+    scale = max(U, abs(X0), 1e-9)
+    field = SurfaceField(surface, scale)
+    if psi0 is None:
+        e3 = local_geometry(field, path, [u0], [X0]).e3[0]
+        psi0 = float(np.arctan2(e3[2], e3[1]))
+    rhs = _ScalarRhs(field, path)
+    state0 = np.array([u0, X0, psi0, y0, z0])
+    s_max = 3.0 * U + 3.0 * abs(X0) + 1.0
+    runs = [(1.0, U, x_ends[1])] if symmetric else [(-1.0, 0.0, x_ends[0]), (1.0, U, x_ends[1])]
+    sols = {}
+    for sign, u_end, x_end in runs:
+        ev = _end_event(field, path, u_end, x_end, sign)
+        res = solve_ivp(
+            rhs, (0.0, sign * s_max), state0, method="DOP853", rtol=rtol, atol=rtol * scale,
+            dense_output=True, events=ev,
+        )
+        if res.status != 1 or not len(res.t_events[0]):
+            raise DesignError("the centroid line does not reach the rim of D")
+        sols[sign] = (res.sol, abs(float(res.t_events[0][0])))
+    fwd, s_fwd = sols[1.0]
+    back, s_back = sols.get(-1.0, (None, s_fwd))
+    return CentroidLine(
+        path=path, field=field, backward=back, forward=fwd, s_back=s_back, s_fwd=s_fwd,
+        start_u=u0, start_yz=np.array([y0, z0]), symmetric=symmetric,
+    )
