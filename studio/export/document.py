@@ -1,0 +1,336 @@
+"""Reading the JSON documents export works from: a design document
+(``studio design --json``), a solve document (the design plus ``assembled`` and
+``errors`` per ribbon) or an optimize result (the solve under ``solve`` and a
+``history`` list).
+
+Export reads only these plain documents, never the solver's internals, so it
+keeps working while those change. Everything is converted once into the small
+dataclasses below (mm, rad); the precursor lies in the YZ plane (X = 0), and 2D
+drawings use (Y, Z) as their (x, y).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+DESIGN_FORMAT = "buckle-studio-design"
+
+
+class DocumentError(ValueError):
+    """The document is not a design, solve or optimize result export can read."""
+
+
+@dataclass(frozen=True)
+class End:
+    """One clamped ribbon end: where it is flat, where it goes, how it turns."""
+
+    name: str  # "L" (S = 0) or "R" (S = Ls)
+    S: float  # arc length of the end, mm
+    target_point: np.ndarray  # (3,) mm
+    precursor_point: np.ndarray  # (3,) mm, X = 0
+    e1: np.ndarray  # (3,) target section normal at the end
+    e2: np.ndarray  # (3,) target width direction at the end
+    e3: np.ndarray  # (3,) target tangent at the end (direction of increasing S)
+    E1: np.ndarray  # (3,) flat section normal at the end
+    axis: np.ndarray | None = None  # (3,) unit rotation axis V (document's)
+    incline: float | None = None  # rad, document's
+    twist: float | None = None  # rad, document's
+    rotation: np.ndarray | None = None  # (3,) rotation vector, rad
+
+
+@dataclass(frozen=True)
+class Ribbon:
+    """One ribbon of the framework: flat precursor, target and (maybe) assembled shape."""
+
+    index: int
+    length: float  # Ls, mm
+    thickness: float  # mm
+    S: np.ndarray  # (m,) arc length samples, mm
+    centroid: np.ndarray  # (m, 2) flat centroid line in (Y, Z), mm
+    E2: np.ndarray  # (m, 2) flat in-plane width direction in (Y, Z)
+    left: np.ndarray  # (k, 2) thick layer edge, mm
+    right: np.ndarray  # (k, 2) thick layer edge, mm
+    width: np.ndarray  # (m,) the thick layer's width w'(S) along the centroid, mm
+    width_full: np.ndarray  # (m,) the full width w(S) (thin sandwich layer), mm
+    target: np.ndarray  # (m, 3) target centroid line, mm
+    ends: tuple[End, ...]
+    assembled: np.ndarray | None = None  # (m', 3) assembled centroid line, mm
+    errors: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Design:
+    """The parts of a design document export needs."""
+
+    name: str
+    strategy: dict[str, Any]
+    material: dict[str, Any]
+    ribbons: tuple[Ribbon, ...]
+    centre: np.ndarray  # (3,) the point O the radial release contracts to, mm
+    sandwich: bool  # width variables in use: a thin full-width layer is cut too
+    history: tuple[dict[str, Any], ...] = ()
+    errors: dict[str, Any] = field(default_factory=dict)
+    max_strain: float | None = None
+    raw: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    @property
+    def solved(self) -> bool:
+        return any(r.assembled is not None for r in self.ribbons)
+
+
+def _arr(value: Any, what: str, ncols: int | None = None) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise DocumentError(f"{what}: not numbers") from exc
+    if ncols is not None and (a.ndim != 2 or a.shape[1] != ncols):
+        raise DocumentError(f"{what}: expected rows of {ncols} numbers, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise DocumentError(f"{what}: contains non-finite numbers")
+    return a
+
+
+def _yz(value: Any, what: str) -> np.ndarray:
+    """Plane points as (Y, Z): 3-column rows are (X, Y, Z), 2-column rows are (Y, Z)."""
+    a = _arr(value, what)
+    if a.ndim == 1:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[1] not in (2, 3):
+        raise DocumentError(f"{what}: expected rows of 2 or 3 numbers, got shape {a.shape}")
+    return a[:, -2:].copy()
+
+
+def _xyz(value: Any, what: str) -> np.ndarray:
+    """Points as (X, Y, Z); 2-column rows are plane points (Y, Z) at X = 0."""
+    a = _arr(value, what)
+    if a.ndim == 1:
+        a = a[None, :]
+    if a.shape[-1] == 2:
+        a = np.column_stack([np.zeros(len(a)), a])
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise DocumentError(f"{what}: expected rows of 3 numbers, got shape {a.shape}")
+    return a
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    return v / n if n > 0 else v
+
+
+def unwrap(document: dict[str, Any]) -> tuple[dict[str, Any], tuple[dict[str, Any], ...]]:
+    """The design-or-solve dict inside any of the three documents, and the history."""
+    if not isinstance(document, dict):
+        raise DocumentError("the document is not a JSON object")
+    history: tuple[dict[str, Any], ...] = ()
+    doc = document
+    if "solve" in doc and isinstance(doc["solve"], dict):
+        history = tuple(h for h in doc.get("history", []) or [] if isinstance(h, dict))
+        doc = doc["solve"]
+    if "design" in doc and isinstance(doc["design"], dict) and "ribbons" not in doc:
+        # a solve document that nests its design instead of extending it
+        inner = dict(doc["design"])
+        for key, val in doc.items():
+            if key != "design":
+                inner.setdefault(key, val)
+        doc = inner
+    if doc.get("format", DESIGN_FORMAT) != DESIGN_FORMAT and "ribbons" not in doc:
+        raise DocumentError(f"unknown document format {doc.get('format')!r}")
+    if not isinstance(doc.get("ribbons"), list) or not doc["ribbons"]:
+        raise DocumentError("the document has no ribbons")
+    return doc, history
+
+
+def _width_full(rib: dict[str, Any], width: np.ndarray) -> np.ndarray:
+    """The full width w(S) of eq. 8 (the thin layer's), if the document gives it apart."""
+    for key in ("width_full", "w_full", "full_width"):
+        if key in rib:
+            return _arr(rib[key], key)
+    prec = rib.get("precursor", {})
+    for key in ("width_full", "w_full", "full_width"):
+        if key in prec:
+            return _arr(prec[key], key)
+    wbar = rib.get("wbar", rib.get("width_factor", prec.get("wbar")))
+    if wbar is not None:
+        wb = _arr(wbar, "wbar")
+        if wb.shape == width.shape and np.all(wb > 0):
+            return width / wb
+    return width
+
+
+def _edge_width(left: np.ndarray, right: np.ndarray, centroid: np.ndarray) -> np.ndarray:
+    """Width across the outline at each centroid sample (nearest-edge distance, mm)."""
+    from scipy.spatial import cKDTree
+
+    dl, _ = cKDTree(left).query(centroid)
+    dr, _ = cKDTree(right).query(centroid)
+    return dl + dr
+
+
+def _end(e: dict[str, Any], rib: dict[str, Any], ribbon_what: str) -> End:
+    name = str(e.get("name", "?"))
+    what = f"{ribbon_what} end {name}"
+    S_all = _arr(rib["S"], f"{ribbon_what} S")
+    S = float(e.get("S", S_all[0] if name == "L" else S_all[-1]))
+    k = int(np.argmin(np.abs(S_all - S)))
+    tgt = rib.get("target", {})
+    prec = rib.get("precursor", {})
+
+    def frame(src: dict[str, Any], key: str) -> np.ndarray:
+        if key not in src:
+            raise DocumentError(f"{ribbon_what}: missing {key}")
+        return _unit(_xyz(src[key], f"{ribbon_what} {key}")[k])
+
+    def opt_vec(key: str) -> np.ndarray | None:
+        return None if e.get(key) is None else _arr(e[key], f"{what} {key}").reshape(3)
+
+    def opt_float(key: str) -> float | None:
+        return None if e.get(key) is None else float(e[key])
+
+    if "target_point" in e:
+        tp = _xyz(e["target_point"], f"{what} target_point")[0]
+    else:
+        tp = _xyz(tgt["points"], f"{ribbon_what} target points")[k]
+    if "precursor_point" in e:
+        pp = _xyz(e["precursor_point"], f"{what} precursor_point")[0]
+    else:
+        pp = _xyz(prec["points"], f"{ribbon_what} precursor points")[k]
+    return End(
+        name=name,
+        S=S,
+        target_point=tp,
+        precursor_point=pp,
+        e1=frame(tgt, "e1"),
+        e2=frame(tgt, "e2"),
+        e3=frame(tgt, "e3"),
+        E1=frame(prec, "E1"),
+        axis=opt_vec("axis"),
+        incline=opt_float("incline"),
+        twist=opt_float("twist"),
+        rotation=opt_vec("rotation"),
+    )
+
+
+def _ribbon(rib: dict[str, Any], default_thickness: float | None) -> Ribbon:
+    idx = int(rib.get("index", 0))
+    what = f"ribbon {idx}"
+    try:
+        prec = rib["precursor"]
+        tgt = rib["target"]
+        S = _arr(rib["S"], f"{what} S")
+        centroid = _yz(prec["points"], f"{what} precursor points")
+        outline = prec["outline"]
+        left = _yz(outline["left"], f"{what} outline left")
+        right = _yz(outline["right"], f"{what} outline right")
+        target = _xyz(tgt["points"], f"{what} target points")
+    except KeyError as exc:
+        raise DocumentError(f"{what}: missing {exc.args[0]}") from exc
+    if len(S) != len(centroid):
+        raise DocumentError(f"{what}: S and precursor points differ in length")
+    length = float(rib.get("length", S[-1] - S[0]))
+    if "E2" in prec:
+        E2 = _yz(prec["E2"], f"{what} E2")
+        E2 = E2 / np.linalg.norm(E2, axis=1, keepdims=True)
+    else:
+        t = np.gradient(centroid, S, axis=0)
+        E2 = np.column_stack([-t[:, 1], t[:, 0]]) / np.linalg.norm(t, axis=1, keepdims=True)
+    if "width" in rib and np.size(rib["width"]) == len(S):
+        width = _arr(rib["width"], f"{what} width")
+    else:
+        width = _edge_width(left, right, centroid)
+    thickness = rib.get("thickness", default_thickness)
+    if thickness is None:
+        thickness = length / 900.0  # DESIGN.md default
+    assembled = None
+    asm = rib.get("assembled")
+    if isinstance(asm, dict) and asm.get("points") is not None:
+        assembled = _xyz(asm["points"], f"{what} assembled points")
+    ends = tuple(_end(e, rib, what) for e in rib.get("ends", []))
+    if not ends:
+        raise DocumentError(f"{what}: no ends")
+    errors = rib.get("errors") if isinstance(rib.get("errors"), dict) else {}
+    return Ribbon(
+        index=idx,
+        length=length,
+        thickness=float(thickness),
+        S=S,
+        centroid=centroid,
+        E2=E2,
+        left=left,
+        right=right,
+        width=width,
+        width_full=_width_full(rib, width),
+        target=target,
+        ends=ends,
+        assembled=assembled,
+        errors=errors,
+    )
+
+
+def _uses_width_variables(doc: dict[str, Any], ribbons: tuple[Ribbon, ...]) -> bool:
+    strat = doc.get("strategy")
+    if isinstance(strat, dict):
+        for key in ("width_variables", "widths", "variable_width", "sandwich"):
+            if key in strat:
+                return bool(strat[key])
+    # no word from the strategy: decide by the widths themselves
+    return any(
+        not np.allclose(r.width, r.width_full, rtol=1e-9, atol=1e-12) for r in ribbons
+    )
+
+
+def _find_max_strain(doc: Any) -> float | None:
+    """The largest value under any key naming a maximum strain, anywhere in the document."""
+    best: float | None = None
+    stack = [doc]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, dict):
+            for key, val in node.items():
+                if "strain" in key.lower() and "max" in key.lower():
+                    try:
+                        v = float(val)
+                    except (TypeError, ValueError):
+                        v = None
+                    if v is not None and np.isfinite(v):
+                        best = v if best is None else max(best, v)
+                elif isinstance(val, (dict, list)) and key not in ("points", "triads"):
+                    stack.append(val)
+        elif isinstance(node, list):
+            stack.extend(x for x in node if isinstance(x, (dict, list)))
+    return best
+
+
+def load_design(document: dict[str, Any]) -> Design:
+    """Parse a design, solve or optimize document into a :class:`Design`."""
+    doc, history = unwrap(document)
+    default_t = doc.get("thickness")
+    ribbons = tuple(_ribbon(r, default_t) for r in doc["ribbons"])
+    surface = doc.get("surface")
+    if isinstance(surface, dict):
+        name = str(surface.get("name") or surface.get("preset") or surface.get("kind") or "design")
+    elif isinstance(surface, str):
+        name = surface
+    else:
+        name = "design"
+    name = str(doc.get("name", name))
+    centre = doc.get("centre", doc.get("center", [0.0, 0.0, 0.0]))
+    strategy = doc.get("strategy") if isinstance(doc.get("strategy"), dict) else {
+        "name": doc.get("strategy")
+    }
+    material = doc.get("material") if isinstance(doc.get("material"), dict) else {}
+    errors = doc.get("errors") if isinstance(doc.get("errors"), dict) else {}
+    return Design(
+        name=name,
+        strategy=strategy,
+        material=material,
+        ribbons=ribbons,
+        centre=_xyz(centre, "centre")[0],
+        sandwich=_uses_width_variables(doc, ribbons),
+        history=history,
+        errors=errors,
+        max_strain=_find_max_strain(doc),
+        raw=doc,
+    )

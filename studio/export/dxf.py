@@ -1,0 +1,226 @@
+"""Writing drawings to DXF (ezdxf), mm, drawing x = Y and y = Z (the precursor
+seen from above, +X towards the viewer).
+
+Closed contours go out as closed LWPOLYLINEs, or, for FE importers and cutter
+software that want nothing else, as LINE and ARC entities chained end to end
+into closed loops (arcs fitted to runs of vertices within a quarter of the
+chord tolerance, collinear runs merged into one line).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import ezdxf
+import numpy as np
+
+from studio.export.curves import CHORD_TOL
+
+#: layer name -> (ACI colour, description written into the layer table)
+LAYERS: dict[str, tuple[int, str]] = {
+    "CUT_THICK": (1, "thick layer cut (reduced widths w')"),
+    "CUT_THIN": (5, "thin sandwich layer cut (full widths w)"),
+    "BONDING": (3, "clamped end regions bonded to the wedges"),
+    "ENGRAVE": (6, "ribbon numbers, 10 mm scale bar, design name"),
+    "CENTROID": (8, "flat centroid lines, reference only: do not cut"),
+    "SITES": (4, "bonding sites on the pre-stretched substrate"),
+    "PRECURSOR": (8, "precursor outline, reference only"),
+}
+
+
+@dataclass(frozen=True)
+class Text:
+    layer: str
+    text: str
+    insert: tuple[float, float]  # mm, left baseline
+    height: float = 2.5  # mm
+
+
+@dataclass
+class Drawing:
+    """Plain 2D geometry by layer, mm."""
+
+    loops: dict[str, list[np.ndarray]] = field(default_factory=dict)  # closed rings (k, 2)
+    paths: dict[str, list[np.ndarray]] = field(default_factory=dict)  # open polylines
+    texts: list[Text] = field(default_factory=list)
+
+    def add_loop(self, layer: str, ring: np.ndarray) -> None:
+        self.loops.setdefault(layer, []).append(np.asarray(ring, dtype=float))
+
+    def add_path(self, layer: str, path: np.ndarray) -> None:
+        self.paths.setdefault(layer, []).append(np.asarray(path, dtype=float))
+
+    def bounds(self, layers: list[str] | None = None) -> tuple[float, float, float, float]:
+        pts = [r for k, v in self.loops.items() if layers is None or k in layers for r in v]
+        pts += [p for k, v in self.paths.items() if layers is None or k in layers for p in v]
+        allp = np.vstack(pts)
+        lo, hi = allp.min(axis=0), allp.max(axis=0)
+        return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
+
+
+# ---------------------------------------------------------------- lines and arcs
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A LINE (centre is None) or an ARC from ``start`` to ``end``."""
+
+    start: np.ndarray
+    end: np.ndarray
+    centre: np.ndarray | None = None
+    radius: float = 0.0
+    ccw: bool = True
+
+
+def _circle(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, float] | None:
+    d = 2.0 * (a[0] * (b[1] - c[1]) + b[0] * (c[1] - a[1]) + c[0] * (a[1] - b[1]))
+    scale = max(np.linalg.norm(b - a), np.linalg.norm(c - a)) ** 2
+    if abs(d) < 1e-12 * scale:
+        return None
+    sa, sb, sc = a @ a, b @ b, c @ c
+    ux = (sa * (b[1] - c[1]) + sb * (c[1] - a[1]) + sc * (a[1] - b[1])) / d
+    uy = (sa * (c[0] - b[0]) + sb * (a[0] - c[0]) + sc * (b[0] - a[0])) / d
+    centre = np.array([ux, uy])
+    return centre, float(np.linalg.norm(a - centre))
+
+
+def _line_fits(pts: np.ndarray, eps: float) -> bool:
+    a, b = pts[0], pts[-1]
+    d = b - a
+    L = np.linalg.norm(d)
+    if L == 0:
+        return False
+    n = np.array([-d[1], d[0]]) / L
+    return bool(np.all(np.abs((pts - a) @ n) <= eps))
+
+
+def _arc_fits(pts: np.ndarray, eps: float) -> tuple[np.ndarray, float, bool] | None:
+    fit = _circle(pts[0], pts[len(pts) // 2], pts[-1])
+    if fit is None:
+        return None
+    centre, r = fit
+    if r > 1e5:
+        return None
+    if np.any(np.abs(np.linalg.norm(pts - centre, axis=1) - r) > eps):
+        return None
+    ang = np.unwrap(np.arctan2(pts[:, 1] - centre[1], pts[:, 0] - centre[0]))
+    step = np.diff(ang)
+    if not (np.all(step > 0) or np.all(step < 0)) or abs(ang[-1] - ang[0]) > np.pi:
+        return None
+    # the chords between fitted vertices must also stay close to the arc
+    if r * (1 - np.cos(0.5 * np.max(np.abs(step)))) > eps:
+        return None
+    return centre, r, bool(step[0] > 0)
+
+
+def lines_and_arcs(ring: np.ndarray, tol: float = CHORD_TOL) -> list[Segment]:
+    """A closed ring as LINE/ARC segments, each segment's end the next one's start."""
+    pts = np.vstack([ring, ring[:1]])
+    eps = 0.25 * tol
+    segs: list[Segment] = []
+    i, n = 0, len(pts) - 1
+    while i < n:
+        # longest run from i that one line fits, else the longest one arc fits
+        j = i + 1
+        while j + 1 <= n and _line_fits(pts[i : j + 2], eps):
+            j += 1
+        best = Segment(pts[i], pts[j])
+        k = i + 2
+        arc_end, arc = None, None
+        while k <= n:
+            fit = _arc_fits(pts[i : k + 1], eps)
+            if fit is None:
+                break
+            arc_end, arc = k, fit
+            k += 1
+        if arc is not None and arc_end is not None and arc_end > j:
+            centre, r, ccw = arc
+            best = Segment(pts[i], pts[arc_end], centre, r, ccw)
+            j = arc_end
+        segs.append(best)
+        i = j
+    return segs
+
+
+# ---------------------------------------------------------------------- writing
+
+
+def _new_doc() -> ezdxf.document.Drawing:
+    doc = ezdxf.new("R2010", setup=True)
+    doc.units = ezdxf.units.MM
+    doc.header["$INSUNITS"] = 4  # millimetres
+    doc.header["$MEASUREMENT"] = 1  # metric
+    return doc
+
+
+def _ensure_layer(doc: ezdxf.document.Drawing, name: str) -> None:
+    if name in doc.layers:
+        return
+    colour, desc = LAYERS.get(name, (7, ""))
+    layer = doc.layers.add(name, color=colour)
+    layer.description = desc
+    if name in ("CENTROID", "PRECURSOR"):
+        layer.dxf.linetype = "DASHED"
+    if name == "CENTROID":
+        layer.dxf.plot = 0  # reference only: not for plotting or cutting
+
+
+def _add_segments(msp, segs: list[Segment], layer: str) -> None:
+    for s in segs:
+        if s.centre is None:
+            msp.add_line(tuple(s.start), tuple(s.end), dxfattribs={"layer": layer})
+            continue
+        a0 = np.degrees(np.arctan2(s.start[1] - s.centre[1], s.start[0] - s.centre[0]))
+        a1 = np.degrees(np.arctan2(s.end[1] - s.centre[1], s.end[0] - s.centre[0]))
+        if not s.ccw:  # DXF arcs run counter-clockwise from start to end angle
+            a0, a1 = a1, a0
+        msp.add_arc(tuple(s.centre), s.radius, float(a0), float(a1), dxfattribs={"layer": layer})
+
+
+def write_dxf(
+    drawing: Drawing,
+    path: Path,
+    layers: list[str] | None = None,
+    lines_arcs: bool = False,
+    tol: float = CHORD_TOL,
+) -> Path:
+    """Write the chosen layers (default: all) of ``drawing`` to ``path``.
+
+    With ``lines_arcs`` only LINE and ARC entities are written: loops as chained
+    segments, open paths as lines, and texts left out (they are neither).
+    """
+    doc = _new_doc()
+    msp = doc.modelspace()
+    want = (lambda name: True) if layers is None else (lambda name: name in layers)
+    for name, rings in drawing.loops.items():
+        if not want(name):
+            continue
+        _ensure_layer(doc, name)
+        for ring in rings:
+            if lines_arcs:
+                _add_segments(msp, lines_and_arcs(ring, tol), name)
+            else:
+                msp.add_lwpolyline(ring.tolist(), close=True, dxfattribs={"layer": name})
+    for name, paths in drawing.paths.items():
+        if not want(name):
+            continue
+        _ensure_layer(doc, name)
+        for p in paths:
+            if lines_arcs:
+                for a, b in zip(p[:-1], p[1:], strict=True):
+                    msp.add_line(tuple(a), tuple(b), dxfattribs={"layer": name})
+            else:
+                msp.add_lwpolyline(p.tolist(), close=False, dxfattribs={"layer": name})
+    if not lines_arcs:
+        for t in drawing.texts:
+            if not want(t.layer):
+                continue
+            _ensure_layer(doc, t.layer)
+            msp.add_text(
+                t.text, height=t.height, dxfattribs={"layer": t.layer, "insert": t.insert}
+            )
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    doc.saveas(path)
+    return path
