@@ -1,0 +1,130 @@
+"""End loads of a ribbon: where each clamped end goes and how its wedge turns it.
+
+Our reading of U_app1..4 (see DESIGN.md): the wedge is a rigid bonding face,
+so it imposes the end's whole section frame. What a wedge on the substrate
+can build is an incline about the horizontal axis V = unit(E1 x e1) by alpha =
+arccos(E1 . e1), which carries the flat section normal E1 = -X onto the target
+normal e1. That incline carries the flat end tangent E3 onto e3 only if E3
+already has the right in-plane direction; what is left is a twist tau about
+e1. Rotating the precursor about O by beta adds beta to every end's tau, so
+beta is chosen to cancel the twists (both at once for the centrosymmetric
+central ribbon; least squares otherwise). Where the rim is horizontal (alpha
+~ 0, the sinusoid) V is undefined: the pad is flat, the rotation is the
+identity and beta aligns the precursor's L->R chord with the target's.
+
+``rotation`` is the incline the wedge builds (a rotation vector, rad, global
+frame); it equals the full frame map Q = T_target T_flat^T when tau = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from studio.design.precursor import flat_frames
+from studio.design.target import TargetRibbon
+
+#: incline below which an end counts as flat (rad)
+FLAT_END = 1e-9
+
+
+@dataclass(frozen=True)
+class EndLoad:
+    """The prescribed motion of one clamped end (mm, rad, global frame)."""
+
+    name: str  # "L" or "R"
+    node: int
+    S: float  # mm
+    target_point: np.ndarray  # (3,)
+    precursor_point: np.ndarray  # (3,)
+    displacement: np.ndarray  # (3,) U = target - precursor
+    rotation: np.ndarray  # (3,) rotation vector of the wedge's incline
+    axis: np.ndarray  # (3,) V, unit; zeros for a flat end
+    incline: float  # alpha, rad
+    twist: float  # tau, rad: rotation about e1 the wedge cannot build
+
+
+def _wrap(a):
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _incline(E1: np.ndarray, e1: np.ndarray) -> tuple[np.ndarray, float]:
+    v = np.cross(E1, e1)
+    sv = float(np.linalg.norm(v))
+    alpha = math.atan2(sv, float(np.dot(E1, e1)))
+    if alpha < FLAT_END or sv == 0.0:
+        return np.zeros(3), 0.0
+    return v / sv, alpha
+
+
+def _twist(axis, alpha, E3, e1, e3) -> float:
+    """Signed angle about e1 from the inclined flat tangent to e3 (rad)."""
+    t = Rotation.from_rotvec(axis * alpha).apply(E3)
+    return math.atan2(float(np.dot(np.cross(t, e3), e1)), float(np.dot(t, e3)))
+
+
+def _chord_angle(a: np.ndarray, b: np.ndarray) -> float:
+    d = b - a
+    return math.atan2(float(d[2]), float(d[1]))
+
+
+def end_loads(
+    target: TargetRibbon, psi_ref: np.ndarray, flat_ref: np.ndarray, center: np.ndarray
+) -> tuple[float, tuple[EndLoad, EndLoad]]:
+    """Choose beta and compute both end loads.
+
+    ``psi_ref`` (2,) are the flat tangent angles and ``flat_ref`` (2, 3) the
+    flat points of the ends L and R in the reference orientation (beta = 0);
+    ``center`` (2,) is O. Returns (beta, (L, R)).
+    """
+    nodes = (0, target.n_elements)
+    e1 = target.e1[list(nodes)]
+    e3 = target.e3[list(nodes)]
+    E1, _, E3 = flat_frames(psi_ref)
+    inclines = [_incline(E1[k], e1[k]) for k in range(2)]
+    tau0 = np.array([_twist(v, a, E3[k], e1[k], e3[k]) for k, (v, a) in enumerate(inclines)])
+    tilted = [a > 0.0 for _, a in inclines]
+    if any(tilted):
+        t = tau0[tilted]
+        # tau_k(beta) = tau0_k + s beta with s = +-1; pick the beta (and sign) that
+        # leaves the least twist, checked on the frames themselves below
+        mean = math.atan2(float(np.sum(np.sin(t))), float(np.sum(np.cos(t))))
+        candidates = (-mean, mean)
+    else:
+        chord_t = _chord_angle(target.points[0], target.points[-1])
+        chord_f = _chord_angle(flat_ref[0], flat_ref[1])
+        candidates = (float(_wrap(chord_t - chord_f)),)
+    best = None
+    for beta in candidates:
+        _, _, E3b = flat_frames(psi_ref + beta)
+        taus = np.array(
+            [_twist(v, a, E3b[k], e1[k], e3[k]) for k, (v, a) in enumerate(inclines)]
+        )
+        cost = float(np.sum(taus[tilted] ** 2)) if any(tilted) else 0.0
+        if best is None or cost < best[0] - 1e-15:
+            best = (cost, float(beta), taus)
+    _, beta, taus = best
+    c, s = math.cos(beta), math.sin(beta)
+    ends = []
+    for k, (name, node) in enumerate(zip(("L", "R"), nodes, strict=True)):
+        d = flat_ref[k, 1:] - center
+        p = np.array([0.0, center[0] + c * d[0] - s * d[1], center[1] + s * d[0] + c * d[1]])
+        axis, alpha = inclines[k]
+        ends.append(
+            EndLoad(
+                name=name,
+                node=int(node),
+                S=float(target.S[node]),
+                target_point=target.points[node].copy(),
+                precursor_point=p,
+                displacement=target.points[node] - p,
+                rotation=axis * alpha,
+                axis=axis,
+                incline=float(alpha),
+                twist=float(taus[k]),
+            )
+        )
+    return beta, (ends[0], ends[1])

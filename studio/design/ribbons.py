@@ -1,0 +1,139 @@
+"""Build a central design: ribbon 0 from the design variables, then the n
+ribbons as its rotations about the X axis through O by k pi / n."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from studio.design.central import CentralDesign, half_points, sample_sequence, thickness_of
+from studio.design.centroid import RTOL, integrate_centroid, projection_path
+from studio.design.errors import DesignError
+from studio.design.loads import EndLoad, end_loads
+from studio.design.precursor import OUTLINE_PER_ELEMENT, Precursor, build_precursor, flat_state
+from studio.design.surfaces import resolve_surface, symmetry_problem
+from studio.design.target import TargetRibbon, hold_radius, state_width, target_ribbon
+from studio.design.validity import check_points
+from studio.design.width import normalised_width
+
+
+@dataclass(frozen=True)
+class Ribbon:
+    """One ribbon of a design: its target, its flat precursor and its end loads."""
+
+    index: int
+    angle: float  # rad, rotation of ribbon 0 about X through O
+    target: TargetRibbon
+    precursor: Precursor
+    ends: tuple[EndLoad, EndLoad]
+
+    @property
+    def Ls(self) -> float:
+        return self.target.Ls
+
+    @property
+    def thickness(self) -> float:
+        return self.precursor.thickness
+
+
+@dataclass(frozen=True)
+class DesignBuild:
+    """A built central design: n ribbons, ribbon k = ribbon 0 turned by k pi / n."""
+
+    design: CentralDesign
+    ribbons: tuple[Ribbon, ...]
+    center: np.ndarray  # (2,) O, mm
+
+
+def _sequence_names(k: int) -> list:
+    return [None] + [f"A{i + 1}" if k > 1 else "A" for i in range(k)] + [None] * (k + 2)
+
+
+def check_design(design: CentralDesign, surface=None) -> list[str]:
+    """Every reason the design cannot be built (empty when it can)."""
+    if surface is None:
+        try:
+            surface = resolve_surface(design.surface)
+        except DesignError as exc:
+            return [str(exc)]
+    problem = symmetry_problem(surface, design.n_ribbons)
+    if problem:
+        return [problem]
+    seq = sample_sequence(design, surface)
+    return check_points(surface, seq, _sequence_names(len(half_points(design, surface))))
+
+
+def build_ribbon0(design: CentralDesign, surface, rtol: float = RTOL, check: bool = True) -> Ribbon:
+    """Ribbon 0 of a central design on ``surface`` (raises DesignError if invalid)."""
+    if check:
+        problems = check_design(design, surface)
+        if problems:
+            raise DesignError("; ".join(problems))
+    seq = sample_sequence(design, surface)
+    path = projection_path(seq)
+    k = len(half_points(design, surface))
+    line = integrate_centroid(surface, path, start_knot=k + 1, symmetric=True, rtol=rtol)
+    n, a = design.n_ribbons, design.central_fraction
+    Ls = line.length
+    # one dense evaluation on the outline's fine grid; nodes are every OUTLINE_PER_ELEMENT-th
+    every = OUTLINE_PER_ELEMENT
+    S_fine = np.linspace(0.0, Ls, every * design.elements + 1)
+    states = line.state(S_fine)
+    nodes = slice(None, None, every)
+    target = target_ribbon(line, S_fine[nodes], states[nodes], n, a)
+    thickness = thickness_of(design.thickness, Ls)
+    flat_ref, psi_ref = flat_state(states[[0, -1]], line.start_yz, 0.0)
+    beta, ends = end_loads(target, psi_ref, flat_ref, line.start_yz)
+    width_fine = state_width(line, S_fine, states, hold_radius(line, a), n, a)
+    width_fine = width_fine * normalised_width(S_fine, Ls, design.widths)
+    precursor = build_precursor(S_fine, states, line.start_yz, every, width_fine, thickness, beta)
+    return Ribbon(index=0, angle=0.0, target=target, precursor=precursor, ends=ends)
+
+
+def _rotation_x(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rotate_ribbon(ribbon: Ribbon, index: int, angle: float, center) -> Ribbon:
+    """``ribbon`` turned by ``angle`` (rad) about the X axis through O = (0, *center)."""
+    R = _rotation_x(angle)
+    o = np.array([0.0, *np.asarray(center, dtype=float)])
+
+    def pt(a):
+        return (np.asarray(a) - o) @ R.T + o
+
+    def vec(a):
+        return np.asarray(a) @ R.T
+
+    t = ribbon.target
+    target = replace(
+        t, points=pt(t.points), e1=vec(t.e1), e2=vec(t.e2), e3=vec(t.e3), e1_star=vec(t.e1_star)
+    )
+    p = ribbon.precursor
+    precursor = replace(
+        p, points=pt(p.points), E1=vec(p.E1), E2=vec(p.E2), E3=vec(p.E3),
+        outline_left=pt(p.outline_left), outline_right=pt(p.outline_right),
+    )
+    ends = tuple(
+        replace(
+            e, target_point=pt(e.target_point), precursor_point=pt(e.precursor_point),
+            displacement=vec(e.displacement), rotation=vec(e.rotation), axis=vec(e.axis),
+        )
+        for e in ribbon.ends
+    )
+    return Ribbon(index=index, angle=ribbon.angle + angle, target=target, precursor=precursor,
+                  ends=ends)
+
+
+def build_central(design: CentralDesign, surface=None, rtol: float = RTOL) -> DesignBuild:
+    """All n ribbons of a central design (surface resolved from the design if None)."""
+    if surface is None:
+        surface = resolve_surface(design.surface)
+    r0 = build_ribbon0(design, surface, rtol=rtol)
+    center = np.asarray(surface.domain.center, dtype=float)
+    n = design.n_ribbons
+    ribbons = (r0,) + tuple(rotate_ribbon(r0, k, k * math.pi / n, center) for k in range(1, n))
+    return DesignBuild(design=design, ribbons=ribbons, center=center)

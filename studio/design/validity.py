@@ -1,0 +1,114 @@
+"""Which centroid projections make a ribbon: inside D, no cusp, no self-crossing.
+
+The optimizer must never solve garbage: ``check_points`` lists the problems of
+a projection, ``repair_points`` pulls sample points back into D.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from studio.design.centroid import ProjectionPath, projection_path
+from studio.design.errors import DesignError
+
+#: dense samples of the projection for the checks
+_SAMPLES = 96
+#: largest turn between consecutive dense chords before we call it a cusp (rad)
+_MAX_TURN = math.radians(60.0)
+
+
+def _inside(surface, pts: np.ndarray) -> np.ndarray:
+    """Strictly inside D: the rim along each point's ray from the centre lies farther."""
+    center = np.asarray(surface.domain.center, dtype=float)
+    d = pts - center
+    out = np.zeros(len(pts), dtype=bool)
+    for k, (dy, dz) in enumerate(d):
+        rho = math.hypot(dy, dz)
+        if rho == 0.0:
+            out[k] = True
+            continue
+        rim = np.asarray(surface.rim_point(math.atan2(dz, dy)), dtype=float) - center
+        out[k] = rho < (1.0 - 1e-6) * math.hypot(*rim)
+    x = np.asarray(surface.lift(pts[:, 0], pts[:, 1]), dtype=float)
+    return out & np.isfinite(x)
+
+
+def _segments_cross(p: np.ndarray) -> bool:
+    """Whether a polyline (M, 2) crosses itself (non-adjacent segments intersect)."""
+    a, b = p[:-1], p[1:]
+    d = b - a
+    m = len(a)
+    i, j = np.triu_indices(m, k=2)
+
+    def orient(o, u, w):
+        return (u[:, 0] - o[:, 0]) * (w[:, 1] - o[:, 1]) - (u[:, 1] - o[:, 1]) * (w[:, 0] - o[:, 0])
+
+    o1 = orient(a[i], b[i], a[j])
+    o2 = orient(a[i], b[i], b[j])
+    o3 = orient(a[j], b[j], a[i])
+    o4 = orient(a[j], b[j], b[i])
+    scale = float(np.max(np.hypot(*d.T))) ** 2
+    tol = 1e-12 * scale
+    cross = (o1 * o2 < -tol) & (o3 * o4 < -tol)
+    return bool(np.any(cross))
+
+
+def path_problems(surface, path: ProjectionPath) -> list[str]:
+    """Problems of a projection path whose sample points are already known inside D."""
+    problems = []
+    u = np.linspace(0.0, path.length, _SAMPLES + 1)
+    p, dp, _ = path.evaluate(u)
+    inner = p[1:-1]
+    x = np.asarray(surface.lift(inner[:, 0], inner[:, 1]), dtype=float)
+    contains = np.asarray(surface.domain.contains(inner[:, 0], inner[:, 1]), dtype=bool)
+    if not np.all(np.isfinite(x) & contains):
+        problems.append("centroid line leaves D between its sample points")
+    speed = np.hypot(*dp.T)
+    chords = np.diff(p, axis=0)
+    clen = np.hypot(*chords.T)
+    cosang = np.einsum("ij,ij->i", chords[1:], chords[:-1]) / (clen[1:] * clen[:-1])
+    # chord-length parameter: the speed is ~1 along a healthy curve
+    if speed.min() < 1e-2 or np.any(
+        cosang < math.cos(_MAX_TURN)
+    ):
+        problems.append("centroid line has a cusp or turns back on itself")
+    elif _segments_cross(p):
+        problems.append("centroid line crosses itself")
+    return problems
+
+
+def check_points(surface, sequence: np.ndarray, names: list[str]) -> list[str]:
+    """Problems of the projection through ``sequence`` (P, 2) mm; ``names`` label
+    the points checked for lying inside D (None entries are not checked)."""
+    seq = np.asarray(sequence, dtype=float)
+    problems = []
+    inside = _inside(surface, seq)
+    for k, name in enumerate(names):
+        if name is not None and not inside[k]:
+            problems.append(f"sample point {name} ({seq[k, 0]:g}, {seq[k, 1]:g}) lies outside D")
+    if problems:
+        return problems
+    try:
+        path = projection_path(seq)
+    except DesignError as exc:
+        return [str(exc)]
+    return path_problems(surface, path)
+
+
+def repair_points(points, surface, margin: float = 0.02) -> tuple[tuple[float, float], ...]:
+    """Sample points (y, z) mm pulled radially into D, to (1 - margin) of the rim
+    distance along their ray from the centre; points inside stay put."""
+    center = np.asarray(surface.domain.center, dtype=float)
+    out = []
+    for y, z in np.asarray(points, dtype=float).reshape(-1, 2):
+        d = np.array([y, z]) - center
+        rho = math.hypot(*d)
+        if rho > 0.0:
+            rim = np.asarray(surface.rim_point(math.atan2(d[1], d[0])), dtype=float) - center
+            limit = (1.0 - margin) * math.hypot(*rim)
+            if rho > limit:
+                d *= limit / rho
+        out.append((float(center[0] + d[0]), float(center[1] + d[1])))
+    return tuple(out)
