@@ -172,6 +172,25 @@ def check_mesh(mesh: trimesh.Trimesh) -> list[str]:
     return problems
 
 
+def overlaps(wedges: list[Wedge], min_area: float = 1e-6) -> list[tuple[str, str, float]]:
+    """Pairs of wedges whose footprints overlap where they stand after release
+    (name, name, area in mm^2): such neighbours must be merged or narrowed."""
+    from shapely.geometry import Polygon
+    from shapely.strtree import STRtree
+
+    polys = [Polygon(w.footprint) for w in wedges]
+    tree = STRtree(polys)
+    out = []
+    for i, p in enumerate(polys):
+        for j in tree.query(p):
+            j = int(j)
+            if j > i:
+                a = float(p.intersection(polys[j]).area)
+                if a > min_area:
+                    out.append((wedges[i].name, wedges[j].name, a))
+    return out
+
+
 def print_bed(wedges: list[Wedge], spacing: float = 5.0) -> trimesh.Trimesh:
     """All wedges turned Z up and laid out on a grid, bases on z = 0 (mm)."""
     placed = []

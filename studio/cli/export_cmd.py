@@ -1,0 +1,91 @@
+"""``studio export DESIGN_OR_RESULT --out DIR``: the fabrication files.
+
+Reads a design, solve or optimize-result JSON (a file, or ``-`` for stdin) and
+writes the precursor DXF files, the STL wedges, the placement sheet and the
+report into DIR; prints the JSON summary on stdout and any flags on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from studio.cli import UserError
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "export",
+        help="write the DXF, STL wedges, placement sheet and report of a design or result",
+        description="Write the fabrication files of a design, solve or optimize result "
+        "(see docs/export.md).",
+    )
+    p.add_argument("document", help="design, solve or optimize-result JSON file, or - for stdin")
+    p.add_argument("--out", required=True, type=Path, help="output folder (created if missing)")
+    p.add_argument("--kerf", type=float, default=0.0, help="laser kerf in mm (default 0)")
+    p.add_argument("--lines-arcs", action="store_true",
+                   help="DXF with LINE and ARC entities only (no polylines, no text)")
+    p.add_argument("--max-wedge-angle", type=float, default=85.0,
+                   help="flag wedge faces steeper than this, degrees (default 85)")
+    p.add_argument("--min-thickness", type=float, default=5.0,
+                   help="wedge material under the lowest face point, mm (default 5)")
+    p.add_argument("--bonding-length", type=float, default=2.0,
+                   help="clamped length at each ribbon end, mm (default 2)")
+    p.add_argument("--tolerance", type=float, default=1e-3,
+                   help="largest chord error of a cut polyline, mm (default 0.001)")
+    p.add_argument("--no-figure", action="store_true", help="skip the report PNG")
+
+
+def _read(source: str) -> dict:
+    try:
+        text = sys.stdin.read() if source == "-" else Path(source).read_text()
+    except OSError as exc:
+        raise UserError(f"cannot read {source}: {exc.strerror}") from exc
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise UserError(f"{source} is not JSON: {exc.msg} at line {exc.lineno}") from exc
+    if not isinstance(doc, dict):
+        raise UserError(f"{source} is not a JSON object")
+    return doc
+
+
+def run(args: argparse.Namespace) -> int:
+    from studio.export import DocumentError, ExportOptions, export_all
+
+    for name in ("kerf", "min_thickness"):
+        v = getattr(args, name)
+        if not math.isfinite(v) or v < 0:
+            raise UserError(f"--{name.replace('_', '-')} must be a non-negative number of mm")
+    if not (math.isfinite(args.bonding_length) and args.bonding_length > 0):
+        raise UserError("--bonding-length must be a positive number of mm")
+    if not (0 < args.max_wedge_angle <= 180):
+        raise UserError("--max-wedge-angle must be in (0, 180] degrees")
+    if not (args.tolerance > 0):
+        raise UserError("--tolerance must be positive")
+    opts = ExportOptions(
+        kerf=args.kerf,
+        lines_arcs=args.lines_arcs,
+        tolerance=args.tolerance,
+        bonding_length=args.bonding_length,
+        min_thickness=args.min_thickness,
+        max_wedge_angle=math.radians(args.max_wedge_angle),
+        figure=not args.no_figure,
+    )
+    doc = _read(args.document)
+    try:
+        summary = export_all(doc, args.out, opts)
+    except DocumentError as exc:
+        raise UserError(f"{args.document}: {exc}") from exc
+    except ValueError as exc:  # geometry export cannot draw, e.g. an outline crossing itself
+        raise UserError(f"{args.document}: {exc}") from exc
+    except OSError as exc:
+        raise UserError(f"cannot write to {args.out}: {exc.strerror}") from exc
+    for flag in summary.flags:
+        print(f"studio export: flag: {flag}", file=sys.stderr)
+    json.dump(summary.to_json(), sys.stdout, indent=2)
+    sys.stdout.write("\n")
+    return 0

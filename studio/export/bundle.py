@@ -1,0 +1,171 @@
+"""Everything a lab takes to its machines, from one document, into one folder.
+
+``export_all`` is what ``studio export`` and the GUI's File > Export call.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from studio.export.curves import CHORD_TOL
+from studio.export.document import Design, load_design
+from studio.export.outline import BONDING_LENGTH, contours
+from studio.export.placement import placement, site_records, write_placement
+from studio.export.precursor import build_precursor, write_precursor
+from studio.export.report import wedge_records, write_figure
+from studio.export.wedges import (
+    WedgeOptions,
+    build_wedges,
+    check_mesh,
+    overlaps,
+    write_wedges,
+)
+
+SUMMARY_FORMAT = "buckle-studio-export"
+SUMMARY_VERSION = 1
+
+
+@dataclass(frozen=True)
+class ExportOptions:
+    """Export settings (mm, rad)."""
+
+    kerf: float = 0.0  # laser kerf; the cut is offset outwards by kerf / 2
+    lines_arcs: bool = False  # DXF with LINE and ARC entities only
+    tolerance: float = CHORD_TOL  # largest chord error of a cut polyline
+    bonding_length: float = BONDING_LENGTH  # clamped length at each end
+    wedge_margin: float = 1.0  # around the bonding region on the wedge face
+    min_thickness: float = 5.0  # wedge material under the lowest face point
+    max_wedge_angle: float = float(np.radians(85.0))  # steeper faces are flagged
+    bed_spacing: float = 5.0  # between wedges on the print bed
+    figure: bool = True  # draw the report PNG
+
+
+@dataclass
+class ExportSummary:
+    """What was written and what the lab must know (the body of ``report.json``)."""
+
+    out_dir: Path
+    files: dict[str, Path]
+    flags: list[str]
+    data: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def flagged_wedges(self) -> list[str]:
+        return [w["name"] for w in self.data.get("wedges", []) if w["flags"]]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            **self.data,
+            "flags": list(self.flags),
+            "files": {k: str(Path(p).relative_to(self.out_dir)) for k, p in self.files.items()},
+        }
+
+
+def _floats(d: dict[str, Any]) -> dict[str, Any]:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, float) and not np.isfinite(v):
+            out[k] = None  # JSON has no NaN
+        elif isinstance(v, (int, float, str, bool)) or v is None:
+            out[k] = v
+        elif isinstance(v, dict):
+            out[k] = _floats(v)
+    return out
+
+
+def export_all(
+    document: dict, out_dir: Path, options: ExportOptions | None = None
+) -> ExportSummary:
+    """Write the DXF, STL, placement and report files for ``document`` into ``out_dir``.
+
+    ``document`` is a design, solve or optimize-result dict (as their ``--json``
+    output). Raises :class:`studio.export.document.DocumentError` on a document
+    export cannot read.
+    """
+    opt = options or ExportOptions()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    design: Design = load_design(document)
+    flags: list[str] = []
+
+    pre = build_precursor(design, opt.kerf, opt.bonding_length, opt.tolerance)
+    files: dict[str, Path] = dict(write_precursor(pre, out_dir, opt.lines_arcs, opt.tolerance))
+
+    wopt = WedgeOptions(opt.bonding_length, opt.wedge_margin, opt.min_thickness,
+                        opt.max_wedge_angle, opt.bed_spacing)
+    ws = build_wedges(design, wopt)
+    for w in ws.wedges:
+        problems = check_mesh(w.mesh)
+        if problems:
+            flags.append(f"wedge {w.name}: " + ", ".join(problems))
+        if "steep" in w.flags:
+            flags.append(
+                f"wedge {w.name}: face at {np.degrees(w.face_angle):.1f} deg exceeds the "
+                f"{np.degrees(opt.max_wedge_angle):.1f} deg limit"
+                + (" and overhangs (needs supports)" if "overhang" in w.flags else "")
+            )
+    clashes = overlaps(ws.wedges)
+    for a, b, area in clashes:
+        flags.append(f"wedges {a} and {b} overlap by {area:.2f} mm^2 where they stand after "
+                     "release: print them as one block or reduce the margin")
+    files.update(write_wedges(ws, out_dir / "wedges", opt.bed_spacing))
+
+    thick_rings = contours(pre.thick_cut)
+    pl = placement(design, ws)
+    if not pl.uniform:
+        flags.append(pl.note)
+    files["placement"] = write_placement(pl, thick_rings, out_dir, opt.lines_arcs)
+
+    thin_rings = contours(pre.thin_cut) if pre.thin_cut is not None else None
+    if opt.figure:
+        files["figure"] = write_figure(design, thick_rings, thin_rings, pl, ws,
+                                       out_dir / "report.png")
+
+    n_holes = sum(len(p.interiors) for p in getattr(pre.thick_cut, "geoms", [pre.thick_cut]))
+    data: dict[str, Any] = {
+        "format": SUMMARY_FORMAT,
+        "version": SUMMARY_VERSION,
+        "units": "mm",
+        "design": design.name,
+        "strategy": _floats(design.strategy),
+        "material": _floats(design.material),
+        "solved": design.solved,
+        "errors": _floats(design.errors),
+        "ribbon_errors": {str(r.index): _floats(r.errors) for r in design.ribbons if r.errors},
+        "max_strain": design.max_strain,
+        "thickness": {str(r.index): r.thickness for r in design.ribbons},
+        "lengths": {str(r.index): r.length for r in design.ribbons},
+        "precursor": {
+            "sandwich": design.sandwich,
+            "thick_area": float(pre.thick_cut.area),
+            "thin_area": None if pre.thin_cut is None else float(pre.thin_cut.area),
+            "contours": len(thick_rings),
+            "holes": n_holes,
+            "kerf": opt.kerf,
+            "tolerance": opt.tolerance,
+            "lines_arcs": opt.lines_arcs,
+            "bonding_length": opt.bonding_length,
+        },
+        "prestrain": {
+            "uniform": pl.uniform,
+            "value": pl.prestrain,
+            "note": pl.note,
+            "sites": site_records(pl),
+        },
+        "wedges": wedge_records(ws, out_dir),
+        "wedge_overlaps": [{"wedges": [a, b], "area": area} for a, b, area in clashes],
+        "wedge_lift": ws.lift,
+        "max_wedge_angle_deg": float(np.degrees(opt.max_wedge_angle)),
+        "min_thickness": opt.min_thickness,
+        "history": len(design.history),
+    }
+    summary = ExportSummary(out_dir, files, flags, data)
+    report_path = out_dir / "report.json"
+    summary.files["report"] = report_path
+    report_path.write_text(json.dumps(summary.to_json(), indent=2, allow_nan=False) + "\n")
+    return summary

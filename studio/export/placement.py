@@ -1,0 +1,138 @@
+"""Bonding sites on the pre-stretched substrate and the prestrain they need.
+
+The wedges are bonded onto the stretched substrate where the flat precursor's
+ends lie (Fig. 1(d)); releasing the substrate carries each site to its target
+end. A uniform radial release about the centre O maps a point at distance r to
+r / (1 + eps), so each end needs eps = |p_precursor - O| / |p_target - O| - 1
+(in the substrate plane YZ). When the ends need different values, or an end
+does not move along its radius, one uniform biaxial prestrain cannot do it: the
+sheet says so and lists every end.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from studio.export.document import Design
+from studio.export.dxf import Drawing, Text, write_dxf
+from studio.export.wedges import WedgeSet
+
+#: prestrains that differ by less than this count as one (absolute strain)
+UNIFORM_TOL = 1e-3
+#: release directions within this of the radius count as radial (rad)
+RADIAL_TOL = np.radians(0.5)
+
+
+@dataclass(frozen=True)
+class Site:
+    """One bonding site: where its wedge goes on the stretched substrate."""
+
+    ribbon: int
+    end: str
+    wedge: str  # the wedge's name
+    precursor_point: np.ndarray  # (2,) (Y, Z) on the stretched substrate, mm
+    target_point: np.ndarray  # (2,) (Y, Z) after release, mm
+    prestrain: float  # eps this end needs (nan where its target is at O)
+    off_radial: float  # rad between the precursor and target directions from O
+    outline: np.ndarray  # (k, 2) wedge footprint at the site, mm
+
+
+@dataclass(frozen=True)
+class Placement:
+    sites: list[Site]
+    uniform: bool  # one radial prestrain serves every end
+    prestrain: float | None  # that prestrain, when uniform
+    note: str
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    na, nb = np.linalg.norm(a), np.linalg.norm(b)
+    if na == 0 or nb == 0:
+        return 0.0
+    return float(np.arccos(np.clip(a @ b / (na * nb), -1.0, 1.0)))
+
+
+def placement(design: Design, wedges: WedgeSet) -> Placement:
+    """The sites of every wedge and the prestrain of every end."""
+    O = design.centre[1:]
+    by_end = {(w.ribbon, w.end): w for w in wedges.wedges}
+    sites = []
+    for rib in design.ribbons:
+        for end in rib.ends:
+            pp, pt = end.precursor_point[1:], end.target_point[1:]
+            rt = float(np.linalg.norm(pt - O))
+            eps = float(np.linalg.norm(pp - O) / rt - 1.0) if rt > 1e-9 else float("nan")
+            w = by_end.get((rib.index, end.name))
+            outline = (w.footprint + (pp - pt)) if w is not None else np.empty((0, 2))
+            sites.append(Site(rib.index, end.name, w.name if w else "", pp, pt, eps,
+                              _angle(pp - O, pt - O), outline))
+    eps = np.array([s.prestrain for s in sites])
+    finite = eps[np.isfinite(eps)]
+    radial = all(s.off_radial <= RADIAL_TOL for s in sites)
+    spread = float(finite.max() - finite.min()) if finite.size else 0.0
+    uniform = bool(finite.size == len(sites) and radial and spread <= UNIFORM_TOL)
+    if uniform:
+        value = float(np.mean(finite))
+        note = f"uniform radial prestrain {100 * value:.2f} % serves every end"
+    else:
+        value = None
+        why = []
+        if spread > UNIFORM_TOL:
+            why.append(f"the ends need prestrains from {100 * finite.min():.2f} % "
+                       f"to {100 * finite.max():.2f} %")
+        if not radial:
+            worst = max(s.off_radial for s in sites)
+            why.append("some ends do not move along their radius "
+                       f"(up to {np.degrees(worst):.1f} deg)")
+        if finite.size < len(sites):
+            why.append("some targets sit at the centre")
+        note = "no single uniform prestrain: " + "; ".join(why) + " (see each site)"
+    return Placement(sites, uniform, value, note)
+
+
+def placement_drawing(pl: Placement, precursor_contours: list[np.ndarray]) -> Drawing:
+    """SITES: site outlines, end markers and labels; PRECURSOR: the outline for reference."""
+    d = Drawing()
+    for ring in precursor_contours:
+        d.add_loop("PRECURSOR", ring)
+    for s in pl.sites:
+        if len(s.outline):
+            d.add_loop("SITES", s.outline)
+        # a small diamond where the ribbon end lies
+        r = 0.5
+        c = s.precursor_point
+        d.add_loop("SITES", c + np.array([(r, 0), (0, r), (-r, 0), (0, -r)]))
+        label = f"{s.ribbon}{s.end}"
+        if np.isfinite(s.prestrain):
+            label += f" eps={100 * s.prestrain:.2f}%"
+        d.texts.append(Text("SITES", label, (float(c[0]) + 1.0, float(c[1]) + 1.0), 1.5))
+    if d.loops:
+        minx, miny, _, _ = d.bounds()
+        d.texts.append(Text("SITES", pl.note, (minx, miny - 6.0), 2.0))
+    return d
+
+
+def write_placement(pl: Placement, precursor_contours: list[np.ndarray], out_dir: Path,
+                    lines_arcs: bool = False) -> Path:
+    return write_dxf(placement_drawing(pl, precursor_contours), Path(out_dir) / "placement.dxf",
+                     lines_arcs=lines_arcs)
+
+
+def site_records(pl: Placement) -> list[dict]:
+    """The sites as plain JSON records (mm, %, deg)."""
+    return [
+        {
+            "ribbon": s.ribbon,
+            "end": s.end,
+            "wedge": s.wedge,
+            "site": [float(v) for v in s.precursor_point],
+            "target": [float(v) for v in s.target_point],
+            "prestrain": None if not np.isfinite(s.prestrain) else float(s.prestrain),
+            "off_radial_deg": float(np.degrees(s.off_radial)),
+            "outline": np.round(s.outline, 6).tolist(),
+        }
+        for s in pl.sites
+    ]
