@@ -14,6 +14,8 @@ from typing import Any
 
 from PySide6.QtCore import QObject, Signal
 
+from studio.gui.core import surface_key
+
 
 class AppState(QObject):
     """Evented holder of the design, its simulation and the selection.
@@ -23,7 +25,7 @@ class AppState(QObject):
     """
 
     documentChanged = Signal(object)  # DesignDocument
-    surfaceChanged = Signal(object)  # the document's surface, only when it changed
+    surfaceChanged = Signal(object)  # the new document, only when its surface changed
     simulationChanged = Signal(object)  # Simulation or None
     solveFailed = Signal(str)  # why the latest live solve failed (last good shape stays)
     selectionChanged = Signal(int)  # index of the selected sample point, -1 none
@@ -49,8 +51,8 @@ class AppState(QObject):
             return
         old = self._document
         self._document = document
-        if old is None or _surface_of(old) is not _surface_of(document):
-            self.surfaceChanged.emit(_surface_of(document))
+        if old is None or surface_key(old) != surface_key(document):
+            self.surfaceChanged.emit(document)
         self.documentChanged.emit(document)
 
     # -- simulation ------------------------------------------------------
@@ -91,7 +93,3 @@ class AppState(QObject):
 
     def status(self, text: str, timeout_ms: int = 5000) -> None:
         self.statusMessage.emit(text, timeout_ms)
-
-
-def _surface_of(document: Any) -> Any:
-    return getattr(document, "surface", None)

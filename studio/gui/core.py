@@ -1,0 +1,527 @@
+"""The window's one doorway into the headless core.
+
+Every call the GUI makes into studio.geometry, studio.design, studio.assembly,
+studio.optimize and studio.export goes through here, and comes back as plain
+arrays and small dataclasses the views draw. The GUI adds no physics or
+geometry of its own: where a core API is missing the functions here say so
+(``solver_available``, ``export_available``) instead of imitating it.
+
+The document the window edits is the design package's document. Errors of
+the core are translated into three GUI-side exceptions with a message fit
+for a status bar or a dialog: :class:`SurfaceProblem` (typed surfaces),
+:class:`DesignProblem` (designs that cannot be built) and
+:class:`DocumentProblem` (project files that cannot be read).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import json
+import math
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from studio.gui.settings_dialog import DesignSettings
+from studio.gui.view3d import RibbonDraw, WedgeDraw
+
+DEFAULT_PRESET = "hemisphere"
+GRID_N = 48  # surface drawing grid
+
+
+class SurfaceProblem(Exception):
+    """A typed surface the core refused: which field, why, at which column."""
+
+    def __init__(self, field: str, message: str, column: int | None = None) -> None:
+        super().__init__(message)
+        self.field = field
+        self.message = message
+        self.column = column
+
+
+class DesignProblem(Exception):
+    """A design that cannot be built (message from the design package)."""
+
+
+class DocumentProblem(Exception):
+    """A project file that cannot be read (malformed, newer format...)."""
+
+
+def _module(name: str):
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError:
+        return None
+
+
+# ---------------------------------------------------------------------------
+# surfaces
+
+_surface_cache: dict[str, Any] = {}
+_cache_lock = threading.Lock()  # the live worker resolves surfaces too
+
+
+def _spec_key(spec: Any) -> str:
+    return spec if isinstance(spec, str) else json.dumps(spec, sort_keys=True, default=str)
+
+
+def resolve(spec: Any):
+    """The geometry Surface of a preset name or spec (cached: surfaces are immutable)."""
+    key = _spec_key(spec)
+    with _cache_lock:
+        surface = _surface_cache.get(key)
+    if surface is None:
+        from studio.design.errors import DesignError
+        from studio.design.surfaces import resolve_surface
+
+        try:
+            surface = resolve_surface(spec)
+        except DesignError as exc:
+            raise DesignProblem(str(exc)) from exc
+        with _cache_lock:
+            _surface_cache[key] = surface
+    return surface
+
+
+def preset_names() -> list[str]:
+    presets = _module("studio.geometry.presets")
+    if presets is None:
+        return []
+    return list(presets.list_presets())
+
+
+def preset_surface(name: str):
+    return resolve(name)
+
+
+def preset_description(name: str) -> str:
+    presets = _module("studio.geometry.presets")
+    info = presets.preset_info(name) if presets is not None else None
+    if isinstance(info, dict):
+        return str(info.get("description") or info.get("title") or name)
+    return str(getattr(info, "description", None) or info or name)
+
+
+#: the fields of each typed form: (spec key, label, default text)
+EXPRESSION_DEFAULTS: dict[str, list[tuple[str, str, str]]] = {
+    "implicit": [
+        ("F", "F(x, y, z) = 0", "x^2 + y^2 + z^2 - 25^2"),
+        ("side", "side condition", "x >= 0"),
+    ],
+    "explicit": [
+        ("f", "x = f(y, z)", "20 - (y^2 + z^2)/30"),
+        ("region", "region (y, z)", "y^2 + z^2 <= 24^2"),
+    ],
+    "parametric": [
+        ("x", "x(u, v)", "25*cos(u)"),
+        ("y", "y(u, v)", "25*sin(u)*cos(v)"),
+        ("z", "z(u, v)", "25*sin(u)*sin(v)"),
+        ("u", "u range", "0, pi/2"),
+        ("v", "v range", "0, 2*pi"),
+    ],
+}
+
+
+def typed_surface(kind: str, fields: dict[str, str]):
+    """A surface from the expression editor's fields (raises SurfaceProblem)."""
+    geometry = _module("studio.geometry.presets")
+    if geometry is None or not hasattr(geometry, "surface_from_spec"):
+        raise SurfaceProblem(next(iter(fields)), "typed surfaces are not available yet")
+    spec = {"kind": kind, **{k: v.strip() for k, v in fields.items()}}
+    return _build_surface(spec, first_field=next(iter(fields)))
+
+
+def revolution_surface(profile: np.ndarray):
+    """A surface of revolution from the drawn generatrix (ρ, x) control points."""
+    spec = {"kind": "revolution", "control_points": np.asarray(profile, float).tolist()}
+    return _build_surface(spec, first_field="control_points")
+
+
+def _build_surface(spec: dict, first_field: str):
+    from studio.geometry.expr import ExpressionError
+    from studio.geometry.presets import surface_from_spec
+    from studio.geometry.surface import SurfaceError
+
+    try:
+        surface = surface_from_spec(spec)
+    except ExpressionError as exc:
+        field = getattr(exc, "field", None) or first_field
+        raise SurfaceProblem(field, exc.message, exc.column) from exc
+    except (SurfaceError, ValueError, KeyError, TypeError) as exc:
+        raise SurfaceProblem(getattr(exc, "field", None) or first_field, str(exc)) from exc
+    return surface
+
+
+def surface_spec(surface) -> Any:
+    spec = getattr(surface, "spec", None)
+    return spec() if callable(spec) else spec
+
+
+def surface_grid(spec_or_surface: Any, n: int = GRID_N):
+    """(X, Y, Z) drawing grid of the surface (NaN outside D)."""
+    surface = _as_surface(spec_or_surface)
+    return surface.grid(n)
+
+
+def domain_drawing(spec_or_surface: Any):
+    """(boundary (M, 2), clamp callback) of the surface's domain D."""
+    surface = _as_surface(spec_or_surface)
+    domain = surface.domain
+
+    def clamp(y: float, z: float) -> tuple[float, float, bool]:
+        cy, cz = domain.clamp(y, z)
+        cy, cz = float(cy), float(cz)
+        return cy, cz, (abs(cy - y) + abs(cz - z)) > 1e-9
+
+    return np.asarray(domain.boundary, dtype=float), clamp
+
+
+def _as_surface(spec_or_surface: Any):
+    if isinstance(spec_or_surface, str | dict):
+        return resolve(spec_or_surface)
+    return spec_or_surface
+
+
+# ---------------------------------------------------------------------------
+# documents
+
+
+def _design(doc: Any):
+    """The central design inside a document (the document itself for now)."""
+    return getattr(doc, "design", doc)
+
+
+def _replace_design(doc: Any, design: Any) -> Any:
+    if doc is _design(doc):
+        return design
+    return dataclasses.replace(doc, design=design)
+
+
+def _design_error():
+    from studio.design.errors import DesignError
+
+    return DesignError
+
+
+def new_document(surface_spec_value: Any) -> Any:
+    """The default document on a surface (preset name or spec)."""
+    from studio.design.central import CentralDesign
+
+    try:
+        design = CentralDesign(surface=surface_spec_value)
+    except _design_error() as exc:
+        raise DesignProblem(str(exc)) from exc
+    docmod = _module("studio.design.document")
+    if docmod is not None and hasattr(docmod, "DesignDocument"):
+        return docmod.DesignDocument(design=design)
+    return design
+
+
+def preset_document(name: str) -> Any:
+    return new_document(name)
+
+
+def surface_key(doc: Any) -> str:
+    """A value that changes exactly when the document's surface changes."""
+    return "" if doc is None else _spec_key(_design(doc).surface)
+
+
+def surface_of(doc: Any):
+    return resolve(_design(doc).surface)
+
+
+def with_surface(doc: Any, surface: Any) -> Any:
+    """The document on another surface, with the default sample points."""
+    spec = surface_spec(surface)
+    if spec is None:
+        raise DesignProblem("this surface cannot be stored in a project (no spec)")
+    with _cache_lock:
+        _surface_cache[_spec_key(spec)] = surface
+    design = _design(doc)
+    try:
+        new = dataclasses.replace(design, surface=spec, points=None, widths=None)
+    except _design_error() as exc:
+        raise DesignProblem(str(exc)) from exc
+    return _replace_design(doc, new)
+
+
+@dataclass(frozen=True)
+class SamplePoints:
+    """Ribbon 0's projection points L, A.., O, B.., R as the layout shows them."""
+
+    points: np.ndarray  # (P, 2) mm
+    names: list[str]
+    movable: list[bool]
+
+
+def sample_points(doc: Any) -> SamplePoints:
+    from studio.design.central import half_points, sample_sequence
+
+    design = _design(doc)
+    surface = surface_of(doc)
+    k = len(half_points(design, surface))
+    seq = sample_sequence(design, surface)
+    a = ["A"] if k == 1 else [f"A{i + 1}" for i in range(k)]
+    b = ["B"] if k == 1 else [f"B{i + 1}" for i in range(k)][::-1]
+    names = ["L", *a, "O", *b, "R"]
+    # the central strategy fixes L and R on the rim and O at the centre;
+    # B = -A (reflected through O), so dragging B moves A
+    movable = [False, *([True] * k), False, *([True] * k), False]
+    return SamplePoints(points=seq, names=names, movable=movable)
+
+
+def with_point(doc: Any, index: int, y: float, z: float) -> Any:
+    """The document with sample point ``index`` (of sample_points) moved to (y, z)."""
+    from studio.design.central import half_points
+
+    design = _design(doc)
+    surface = surface_of(doc)
+    half = np.array(half_points(design, surface), dtype=float)
+    k = len(half)
+    center = np.asarray(surface.domain.center, dtype=float)
+    if 1 <= index <= k:
+        half[index - 1] = (y, z)
+    elif k + 2 <= index <= 2 * k + 1:  # B_j mirrors A_j through O
+        j = 2 * k + 1 - index
+        half[j] = 2.0 * center - np.array([y, z])
+    else:
+        raise DesignProblem("L, O and R are fixed in the central strategy")
+    try:
+        new = dataclasses.replace(design, points=tuple(map(tuple, half.tolist())))
+    except _design_error() as exc:
+        raise DesignProblem(str(exc)) from exc
+    return _replace_design(doc, new)
+
+
+def settings_of(doc: Any) -> DesignSettings:
+    design = _design(doc)
+    rule = design.thickness
+    weights = getattr(doc, "weights", None) or {}
+    w = {k: float(weights[k]) for k in ("w_C", "w_e3", "w_e1") if k in weights}
+    if isinstance(rule, str):
+        ratio = float(rule.split("/", 1)[1])
+        thickness = dict(thickness_rule="ratio", thickness_ratio=ratio)
+    else:
+        thickness = dict(thickness_rule="fixed", thickness=float(rule))
+    return DesignSettings(
+        E=float(design.material.E), nu=float(design.material.nu), **thickness,
+        n_ribbons=int(design.n_ribbons), central_fraction=float(design.central_fraction),
+        elements=int(design.elements), **w,
+    )
+
+
+def with_settings(doc: Any, s: DesignSettings) -> Any:
+    from studio.design.material import Material
+
+    design = _design(doc)
+    thickness = f"Ls/{s.thickness_ratio:g}" if s.thickness_rule == "ratio" else float(s.thickness)
+    try:
+        new = dataclasses.replace(
+            design, material=Material(E=s.E, nu=s.nu), thickness=thickness,
+            n_ribbons=int(s.n_ribbons), central_fraction=float(s.central_fraction),
+            elements=int(s.elements),
+        )
+        out = _replace_design(doc, new)
+        if hasattr(out, "weights"):
+            out = dataclasses.replace(out, weights={"w_C": s.w_C, "w_e3": s.w_e3, "w_e1": s.w_e1})
+    except _design_error() as exc:
+        raise DesignProblem(str(exc)) from exc
+    return out
+
+
+def document_to_json(doc: Any) -> str:
+    to_json = getattr(doc, "to_json", None)
+    if callable(to_json):
+        return to_json()
+    raise DocumentProblem("saving projects needs studio.design.document (not available yet)")
+
+
+def document_from_json(text: str) -> Any:
+    docmod = _module("studio.design.document")
+    if docmod is None:
+        raise DocumentProblem("opening projects needs studio.design.document (not available yet)")
+    try:
+        return docmod.DesignDocument.from_json(text)
+    except (_design_error(), ValueError, KeyError, TypeError) as exc:
+        raise DocumentProblem(str(exc)) from exc
+
+
+def documents_equal(a: Any, b: Any) -> bool:
+    """Same design (compared through the file format, the thing that matters)."""
+    return json.loads(document_to_json(a)) == json.loads(document_to_json(b))
+
+
+# ---------------------------------------------------------------------------
+# drawing a design (runs on the live worker thread: plain data only)
+
+
+def build(doc: Any):
+    from studio.design.ribbons import build_central
+
+    try:
+        return build_central(_design(doc), surface_of(doc))
+    except _design_error() as exc:
+        raise DesignProblem(str(exc)) from exc
+
+
+def design_drawing(doc: Any) -> dict:
+    """Layout and 3D drawings of the target, precursor and wedges of ``doc``."""
+    built = build(doc)
+    centroid_2d, target_3d, precursor, wedges = [], [], [], []
+    for r in built.ribbons:
+        pts = np.asarray(r.target.points, dtype=float)
+        target_3d.append(pts)
+        centroid_2d.append(pts[:, 1:3])
+        p = r.precursor
+        left = np.asarray(p.outline_left, dtype=float)[:, 1:3]
+        right = np.asarray(p.outline_right, dtype=float)[:, 1:3]
+        precursor.append(np.vstack([left, right[::-1]]))
+        for end in r.ends:
+            wedges.append(_wedge(r, end))
+    return {"centroid_2d": centroid_2d, "target_3d": target_3d, "precursor": precursor,
+            "wedges": wedges}
+
+
+def _wedge(ribbon, end) -> WedgeDraw:
+    """A box on the platform under a target end, tilted by the wedge's incline.
+
+    Drawn only: its length runs along the end tangent projected on YZ, its
+    height is along X, and it is turned by the end's rotation vector (the
+    incline alpha about the axis V) so the designer sees which way each wedge
+    tilts.
+    """
+    t = ribbon.target
+    i = 0 if end.name == "L" else -1
+    e3 = np.asarray(t.e3[i], dtype=float)
+    along = np.array([0.0, e3[1], e3[2]])
+    along = along / (np.linalg.norm(along) or 1.0)
+    height = np.array([1.0, 0.0, 0.0])
+    across = np.cross(height, along)
+    axes = np.vstack([along, across, height])
+    rot = np.asarray(end.rotation, dtype=float)
+    angle = float(np.linalg.norm(rot))
+    if angle > 0.0:
+        axes = axes @ _rotation_matrix(rot / angle, angle).T
+    w = float(np.max(t.width)) if len(t.width) else 1.0
+    size = (0.06 * t.Ls + 0.5, 1.5 * w, 0.03 * t.Ls + 0.3)
+    center = np.asarray(end.target_point, dtype=float) - 0.5 * size[2] * axes[2]
+    return WedgeDraw(center=center, axes=axes, size=size)
+
+
+def _rotation_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
+    x, y, z = axis
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * K @ K
+
+
+# ---------------------------------------------------------------------------
+# assembly (the live solve)
+
+
+def solver_available() -> bool:
+    assembly = _module("studio.assembly")
+    return assembly is not None and hasattr(assembly, "simulate")
+
+
+def missing_solver_message() -> str:
+    return "" if solver_available() else "the assembly solver is not available yet"
+
+
+def warm_start_key(doc: Any) -> Any:
+    """Designs with equal keys can warm-start from each other's solution."""
+    d = _design(doc)
+    return (surface_key(doc), d.n_ribbons, d.elements, d.central_fraction, d.thickness,
+            d.material, d.widths is None)
+
+
+def simulate(doc: Any, start: Any = None):
+    from studio.assembly import simulate as _simulate
+
+    return _simulate(doc, start=start)
+
+
+def solution_of(sim: Any) -> Any:
+    return getattr(sim, "solution", None)
+
+
+def ribbons_to_draw(sim: Any) -> list[RibbonDraw]:
+    out = []
+    for r in sim.ribbons:
+        triads = np.asarray(r.triads, dtype=float)
+        out.append(RibbonDraw(points=np.asarray(r.points, dtype=float), e2=triads[:, :, 1],
+                              width=np.asarray(r.widths, dtype=float),
+                              u1=np.asarray(r.U1, dtype=float)))
+    return out
+
+
+def errors_of(sim: Any) -> dict[str, float]:
+    errors = getattr(sim, "errors", None)
+    if errors is None:
+        return {}
+    if isinstance(errors, dict):
+        return {k: float(v) for k, v in errors.items()}
+    return {k: float(getattr(errors, k)) for k in
+            ("delta", "delta_C", "delta_e3", "delta_e1", "delta_theta") if hasattr(errors, k)}
+
+
+def max_strain_of(sim: Any) -> float | None:
+    v = getattr(sim, "max_strain", None)
+    return None if v is None else float(v)
+
+
+def stable_of(sim: Any) -> bool | None:
+    v = getattr(sim, "stable", None)
+    return None if v is None else bool(v)
+
+
+# ---------------------------------------------------------------------------
+# optimisation
+
+
+def build_problem(doc: Any, width_variables: bool):
+    from studio.optimize.central_problem import build_problem as _build
+
+    return _build(doc, widths=width_variables, elements=_design(doc).elements)
+
+
+def with_best(doc: Any, best_design: dict, best_x: Any) -> Any:
+    """The document with the optimiser's best variables put in (sample points, widths)."""
+    design = _design(doc)
+    points = best_design.get("points") if isinstance(best_design, dict) else None
+    widths = best_design.get("widths") if isinstance(best_design, dict) else None
+    changes: dict[str, Any] = {}
+    if points is not None:
+        changes["points"] = tuple(tuple(map(float, p)) for p in points)
+    if widths is not None:
+        changes["widths"] = tuple(map(float, widths))
+    if not changes:
+        raise DesignProblem("the optimiser's best design names no sample points")
+    try:
+        return _replace_design(doc, dataclasses.replace(design, **changes))
+    except _design_error() as exc:
+        raise DesignProblem(str(exc)) from exc
+
+
+def best_lines(doc: Any, best_design: dict, best_x: Any) -> list[np.ndarray]:
+    """Target centroid lines of the best design so far (for the 3D view)."""
+    best = with_best(doc, best_design, best_x)
+    return [np.asarray(r.target.points, dtype=float) for r in build(best).ribbons]
+
+
+# ---------------------------------------------------------------------------
+# export
+
+
+def export_available() -> bool:
+    export = _module("studio.export")
+    return export is not None and hasattr(export, "export_all")
+
+
+def export(doc: Any, sim: Any, folder: Path):
+    from studio.export import export_all
+
+    return export_all(doc, Path(folder), None)

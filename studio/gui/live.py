@@ -1,0 +1,76 @@
+"""What the live-solve worker computes for one design snapshot.
+
+A :class:`LiveRequest` is an immutable snapshot of the design; :class:`LiveSolve`
+turns it into a :class:`LiveResult` of plain arrays (the drawings of the
+layout and 3D views plus the simulation) on the worker thread, so the GUI
+thread only draws. It keeps the last solution to warm-start the next solve of
+a nearby design (same surface and settings), as the design asks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from studio.gui import core
+from studio.gui.view3d import RibbonDraw, WedgeDraw
+
+
+@dataclass(frozen=True)
+class LiveRequest:
+    """One design to draw and solve."""
+
+    document: Any
+    solve: bool = True  # False: geometry only (e.g. while the solver is missing)
+
+
+@dataclass(frozen=True)
+class LiveResult:
+    """Everything the views draw for one design."""
+
+    document: Any
+    centroid_2d: list[np.ndarray] = field(default_factory=list)  # (N, 2) per ribbon
+    target_3d: list[np.ndarray] = field(default_factory=list)  # (N, 3) per ribbon
+    precursor: list[np.ndarray] = field(default_factory=list)  # closed (M, 2) outlines
+    wedges: list[WedgeDraw] = field(default_factory=list)
+    ribbons: list[RibbonDraw] = field(default_factory=list)  # assembled, empty if failed
+    simulation: Any = None
+    errors: dict[str, float] = field(default_factory=dict)
+    solve_error: str = ""  # why the solve failed (geometry may still be drawn)
+    warm: bool = False  # the solve started from the previous solution
+    solve_seconds: float = 0.0
+
+
+class LiveSolve:
+    """Callable run on the worker thread: request -> LiveResult.
+
+    Only the worker thread touches ``_last`` (or the GUI thread in synchronous
+    mode, where there is no worker), so it needs no lock.
+    """
+
+    def __init__(self) -> None:
+        self._last: tuple[Any, Any] | None = None  # (warm-start key, solution)
+
+    def __call__(self, request: LiveRequest) -> LiveResult:
+        import time
+
+        doc = request.document
+        drawing = core.design_drawing(doc)  # raises core.DesignProblem on a bad design
+        if not request.solve or not core.solver_available():
+            return LiveResult(document=doc, **drawing, solve_error=core.missing_solver_message())
+        key = core.warm_start_key(doc)
+        start = self._last[1] if self._last is not None and self._last[0] == key else None
+        t0 = time.perf_counter()
+        try:
+            sim = core.simulate(doc, start)
+        except Exception as exc:  # shown in the status bar; the last good shape stays
+            return LiveResult(document=doc, **drawing, solve_error=str(exc) or type(exc).__name__,
+                              solve_seconds=time.perf_counter() - t0)
+        self._last = (key, core.solution_of(sim))
+        return LiveResult(
+            document=doc, **drawing, ribbons=core.ribbons_to_draw(sim), simulation=sim,
+            errors=core.errors_of(sim), warm=start is not None,
+            solve_seconds=time.perf_counter() - t0,
+        )

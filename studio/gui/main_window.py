@@ -1,0 +1,563 @@
+"""The main window: docks, menus, and the one place where state meets widgets.
+
+Data flow: an edit (handle drag, surface, settings, apply best) becomes an
+undo command that replaces the document in :class:`AppState`; the state's
+``documentChanged`` posts a snapshot to the live-solve worker (throttled);
+its result comes back on the GUI thread and is drawn. ``_connect_state`` is
+the only place where state signals are wired to widgets.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+from PySide6.QtCore import QSettings, Qt, QTimer, Signal
+from PySide6.QtGui import QAction, QCloseEvent, QKeySequence, QUndoStack
+from PySide6.QtWidgets import (
+    QApplication,
+    QCheckBox,
+    QDockWidget,
+    QFileDialog,
+    QFormLayout,
+    QLabel,
+    QMainWindow,
+    QMessageBox,
+    QProgressDialog,
+    QVBoxLayout,
+    QWidget,
+)
+
+from studio.gui import core
+from studio.gui.commands import SetDocumentCommand, move_point_command
+from studio.gui.layout_view import LayoutView
+from studio.gui.live import LiveRequest, LiveResult, LiveSolve
+from studio.gui.optimize_panel import OptimizePanel
+from studio.gui.project import Autosave, RecentFiles, atomic_write, data_dir
+from studio.gui.settings_dialog import SettingsDialog
+from studio.gui.state import AppState
+from studio.gui.surface_panel import SurfacePanel
+from studio.gui.view3d import View3D
+from studio.gui.workers import LatestRequestWorker, Outcome, TaskThread
+
+APP_NAME = "Buckle Studio"
+THROTTLE_MS = 30  # at most ~33 snapshots/s go to the solver while dragging
+FILE_FILTER = "Buckle Studio project (*.json);;All files (*)"
+
+
+class ErrorReadout(QWidget):
+    """δC, δe3*, δe1*, δθ, δ̄ in %, max strain, stability, solve time."""
+
+    ROWS = (
+        ("delta_C", "δC"),
+        ("delta_e3", "δe3*"),
+        ("delta_e1", "δe1*"),
+        ("delta_theta", "δθ"),
+        ("delta", "δ̄"),
+    )
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        form = QFormLayout(self)
+        self.labels: dict[str, QLabel] = {}
+        for key, text in (*self.ROWS, ("max_strain", "max strain"), ("stable", "stable"),
+                          ("time", "solve time"), ("rate", "updates")):
+            label = QLabel("–")
+            label.setObjectName(f"readout.{key}")
+            label.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+            form.addRow(text, label)
+            self.labels[key] = label
+
+    def show_result(self, result: LiveResult) -> None:
+        for key, _ in self.ROWS:
+            value = result.errors.get(key)
+            self.labels[key].setText("–" if value is None else f"{100 * value:.2f} %")
+        sim = result.simulation
+        strain = core.max_strain_of(sim)
+        self.labels["max_strain"].setText("–" if strain is None else f"{100 * strain:.3f} %")
+        stable = core.stable_of(sim)
+        self.labels["stable"].setText("–" if stable is None else ("yes" if stable else "NO"))
+        warm = " (warm start)" if result.warm else ""
+        self.labels["time"].setText(f"{1000 * result.solve_seconds:.0f} ms{warm}")
+
+    def show_rate(self, per_second: float) -> None:
+        self.labels["rate"].setText(f"{per_second:.1f} /s")
+
+
+class MainWindow(QMainWindow):
+    """Buckle Studio's window."""
+
+    liveApplied = Signal(object)  # LiveResult drawn (tests, --screenshot)
+    exportFinished = Signal(object)  # Outcome
+
+    def __init__(
+        self,
+        *,
+        synchronous: bool = False,
+        settings: QSettings | None = None,
+        recovery_path: Path | None = None,
+        autosave_ms: int | None = None,
+        offer_recovery: bool = True,
+    ) -> None:
+        super().__init__()
+        self.setWindowTitle(f"untitled[*] — {APP_NAME}")
+        self.resize(1500, 920)
+        self.settings = settings if settings is not None else QSettings()
+        self.recent = RecentFiles(self.settings)
+        self.state = AppState(self)
+        self.undo_stack = QUndoStack(self)
+        self.live = LatestRequestWorker(LiveSolve(), synchronous=synchronous, parent=self)
+        self._drag_id = 0
+        self._dragging = False
+        self._pending_doc: Any = None
+        self._last_result: LiveResult | None = None
+        self._apply_times: list[float] = []
+        self._export_thread: TaskThread | None = None
+        self._closing = False
+
+        self.throttle = QTimer(self)
+        self.throttle.setSingleShot(True)
+        self.throttle.setInterval(THROTTLE_MS)
+        self.throttle.timeout.connect(self._post_pending)
+
+        self.view3d = View3D(self)
+        self.setCentralWidget(self.view3d)
+        self.layout_view = LayoutView()
+        self.precursor_toggle = QCheckBox("show flat precursor (mm)")
+        self.precursor_toggle.toggled.connect(self.layout_view.show_precursor)
+        layout_box = QWidget()
+        lb = QVBoxLayout(layout_box)
+        lb.setContentsMargins(2, 2, 2, 2)
+        lb.addWidget(self.layout_view, 1)
+        lb.addWidget(self.precursor_toggle)
+        self.surface_panel = SurfacePanel()
+        self.optimize_panel = OptimizePanel(self._build_problem)
+        self.readout = ErrorReadout()
+        self.docks: dict[str, QDockWidget] = {}
+        self._dock("Surface", self.surface_panel, Qt.DockWidgetArea.LeftDockWidgetArea)
+        self._dock("Layout (YZ, mm)", layout_box, Qt.DockWidgetArea.LeftDockWidgetArea)
+        self._dock("Optimize", self.optimize_panel, Qt.DockWidgetArea.RightDockWidgetArea)
+        self._dock("Errors", self.readout, Qt.DockWidgetArea.RightDockWidgetArea)
+        self.statusBar().showMessage("ready")
+
+        self._build_menus()
+        self._connect_state()
+
+        self.autosave = Autosave(recovery_path or data_dir() / "recovery.json",
+                                 **({} if autosave_ms is None else {"interval_ms": autosave_ms}),
+                                 parent=self)
+        self.autosave.start(self._autosave_payload)
+        self._offer_recovery = offer_recovery
+
+    # -- construction --------------------------------------------------------
+    def _dock(self, title: str, widget: QWidget, area: Qt.DockWidgetArea) -> QDockWidget:
+        dock = QDockWidget(title, self)
+        dock.setObjectName(title)
+        dock.setWidget(widget)
+        self.addDockWidget(area, dock)
+        self.docks[title] = dock
+        return dock
+
+    def _action(self, menu, text: str, slot, shortcut=None) -> QAction:
+        action = QAction(text, self)
+        if shortcut is not None:
+            action.setShortcut(shortcut)
+        action.triggered.connect(slot)
+        menu.addAction(action)
+        return action
+
+    def _build_menus(self) -> None:
+        bar = self.menuBar()
+        f = bar.addMenu("&File")
+        self.new_action = self._action(f, "&New", self.file_new, QKeySequence.StandardKey.New)
+        self.open_action = self._action(f, "&Open…", self.file_open, QKeySequence.StandardKey.Open)
+        self.recent_menu = f.addMenu("Open &recent")
+        self.recent_menu.aboutToShow.connect(self._fill_recent)
+        self.save_action = self._action(f, "&Save", self.file_save, QKeySequence.StandardKey.Save)
+        self.save_as_action = self._action(f, "Save &as…", self.file_save_as,
+                                           QKeySequence.StandardKey.SaveAs)
+        export = f.addMenu("&Export")
+        self.export_action = self._action(export, "DXF, STL and report…", self.file_export)
+        f.addSeparator()
+        self._action(f, "&Quit", self.close, QKeySequence.StandardKey.Quit)
+
+        e = bar.addMenu("&Edit")
+        self.undo_action = self.undo_stack.createUndoAction(self, "&Undo")
+        self.undo_action.setShortcut(QKeySequence.StandardKey.Undo)
+        self.redo_action = self.undo_stack.createRedoAction(self, "&Redo")
+        self.redo_action.setShortcut(QKeySequence.StandardKey.Redo)
+        e.addAction(self.undo_action)
+        e.addAction(self.redo_action)
+
+        v = bar.addMenu("&View")
+        for name in ("top", "side", "iso"):
+            self._action(v, f"Camera: {name}", lambda _=False, n=name: self.view3d.set_camera(n))
+        v.addSeparator()
+        self._action(v, "Save screenshot…", self.save_screenshot)
+        v.addSeparator()
+        for dock in self.docks.values():
+            v.addAction(dock.toggleViewAction())
+
+        s = bar.addMenu("&Settings")
+        self.settings_action = self._action(s, "Design settings…", self.edit_settings)
+
+    def _connect_state(self) -> None:
+        """Every connection between the state and the widgets, in one place."""
+        st = self.state
+        st.documentChanged.connect(self._document_changed)
+        st.surfaceChanged.connect(self._surface_changed)
+        st.solveFailed.connect(lambda msg: self.statusBar().showMessage(f"solve failed: {msg}"))
+        st.statusMessage.connect(self.statusBar().showMessage)
+        st.pathChanged.connect(self._update_title)
+        self.undo_stack.cleanChanged.connect(lambda clean: self.setWindowModified(not clean))
+        self.live.finished.connect(self._live_finished)
+        self.layout_view.dragStarted.connect(self._drag_started)
+        self.layout_view.pointMoved.connect(self._point_moved)
+        self.layout_view.dragFinished.connect(self._drag_finished)
+        self.layout_view.clamped.connect(
+            lambda name: st.status(f"{name} kept inside the domain D", 2000)
+        )
+        self.surface_panel.surfaceChosen.connect(self.set_surface)
+        self.optimize_panel.bestImproved.connect(self._best_improved)
+        self.optimize_panel.applyBestRequested.connect(self.apply_best)
+        self.optimize_panel.runFinished.connect(self._run_finished)
+
+    # -- start-up ------------------------------------------------------------
+    def load_initial(self, target: str | None = None) -> None:
+        """Open a project file or a preset (default: hemisphere), or a recovery."""
+        if self._offer_recovery and self._maybe_recover():
+            return
+        if target and Path(target).suffix == ".json" and Path(target).exists():
+            if self.open_path(Path(target)):
+                return
+        name = target or core.DEFAULT_PRESET
+        try:
+            doc = core.preset_document(name)
+        except Exception as exc:
+            QMessageBox.warning(self, APP_NAME, f"Cannot load {name!r}: {exc}")
+            doc = core.preset_document(core.DEFAULT_PRESET)
+            name = core.DEFAULT_PRESET
+        self._replace_document(doc, None)
+        self.surface_panel.select_preset(name)
+
+    def _maybe_recover(self) -> bool:
+        pending = self.autosave.pending()
+        if pending is None:
+            return False
+        text, origin = pending
+        answer = QMessageBox.question(
+            self, APP_NAME,
+            "Buckle Studio did not close properly last time.\n"
+            "Recover the unsaved design from the autosave?",
+            QMessageBox.StandardButton.Yes | QMessageBox.StandardButton.No,
+        )
+        if answer != QMessageBox.StandardButton.Yes:
+            self.autosave.discard()
+            return False
+        try:
+            doc = core.document_from_json(text)
+        except core.DocumentProblem as exc:
+            QMessageBox.warning(self, APP_NAME, f"The autosave cannot be read:\n{exc}")
+            self.autosave.discard()
+            return False
+        self._replace_document(doc, origin)
+        # recovered changes are unsaved: an empty step keeps the window dirty
+        self.undo_stack.push(SetDocumentCommand(self.state, doc, "Recover autosave"))
+        self.undo_stack.resetClean()
+        self.setWindowModified(True)
+        return True
+
+    # -- documents -----------------------------------------------------------
+    def _replace_document(self, doc: Any, path: Path | None) -> None:
+        """A new or opened document: no undo history, clean."""
+        self.undo_stack.clear()
+        self.state.set_document(doc)
+        self.state.set_path(path)
+        self.undo_stack.setClean()
+        self.setWindowModified(False)
+
+    def _document_changed(self, doc: Any) -> None:
+        self._pending_doc = doc
+        if self.live.synchronous:
+            self._post_pending()
+        elif not self.throttle.isActive():
+            self.throttle.start()  # throttle, not debounce: a long drag still updates
+
+    def _post_pending(self) -> None:
+        doc, self._pending_doc = self._pending_doc, None
+        if doc is not None:
+            self.live.submit(LiveRequest(doc))
+
+    def _surface_changed(self, doc: Any) -> None:
+        surface = core.surface_of(doc)
+        X, Y, Z = core.surface_grid(surface)
+        self.view3d.set_surface(X, Y, Z)
+        self.view3d.clear_ribbons()
+        self.layout_view.set_domain(*core.domain_drawing(surface))
+
+    def _live_finished(self, outcome: Outcome) -> None:
+        if self._closing:
+            return
+        if not outcome.ok:  # the design itself could not be drawn
+            self.state.report_solve_failure(outcome.error)
+            return
+        # results arrive in request order (one worker), so each is the newest computed
+        result: LiveResult = outcome.result
+        self._draw(result)
+        if result.solve_error:
+            self.state.report_solve_failure(result.solve_error)
+        else:
+            self.state.set_simulation(result.simulation, result.document)
+            self.statusBar().showMessage(
+                f"assembled: δ̄ = {100 * result.errors.get('delta', float('nan')):.2f} %", 3000
+            )
+        self._last_result = result
+        self.liveApplied.emit(result)
+
+    def _draw(self, result: LiveResult) -> None:
+        doc = result.document
+        if not self._dragging:
+            pts = core.sample_points(doc)
+            self.layout_view.set_points(pts.points, pts.names, pts.movable)
+        self.layout_view.set_centroid_lines(result.centroid_2d)
+        self.layout_view.set_precursor(result.precursor)
+        self.view3d.set_target_lines(result.target_3d)
+        if result.ribbons:  # a failed solve keeps the last good shape drawn
+            self.view3d.set_ribbons(result.ribbons, result.wedges)
+            now = time.perf_counter()
+            self._apply_times = [t for t in self._apply_times if now - t < 2.0] + [now]
+            if len(self._apply_times) > 1:
+                span = self._apply_times[-1] - self._apply_times[0]
+                self.readout.show_rate((len(self._apply_times) - 1) / max(span, 1e-9))
+            self.readout.show_result(result)
+
+    # -- edits ---------------------------------------------------------------
+    def _drag_started(self, index: int) -> None:
+        self._drag_id += 1
+        self._dragging = True
+        self._apply_times = []
+        self.state.set_selection(index)
+
+    def _point_moved(self, index: int, y: float, z: float) -> None:
+        doc = self.state.document
+        if doc is None:
+            return
+        try:
+            new = core.with_point(doc, index, y, z)
+        except core.DesignProblem as exc:
+            self.state.status(str(exc), 3000)
+            return
+        name = core.sample_points(doc).names[index]
+        self.undo_stack.push(move_point_command(self.state, new, name, self._drag_id))
+
+    def _drag_finished(self, index: int) -> None:
+        self._dragging = False
+        self._drag_id += 1  # the next drag is a new undo step
+        pts = core.sample_points(self.state.document)
+        self.layout_view.set_points(pts.points, pts.names, pts.movable)
+
+    def set_surface(self, surface: Any, label: str = "surface") -> None:
+        """A new target surface with the default design on it (undoable)."""
+        try:
+            doc = core.with_surface(self.state.document, surface)
+        except core.DesignProblem as exc:
+            self.state.status(f"cannot design on this surface: {exc}", 5000)
+            return
+        self.undo_stack.push(SetDocumentCommand(self.state, doc, f"Surface: {label}"))
+
+    def edit_settings(self) -> None:
+        dialog = SettingsDialog(core.settings_of(self.state.document), self)
+        if dialog.exec() == SettingsDialog.DialogCode.Accepted:
+            self.apply_settings(dialog.value())
+
+    def apply_settings(self, settings) -> None:
+        try:
+            doc = core.with_settings(self.state.document, settings)
+        except core.DesignProblem as exc:
+            QMessageBox.warning(self, APP_NAME, f"These settings make no design:\n{exc}")
+            return
+        self.undo_stack.push(SetDocumentCommand(self.state, doc, "Design settings"))
+
+    # -- optimisation ----------------------------------------------------------
+    def _build_problem(self, width_variables: bool):
+        return core.build_problem(self.state.document, width_variables)
+
+    def _best_improved(self, report) -> None:
+        try:
+            lines = core.best_lines(self.state.document, report.best_design, report.best_x)
+        except Exception:  # drawing the best is a nicety; never break the run for it
+            lines = []
+        self.view3d.set_best(lines)
+
+    def apply_best(self, best) -> None:
+        try:
+            doc = core.with_best(self.state.document, best.best_design, best.best_x)
+        except core.DesignProblem as exc:
+            self.state.status(f"cannot apply the best design: {exc}", 5000)
+            return
+        self.undo_stack.push(SetDocumentCommand(self.state, doc, "Apply best design"))
+
+    def _run_finished(self, outcome: Outcome) -> None:
+        if outcome.ok:
+            r = outcome.result
+            what = "stopped" if r.cancelled else "finished"
+            self.state.status(f"optimization {what}: best δ̄ = {100 * r.best_fitness:.2f} %", 0)
+        else:
+            self.state.status(f"optimization failed: {outcome.error}", 0)
+
+    # -- files ---------------------------------------------------------------
+    def _update_title(self, path: Path | None) -> None:
+        name = path.name if path is not None else "untitled"
+        self.setWindowTitle(f"{name}[*] — {APP_NAME}")
+        self.setWindowFilePath(str(path) if path else "")
+
+    def maybe_save(self) -> bool:
+        """Ask before losing changes; False if the user cancelled."""
+        if self.undo_stack.isClean() and not self.isWindowModified():
+            return True
+        answer = QMessageBox.question(
+            self, APP_NAME, "The design has unsaved changes. Save them?",
+            QMessageBox.StandardButton.Save | QMessageBox.StandardButton.Discard
+            | QMessageBox.StandardButton.Cancel,
+        )
+        if answer == QMessageBox.StandardButton.Save:
+            return self.file_save()
+        return answer == QMessageBox.StandardButton.Discard
+
+    def file_new(self) -> None:
+        if self.maybe_save():
+            self._replace_document(core.preset_document(core.DEFAULT_PRESET), None)
+            self.surface_panel.select_preset(core.DEFAULT_PRESET)
+
+    def file_open(self) -> None:
+        if not self.maybe_save():
+            return
+        path, _ = QFileDialog.getOpenFileName(self, "Open project", "", FILE_FILTER)
+        if path:
+            self.open_path(Path(path))
+
+    def open_path(self, path: Path) -> bool:
+        """Read a project; on any problem show it and change nothing."""
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+            doc = core.document_from_json(text)
+        except (OSError, UnicodeDecodeError, core.DocumentProblem) as exc:
+            QMessageBox.critical(self, APP_NAME, f"Cannot open {Path(path).name}:\n{exc}")
+            return False
+        self._replace_document(doc, Path(path))
+        self.recent.add(Path(path))
+        self.state.status(f"opened {path}")
+        return True
+
+    def file_save(self) -> bool:
+        if self.state.path is None:
+            return self.file_save_as()
+        return self.save_to(self.state.path)
+
+    def file_save_as(self) -> bool:
+        path, _ = QFileDialog.getSaveFileName(self, "Save project", "design.json", FILE_FILTER)
+        if not path:
+            return False
+        return self.save_to(Path(path))
+
+    def save_to(self, path: Path) -> bool:
+        try:
+            atomic_write(Path(path), core.document_to_json(self.state.document))
+        except OSError as exc:
+            QMessageBox.critical(self, APP_NAME, f"Cannot save {path}:\n{exc}")
+            return False
+        self.state.set_path(Path(path))
+        self.undo_stack.setClean()
+        self.setWindowModified(False)
+        self.recent.add(Path(path))
+        self.autosave.discard()
+        self.state.status(f"saved {path}")
+        return True
+
+    def _fill_recent(self) -> None:
+        self.recent_menu.clear()
+        for p in self.recent.paths():
+            action = self.recent_menu.addAction(str(p))
+            action.triggered.connect(
+                lambda _=False, p=p: self.maybe_save() and self.open_path(p)
+            )
+        if not self.recent.paths():
+            self.recent_menu.addAction("(none)").setEnabled(False)
+
+    def _autosave_payload(self):
+        if self.undo_stack.isClean() and not self.isWindowModified():
+            return None
+        return core.document_to_json(self.state.document), self.state.path
+
+    def file_export(self) -> None:
+        if not core.export_available():
+            QMessageBox.information(self, APP_NAME, "Export is not available yet.")
+            return
+        folder = QFileDialog.getExistingDirectory(self, "Export into folder")
+        if folder:
+            self.export_to(Path(folder))
+
+    def export_to(self, folder: Path) -> None:
+        """Run export_all in a worker with a busy progress dialog."""
+        doc = self.state.document
+        sim = self.state.simulation if self.state.simulated_document is doc else None
+        progress = QProgressDialog("Exporting DXF, STL and report…", "", 0, 0, self)
+        progress.setCancelButton(None)
+        progress.setWindowModality(Qt.WindowModality.WindowModal)
+        progress.setMinimumDuration(300)
+        self._export_thread = TaskThread(lambda: core.export(doc, sim, folder), "export", self)
+
+        def done(outcome: Outcome) -> None:
+            progress.close()
+            progress.deleteLater()
+            if self._export_thread is not None:
+                self._export_thread.wait()
+                self._export_thread.deleteLater()
+                self._export_thread = None
+            if outcome.ok:
+                self.state.status(f"exported to {folder}", 0)
+            else:
+                QMessageBox.critical(self, APP_NAME, f"Export failed:\n{outcome.error}")
+            self.exportFinished.emit(outcome)
+
+        self._export_thread.done.connect(done)
+        self._export_thread.start()
+
+    def save_screenshot(self) -> None:
+        path, _ = QFileDialog.getSaveFileName(self, "Save screenshot", "studio.png", "PNG (*.png)")
+        if path:
+            self.grab().save(path)
+            self.state.status(f"screenshot saved to {path}")
+
+    # -- closing -------------------------------------------------------------
+    def closeEvent(self, event: QCloseEvent) -> None:  # noqa: N802
+        if self.optimize_panel.running:
+            answer = QMessageBox.question(
+                self, APP_NAME, "An optimization is running. Stop it and close?",
+                QMessageBox.StandardButton.Yes | QMessageBox.StandardButton.No,
+            )
+            if answer != QMessageBox.StandardButton.Yes:
+                event.ignore()
+                return
+        if not self.maybe_save():
+            event.ignore()
+            return
+        self.shutdown()
+        event.accept()
+
+    def shutdown(self) -> None:
+        """Stop every timer and thread and finalize VTK (idempotent)."""
+        if self._closing:
+            return
+        self._closing = True
+        self.throttle.stop()
+        self.autosave.stop()
+        self.autosave.discard()  # a clean exit leaves no recovery file
+        self.surface_panel.expression.timer.stop()
+        self.optimize_panel.shutdown()
+        self.live.shutdown()
+        if self._export_thread is not None:
+            self._export_thread.wait()
+        self.view3d.close_view()
+        QApplication.processEvents()
