@@ -348,8 +348,10 @@ def integrate_centroid(
         raise DesignError(f"the centre point ({y0:g}, {z0:g}) lies outside D")
     ends = path.points[[0, -1]]
     x_ends = np.asarray(lift(ends[:, 0], ends[:, 1]), dtype=float).ravel()
-    x_ends = np.where(np.isfinite(x_ends), x_ends, 0.0)
     scale = max(U, abs(X0), 1e-9)
+    # the rim normally lies on the platform; near a vertical rim lift() turns
+    # rounding into ~sqrt(eps) r of height, which must not move the end event
+    x_ends = np.where(np.isfinite(x_ends) & (np.abs(x_ends) > 1e-6 * scale), x_ends, 0.0)
     field = SurfaceField(surface, scale)
     if psi0 is None:
         e3 = local_geometry(field, path, [u0], [X0]).e3[0]
