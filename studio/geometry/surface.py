@@ -53,6 +53,51 @@ class Domain:
             y_cross = by + (zz - bz) * (ny - by) / (nz - bz)
         return np.count_nonzero(straddle & (yy < y_cross), axis=-1) % 2 == 1
 
+    def nearest_boundary_point(self, y, z) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Nearest point of the boundary polyline to each (y, z): (py, pz, distance)."""
+        y, z = np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(z, dtype=float))
+        a = self.boundary
+        b = np.roll(a, -1, axis=0)
+        ab = b - a  # (M, 2)
+        len2 = np.einsum("ij,ij->i", ab, ab)
+        py, pz = y[..., None], z[..., None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = ((py - a[:, 0]) * ab[:, 0] + (pz - a[:, 1]) * ab[:, 1]) / len2
+        t = np.clip(np.nan_to_num(t), 0.0, 1.0)
+        qy = a[:, 0] + t * ab[:, 0]
+        qz = a[:, 1] + t * ab[:, 1]
+        d2 = (qy - py) ** 2 + (qz - pz) ** 2
+        k = np.argmin(d2, axis=-1)[..., None]
+        take = lambda arr: np.take_along_axis(arr, k, axis=-1)[..., 0]  # noqa: E731
+        return take(qy), take(qz), np.sqrt(take(d2))
+
+    def distance_to_boundary(self, y, z) -> np.ndarray:
+        """Signed distance (mm) from (y, z) to the boundary polyline: positive
+        inside D, negative outside."""
+        _, _, dist = self.nearest_boundary_point(y, z)
+        return np.where(self.contains(y, z), dist, -dist)
+
+    def clamp(self, y, z) -> tuple[np.ndarray, np.ndarray]:
+        """The nearest point of D to (y, z): the point itself when inside,
+        else the nearest point of the boundary polyline (for dragging handles)."""
+        y, z = np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(z, dtype=float))
+        qy, qz, _ = self.nearest_boundary_point(y, z)
+        inside = self.contains(y, z)
+        return np.where(inside, y, qy), np.where(inside, z, qz)
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(y_min, y_max, z_min, z_max) of the boundary polyline, mm."""
+        lo = self.boundary.min(axis=0)
+        hi = self.boundary.max(axis=0)
+        return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+
+    @property
+    def area(self) -> float:
+        """Signed area of the boundary polyline (positive: counter-clockwise), mm^2."""
+        y, z = self.boundary[:, 0], self.boundary[:, 1]
+        return 0.5 * float(np.sum(y * np.roll(z, -1) - np.roll(y, -1) * z))
+
 
 class Surface(ABC):
     """A target surface in mm."""
@@ -82,3 +127,80 @@ class Surface(ABC):
         y = np.atleast_1d(np.asarray(y, dtype=float))
         z = np.atleast_1d(np.asarray(z, dtype=float))
         return np.column_stack([self.lift(y, z), y, z])
+
+    # ------------------------------------------------------------------
+    # Conveniences built on the queries above; concrete surfaces override
+    # them where they can do better (vectorized or exact).
+
+    def rim_points(self, angles) -> np.ndarray:
+        """``rim_point`` for many angles: (M,) -> (M, 2)."""
+        angles = np.atleast_1d(np.asarray(angles, dtype=float))
+        return np.array([self.rim_point(a) for a in angles]).reshape(len(angles), 2)
+
+    def grid(self, n: int = 48) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A mesh of the surface for drawing: (X, Y, Z) arrays of shape
+        (n, 2n + 1), rows from the centre O to the rim, columns around the
+        angle (the last column repeats the first). Assumes D star-shaped
+        about O, as the central strategies do."""
+        n = max(int(n), 2)
+        angles = np.linspace(0.0, 2.0 * np.pi, 2 * n + 1)
+        rim = self.rim_points(angles[:-1])
+        rim = np.vstack([rim, rim[:1]])
+        c = self.domain.center
+        s = np.linspace(0.0, 1.0, n)[:, None]
+        Y = c[0] + s * (rim[None, :, 0] - c[0])
+        Z = c[1] + s * (rim[None, :, 1] - c[1])
+        return np.asarray(self.lift(Y, Z), dtype=float), Y, Z
+
+    def spec(self) -> dict:
+        """A JSON-serialisable description that ``surface_from_spec`` rebuilds."""
+        raise NotImplementedError(f"{type(self).__name__} has no spec")
+
+    def size(self) -> float:
+        """A length scale of the surface, mm: the larger of the largest rim
+        distance from O and the height."""
+        b = self.domain.boundary - self.domain.center
+        X, _, _ = self.grid(16)
+        return float(max(np.max(np.hypot(b[:, 0], b[:, 1])), np.nanmax(np.abs(X))))
+
+    def _rotation_defect(self, turns: np.ndarray, tol: float) -> np.ndarray:
+        """For each rotation angle in ``turns``: True where the surface looks
+        invariant under that rotation about the X axis through O."""
+        turns = np.atleast_1d(np.asarray(turns, dtype=float))
+        base = 0.3217 + np.array([0.0, 2.1, 4.4])  # arbitrary, not symmetric angles
+        c = self.domain.center
+        size = self.size()
+        ang = (base[None, :] + turns[:, None]).ravel()
+        rim0 = self.rim_points(base) - c  # (K, 2)
+        rim1 = self.rim_points(ang).reshape(len(turns), len(base), 2) - c
+        d0 = np.hypot(rim0[:, 0], rim0[:, 1])
+        d1 = np.hypot(rim1[..., 0], rim1[..., 1])
+        ok = np.all(np.abs(d1 - d0[None, :]) <= tol * size, axis=1)
+        s = np.array([0.35, 0.7])
+        p0 = s[:, None, None] * rim0[None, :, :]  # (S, K, 2)
+        x0 = self.lift(c[0] + p0[..., 0], c[1] + p0[..., 1])
+        cs, sn = np.cos(turns), np.sin(turns)
+        for i in range(len(turns)):
+            py = cs[i] * p0[..., 0] - sn[i] * p0[..., 1]
+            pz = sn[i] * p0[..., 0] + cs[i] * p0[..., 1]
+            x1 = self.lift(c[0] + py, c[1] + pz)
+            with np.errstate(invalid="ignore"):
+                good = np.all(np.abs(x1 - x0) <= tol * size)
+            ok[i] = ok[i] and bool(good)
+        return ok
+
+    def is_revolution(self, tol: float = 1e-9) -> bool:
+        """True if the surface is (numerically) a surface of revolution about
+        the X axis through D's centre, to ``tol`` relative to its size."""
+        turns = np.linspace(0.0, 2.0 * np.pi, 13)[1:-1] + 0.01
+        return bool(np.all(self._rotation_defect(turns, tol)))
+
+    def rotational_symmetry_order(self, tol: float = 1e-9, max_order: int = 64) -> int:
+        """The largest n <= max_order such that rotating by 2 pi / n about the
+        X axis through O leaves the surface unchanged (1: no symmetry; a
+        surface of revolution answers max_order). A central strategy with n
+        ribbons (2n arms) needs an order divisible by 2n."""
+        orders = np.arange(max_order, 1, -1)
+        ok = self._rotation_defect(2.0 * np.pi / orders, tol)
+        good = orders[ok]
+        return int(good[0]) if len(good) else 1

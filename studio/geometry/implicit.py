@@ -1,0 +1,236 @@
+"""Implicit surfaces F(x, y, z) = 0 with a side condition such as x > 0.
+
+F is written so that F < 0 inside the body bounded by the surface and the
+platform (the hemisphere: F = x^2 + y^2 + z^2 - r^2). The projection domain D
+is where the platform lies inside the body, F(x0, y, z) <= 0 (x0 = 0 for the
+side x > 0), intersected with an optional region (inequalities in y and z,
+e.g. 'y^2 + z^2 <= 1' for the central bump of the sinusoid, whose F(0, y, z)
+never turns positive).
+
+``lift(y, z)`` is the first root of F(., y, z) on the given side, counted from
+the platform: bracketed on a grid of 32 cells up to a height bound, then
+refined by Newton steps on the analytic dF/dx, each kept inside the bracket
+(bisection otherwise), until the step is below two ulps. On the rim,
+F(x0, y, z) = 0 and the lift is x0 itself, so the hemisphere's lift and
+normal are exact there too.
+
+Gradients and Hessians are analytic: symbolic derivatives of the compiled F.
+In mm, F_mm(p) = F(p / scale), so grad_mm = grad F / scale and
+hessian_mm = hess F / scale^2.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from studio.geometry.expr import compile_expression
+from studio.geometry.graph import GraphSurface, parse_side, split_points
+from studio.geometry.surface import SurfaceError
+
+_XYZ = ("x", "y", "z")
+_CELLS = 32
+
+
+class ImplicitSurface(GraphSurface):
+    """F(x, y, z) = 0 on one side of the platform, in equation units times ``scale`` mm."""
+
+    kind = "implicit"
+    name = "implicit"
+
+    def __init__(
+        self,
+        F_text: str,
+        side: str = "x > 0",
+        scale: float = 1.0,
+        region=None,
+        center=None,
+        name: str | None = None,
+        extent: float = 1.0,
+        height: float | None = None,
+    ):
+        super().__init__(scale=scale, center=center, name=name, region=region, extent=extent)
+        self.F_text = F_text
+        self.side = side
+        self._F = compile_expression(F_text, _XYZ)
+        _, op, self._x0 = parse_side(side)
+        self._dir = 1.0 if op in (">", ">=") else -1.0
+        self._dF = tuple(self._F.diff(v) for v in _XYZ)
+        self._height_given = None if height is None else float(height)
+        if not self._F.names & {"x"}:
+            raise SurfaceError(f"{self.name}: F = {F_text!r} does not depend on x")
+        self._center_eq  # noqa: B018 - validates the centre (and the sign of F) now
+
+    # -- the implicit form -------------------------------------------------
+
+    def _eq(self, points):
+        x, y, z = split_points(points)
+        s = self.scale
+        return x / s, y / s, z / s
+
+    def F(self, points) -> np.ndarray:
+        """F at points (N, 3) mm (F_mm(p) = F(p / scale)): < 0 inside the body."""
+        x, y, z = self._eq(points)
+        return self._F(x=x, y=y, z=z)
+
+    def grad(self, points) -> np.ndarray:
+        """Analytic gradient of F_mm at points (N, 3) -> (N, 3)."""
+        x, y, z = self._eq(points)
+        return _patched(self._grad_eq, x, y, z) / self.scale
+
+    def _grad_eq(self, x, y, z):
+        g = [d(x=x, y=y, z=z) for d in self._dF]
+        return np.stack(np.broadcast_arrays(*g), axis=-1)
+
+    @functools.cached_property
+    def _d2F(self):
+        return tuple(tuple(self._dF[i].diff(_XYZ[j]) for j in range(3)) for i in range(3))
+
+    def hessian(self, points) -> np.ndarray:
+        """Analytic Hessian of F_mm at points (N, 3) -> (N, 3, 3)."""
+        x, y, z = self._eq(points)
+        return _patched(self._hessian_eq, x, y, z) / self.scale**2
+
+    def _hessian_eq(self, x, y, z):
+        d2 = self._d2F
+        vals = {}
+        for i in range(3):
+            for j in range(i, 3):
+                vals[i, j] = vals[j, i] = d2[i][j](x=x, y=y, z=z)
+        rows = [
+            np.stack(np.broadcast_arrays(*(vals[i, j] for j in range(3))), axis=-1)
+            for i in range(3)
+        ]
+        return np.stack(np.broadcast_arrays(*rows), axis=-2)
+
+    # -- domain --------------------------------------------------------------
+
+    def _inside_eq(self, y, z):
+        f0 = self._F(x=self._x0, y=y, z=z)
+        return (f0 <= 0.0) & self._region_ok(y, z)
+
+    def _outside_hint(self) -> str:
+        c = self._center_given if self._center_given is not None else (0.0, 0.0)
+        f0 = float(self._F(x=self._x0, y=c[0], z=c[1]))
+        if f0 > 0:
+            return (
+                f" (F there is {f0:g} > 0: write F so that F < 0 inside the body, "
+                "e.g. flip its sign, or give a centre inside D)"
+            )
+        return " (outside the region)"
+
+    # -- lift ----------------------------------------------------------------
+
+    @functools.cached_property
+    def _height(self) -> float:
+        """A height (equation units) above which F > 0 over all of D."""
+        if self._height_given is not None:
+            return self._height_given
+        b = self.domain.boundary / self.scale
+        c = self._center_eq
+        reach = float(np.max(np.hypot(b[:, 0] - c[0], b[:, 1] - c[1])))
+        s = np.array([0.0, 0.25, 0.5, 0.75, 0.9, 0.97])[:, None]
+        ys = (c[0] + s * (b[None, :, 0] - c[0])).ravel()
+        zs = (c[1] + s * (b[None, :, 1] - c[1])).ravel()
+        h = 2.0 * reach
+        for _ in range(40):
+            top = self._F(x=self._x0 + self._dir * h, y=ys, z=zs)
+            if np.all(top > 0):
+                return h
+            h *= 2.0
+        raise SurfaceError(
+            f"{self.name}: F = {self.F_text!r} does not turn positive above D "
+            "(it must be < 0 inside the body and > 0 outside)"
+        )
+
+    def lift(self, y, z) -> np.ndarray:
+        y, z = np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(z, dtype=float))
+        shape = y.shape
+        s = self.scale
+        ye, ze = y.ravel() / s, z.ravel() / s
+        out = np.full(ye.shape, np.nan)
+        with np.errstate(invalid="ignore"):
+            ok = self._inside_eq(ye, ze)
+        idx = np.nonzero(ok)[0]
+        if len(idx):
+            out[idx] = self._roots(ye[idx], ze[idx])
+        return (out * s).reshape(shape)
+
+    def _roots(self, y, z) -> np.ndarray:
+        F, Fx = self._F, self._dF[0]
+        x0, sgn = self._x0, self._dir
+        f0 = F(x=x0, y=y, z=z)
+        root = np.full(y.shape, np.nan)
+        root[f0 == 0.0] = x0
+        todo = np.nonzero(f0 < 0.0)[0]
+        if not len(todo):
+            return root
+        y, z = y[todo], z[todo]
+        xs = x0 + sgn * self._height * np.linspace(0.0, 1.0, _CELLS + 1)
+        fg = F(x=xs[None, :], y=y[:, None], z=z[:, None])
+        pos = fg >= 0.0
+        found = pos.any(axis=1)
+        k = np.argmax(pos, axis=1)
+        rows = np.arange(len(y))
+        a, b = xs[np.maximum(k - 1, 0)], xs[k]  # F(a) < 0 <= F(b)
+        fa, fb = fg[rows, np.maximum(k - 1, 0)], fg[rows, k]
+        with np.errstate(all="ignore"):
+            x = np.where(fb == 0.0, b, a - fa * (b - a) / (fb - fa))
+        x = np.where(np.isfinite(x), x, 0.5 * (a + b))
+        live = found & (fb != 0.0)
+        for _ in range(100):
+            i = np.nonzero(live)[0]
+            if not len(i):
+                break
+            xi, ai, bi = x[i], a[i], b[i]
+            fx = F(x=xi, y=y[i], z=z[i])
+            neg = fx < 0.0
+            a[i] = np.where(neg, xi, ai)
+            b[i] = np.where(neg, bi, xi)
+            with np.errstate(all="ignore"):
+                xn = xi - fx / Fx(x=xi, y=y[i], z=z[i])
+            lo, hi = np.minimum(a[i], b[i]), np.maximum(a[i], b[i])
+            inside = np.isfinite(xn) & (xn > lo) & (xn < hi)
+            xn = np.where(inside, xn, 0.5 * (a[i] + b[i]))
+            step = np.abs(xn - xi)
+            done = (fx == 0.0) | (step <= 2.3e-16 * np.abs(xi)) | (hi - lo <= 4.5e-16 * np.abs(xi))
+            x[i] = np.where(fx == 0.0, xi, xn)
+            live[i] = ~done
+        root[todo] = np.where(found, x, np.nan)
+        return root
+
+    # -- description -----------------------------------------------------------
+
+    def spec(self) -> dict:
+        out = {"kind": self.kind, "F": self.F_text, "side": self.side}
+        out.update(self._common_spec())
+        if self._height_given is not None:
+            out["height"] = self._height_given
+        return out
+
+
+def _patched(fn, x, y, z, rel: float = 1e-6):
+    """fn(x, y, z) with NaN results replaced by the mean over symmetric
+    neighbours p +- h e_i (those pairs that are finite). Symbolic derivatives
+    of smooth F such as cos(pi sqrt(y^2 + z^2)) are 0/0 on the axis; the
+    symmetric mean is their limit to O(h^2)."""
+    x, y, z = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, z)))
+    out = np.array(fn(x, y, z), dtype=float)
+    bad = np.isnan(out).reshape(out.shape[: x.ndim] + (-1,)).any(axis=-1)
+    bad &= np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
+    if not bad.any():
+        return out
+    p = [v[bad] for v in (x, y, z)]
+    h = rel * np.maximum(1.0, np.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2))
+    total, count = 0.0, 0.0
+    for axis in range(3):
+        plus = [v + h if i == axis else v for i, v in enumerate(p)]
+        minus = [v - h if i == axis else v for i, v in enumerate(p)]
+        pair = 0.5 * (np.asarray(fn(*plus)) + np.asarray(fn(*minus)))
+        ok = np.isfinite(pair)
+        total = total + np.where(ok, pair, 0.0)
+        count = count + ok
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out[bad] = np.where(count > 0, total / count, np.nan)
+    return out
