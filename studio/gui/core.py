@@ -89,9 +89,7 @@ def resolve(spec: Any):
 
 def preset_names() -> list[str]:
     presets = _module("studio.geometry.presets")
-    if presets is None:
-        return []
-    return list(presets.list_presets())
+    return [] if presets is None else list(presets.preset_names())
 
 
 def preset_surface(name: str):
@@ -99,39 +97,67 @@ def preset_surface(name: str):
 
 
 def preset_description(name: str) -> str:
-    presets = _module("studio.geometry.presets")
-    info = presets.preset_info(name) if presets is not None else None
-    if isinstance(info, dict):
-        return str(info.get("description") or info.get("title") or name)
-    return str(getattr(info, "description", None) or info or name)
+    from studio.geometry.presets import preset_info
+
+    info = preset_info(name)
+    return f"{info.title}\n{info.equation_text} (eq. {info.equation})"
 
 
 #: the fields of each typed form: (spec key, label, default text)
 EXPRESSION_DEFAULTS: dict[str, list[tuple[str, str, str]]] = {
     "implicit": [
         ("F", "F(x, y, z) = 0", "x^2 + y^2 + z^2 - 25^2"),
-        ("side", "side condition", "x >= 0"),
+        ("side", "side condition", "x > 0"),
     ],
     "explicit": [
         ("f", "x = f(y, z)", "20 - (y^2 + z^2)/30"),
-        ("region", "region (y, z)", "y^2 + z^2 <= 24^2"),
+        ("y_range", "y range (mm)", "-24, 24"),
+        ("z_range", "z range (mm)", "-24, 24"),
     ],
     "parametric": [
-        ("x", "x(u, v)", "25*cos(u)"),
-        ("y", "y(u, v)", "25*sin(u)*cos(v)"),
-        ("z", "z(u, v)", "25*sin(u)*sin(v)"),
-        ("u", "u range", "0, pi/2"),
-        ("v", "v range", "0, 2*pi"),
+        ("x", "x(α, β)", "25*cos(alpha)"),
+        ("y", "y(α, β)", "25*sin(alpha)*cos(beta)"),
+        ("z", "z(α, β)", "25*sin(alpha)*sin(beta)"),
+        ("alpha_range", "α range", "0, pi/2"),
+        ("beta_range", "β range", "0, 2*pi"),
     ],
+}
+
+#: variables of each expression field (fields not listed are not expressions)
+_FIELD_VARIABLES = {
+    ("implicit", "F"): ("x", "y", "z"),
+    ("explicit", "f"): ("y", "z"),
+    ("parametric", "x"): ("alpha", "beta"),
+    ("parametric", "y"): ("alpha", "beta"),
+    ("parametric", "z"): ("alpha", "beta"),
 }
 
 
 def typed_surface(kind: str, fields: dict[str, str]):
-    """A surface from the expression editor's fields (raises SurfaceProblem)."""
-    geometry = _module("studio.geometry.presets")
-    if geometry is None or not hasattr(geometry, "surface_from_spec"):
-        raise SurfaceProblem(next(iter(fields)), "typed surfaces are not available yet")
-    spec = {"kind": kind, **{k: v.strip() for k, v in fields.items()}}
+    """A surface from the expression editor's fields (raises SurfaceProblem).
+
+    Each expression field is compiled alone first (the core's compiler), so a
+    message names the field and the column in what the designer typed.
+    """
+    from studio.geometry.expr import ExpressionError, compile_expression
+
+    spec: dict[str, Any] = {"kind": kind}
+    for name, text in fields.items():
+        text = text.strip()
+        variables = _FIELD_VARIABLES.get((kind, name))
+        if variables is not None:
+            try:
+                compile_expression(text, variables)
+            except ExpressionError as exc:
+                raise SurfaceProblem(name, exc.message, exc.column) from exc
+            spec[name] = text
+        elif name.endswith("_range"):
+            parts = [p.strip() for p in text.split(",")]
+            if len(parts) != 2 or not all(parts):
+                raise SurfaceProblem(name, "a range is two values: low, high")
+            spec[name] = parts
+        else:
+            spec[name] = text
     return _build_surface(spec, first_field=next(iter(fields)))
 
 
@@ -143,17 +169,29 @@ def revolution_surface(profile: np.ndarray):
 
 def _build_surface(spec: dict, first_field: str):
     from studio.geometry.expr import ExpressionError
-    from studio.geometry.presets import surface_from_spec
+    from studio.geometry.spec import surface_from_spec
     from studio.geometry.surface import SurfaceError
 
+    fields = [k for k in spec if k != "kind"]
     try:
         surface = surface_from_spec(spec)
+        surface.domain  # noqa: B018 -- an unusable domain should fail here, not later
     except ExpressionError as exc:
-        field = getattr(exc, "field", None) or first_field
-        raise SurfaceProblem(field, exc.message, exc.column) from exc
-    except (SurfaceError, ValueError, KeyError, TypeError) as exc:
-        raise SurfaceProblem(getattr(exc, "field", None) or first_field, str(exc)) from exc
+        raise SurfaceProblem(_field_named(str(exc), fields, first_field), exc.message,
+                             exc.column) from exc
+    except (SurfaceError, ValueError, KeyError, TypeError, ArithmeticError) as exc:
+        raise SurfaceProblem(_field_named(str(exc), fields, first_field), str(exc)) from exc
     return surface
+
+
+def _field_named(message: str, fields: list[str], default: str) -> str:
+    """The field a core message is about (it quotes spec keys), else ``default``."""
+    for name in fields:
+        if f"'{name}'" in message or f"{name} " in message.split(":")[0]:
+            return name
+    if "side" in fields and "side condition" in message:
+        return "side"
+    return default
 
 
 def surface_spec(surface) -> Any:

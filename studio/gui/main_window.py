@@ -139,6 +139,10 @@ class MainWindow(QMainWindow):
         self._dock("Layout (YZ, mm)", layout_box, Qt.DockWidgetArea.LeftDockWidgetArea)
         self._dock("Optimize", self.optimize_panel, Qt.DockWidgetArea.RightDockWidgetArea)
         self._dock("Errors", self.readout, Qt.DockWidgetArea.RightDockWidgetArea)
+        self.resizeDocks([self.docks["Surface"], self.docks["Layout (YZ, mm)"]], [300, 520],
+                         Qt.Orientation.Vertical)
+        self.resizeDocks([self.docks["Surface"], self.docks["Optimize"]], [400, 380],
+                         Qt.Orientation.Horizontal)
         self.statusBar().showMessage("ready")
 
         self._build_menus()

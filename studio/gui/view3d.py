@@ -78,9 +78,8 @@ def lines_mesh(lines: list[np.ndarray]) -> pv.PolyData:
     for p in lines:
         cells.append(np.concatenate([[len(p)], offset + np.arange(len(p))]))
         offset += len(p)
-    mesh = pv.PolyData(pts)
-    mesh.lines = np.concatenate(cells)
-    return mesh
+    # lines only: PolyData(points) alone would add a vertex cell per point
+    return pv.PolyData(pts, lines=np.concatenate(cells))
 
 
 def wedges_mesh(wedges: list[WedgeDraw]) -> pv.PolyData:
@@ -97,7 +96,7 @@ def wedges_mesh(wedges: list[WedgeDraw]) -> pv.PolyData:
         grid = pv.UnstructuredGrid(
             np.array([8, *range(8)]), np.array([pv.CellType.HEXAHEDRON]), world[order]
         )
-        meshes.append(grid.extract_surface())
+        meshes.append(grid.extract_surface(algorithm="dataset_surface"))
     if not meshes:
         return pv.PolyData()
     return pv.merge(meshes) if len(meshes) > 1 else meshes[0]
@@ -113,7 +112,7 @@ def surface_mesh(X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> pv.PolyData:
     keep = valid.ravel(order="F")
     if not keep.all():
         grid = grid.extract_points(keep, adjacent_cells=False)
-    return grid.extract_surface()
+    return grid.extract_surface(algorithm="dataset_surface", pass_pointid=False, pass_cellid=False)
 
 
 class View3D(QWidget):
