@@ -4,7 +4,9 @@ seen from above, +X towards the viewer).
 Closed contours go out as closed LWPOLYLINEs, or, for FE importers and cutter
 software that want nothing else, as LINE and ARC entities chained end to end
 into closed loops (arcs fitted to runs of vertices within a quarter of the
-chord tolerance, collinear runs merged into one line).
+chord tolerance, collinear runs merged into one line). An arc through the
+vertices of a polyline that follows a smooth edge within tol stays within tol
+of that edge too: it bows outwards between vertices, as the edge does.
 """
 
 from __future__ import annotations
@@ -108,8 +110,10 @@ def _arc_fits(pts: np.ndarray, eps: float) -> tuple[np.ndarray, float, bool] | N
     step = np.diff(ang)
     if not (np.all(step > 0) or np.all(step < 0)) or abs(ang[-1] - ang[0]) > np.pi:
         return None
-    # the chords between fitted vertices must also stay close to the arc
-    if r * (1 - np.cos(0.5 * np.max(np.abs(step)))) > eps:
+    # between vertices the arc bows off the polyline by each chord's sagitta:
+    # within the chord tolerance (4 eps) it follows the edge as the polyline
+    # does; beyond it the run is a corner (an end cap), not an arc
+    if r * (1 - np.cos(0.5 * np.max(np.abs(step)))) > 4.0 * eps:
         return None
     return centre, r, bool(step[0] > 0)
 
