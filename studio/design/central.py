@@ -18,6 +18,7 @@ import numpy as np
 
 from studio.design.errors import DesignError
 from studio.design.material import Material
+from studio.design.surfaces import rim_point
 
 #: normalised width bounds (Sec. 2.5.1)
 WIDTH_MIN, WIDTH_MAX = 0.05, 1.0
@@ -138,14 +139,14 @@ def half_points(design: CentralDesign, surface) -> np.ndarray:
     if design.points is not None:
         return np.asarray(design.points, dtype=float)
     center = np.asarray(surface.domain.center, dtype=float)
-    L = np.asarray(surface.rim_point(design.phi0 + math.pi), dtype=float)
+    L = rim_point(surface, design.phi0 + math.pi)
     return (0.5 * (center + L))[None, :]
 
 
 def sample_sequence(design: CentralDesign, surface) -> np.ndarray:
     """Projection points L, A1..Ak, O, -Ak..-A1, R of ribbon 0 (2k + 3, 2), mm."""
     center = np.asarray(surface.domain.center, dtype=float)
-    L = np.asarray(surface.rim_point(design.phi0 + math.pi), dtype=float)
-    R = np.asarray(surface.rim_point(design.phi0), dtype=float)
+    L = rim_point(surface, design.phi0 + math.pi)
+    R = rim_point(surface, design.phi0)
     A = half_points(design, surface)
     return np.vstack([L, A, center, (2.0 * center - A)[::-1], R])

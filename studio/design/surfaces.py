@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import weakref
 
 import numpy as np
 
@@ -41,9 +42,48 @@ def surface_spec(surface, fallback):
     return fallback
 
 
+# Per-surface memo of the slow, design-independent queries (rim points found by
+# root finding, the symmetry verdict): the optimizer builds thousands of
+# designs on one surface. Surfaces are immutable by contract.
+_MEMO: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _memo(surface) -> dict:
+    try:
+        return _MEMO.setdefault(surface, {})
+    except TypeError:  # not weak-referenceable: no memo
+        return {}
+
+
+def rim_points(surface, angles) -> np.ndarray:
+    """Rim points (m, 2) mm along rays at ``angles`` (rad) from D's centre."""
+    angles = np.atleast_1d(np.asarray(angles, dtype=float))
+    many = getattr(surface, "rim_points", None)
+    if callable(many):
+        return np.asarray(many(angles), dtype=float).reshape(len(angles), 2)
+    return np.array([surface.rim_point(float(a)) for a in angles], dtype=float).reshape(-1, 2)
+
+
+def rim_point(surface, angle: float) -> np.ndarray:
+    """``surface.rim_point(angle)`` (mm), memoised per surface."""
+    memo = _memo(surface)
+    key = ("rim", float(angle))
+    if key not in memo:
+        memo[key] = np.asarray(surface.rim_point(float(angle)), dtype=float)
+    return memo[key]
+
+
 def symmetry_problem(surface, n: int) -> str | None:
     """Why ``surface`` is not symmetric under rotation by pi/n about the X axis
-    through D's centre (None when it is). Samples lift on circles and the rim."""
+    through D's centre (None when it is); memoised per surface."""
+    memo = _memo(surface)
+    key = ("symmetry", int(n))
+    if key not in memo:
+        memo[key] = _symmetry_problem(surface, int(n))
+    return memo[key]
+
+
+def _symmetry_problem(surface, n: int) -> str | None:
     is_rev = getattr(surface, "is_revolution", None)
     if callable(is_rev) and is_rev():
         return None
@@ -54,8 +94,8 @@ def symmetry_problem(surface, n: int) -> str | None:
     center = np.asarray(surface.domain.center, dtype=float)
     angles = np.linspace(0.0, 2.0 * math.pi, 13, endpoint=False) + 0.1234
     rot = math.pi / n
-    rim = np.array([surface.rim_point(a) for a in angles]) - center
-    rim_rot = np.array([surface.rim_point(a + rot) for a in angles]) - center
+    rim = rim_points(surface, angles) - center
+    rim_rot = rim_points(surface, angles + rot) - center
     radius = np.hypot(*rim.T)
     scale = float(radius.max())
     if np.max(np.abs(np.hypot(*rim_rot.T) - radius)) > 1e-7 * scale:

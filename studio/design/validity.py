@@ -12,6 +12,7 @@ import numpy as np
 
 from studio.design.centroid import ProjectionPath, projection_path
 from studio.design.errors import DesignError
+from studio.design.surfaces import rim_points
 
 #: dense samples of the projection for the checks
 _SAMPLES = 96
@@ -20,19 +21,10 @@ _MAX_TURN = math.radians(60.0)
 
 
 def _inside(surface, pts: np.ndarray) -> np.ndarray:
-    """Strictly inside D: the rim along each point's ray from the centre lies farther."""
-    center = np.asarray(surface.domain.center, dtype=float)
-    d = pts - center
-    out = np.zeros(len(pts), dtype=bool)
-    for k, (dy, dz) in enumerate(d):
-        rho = math.hypot(dy, dz)
-        if rho == 0.0:
-            out[k] = True
-            continue
-        rim = np.asarray(surface.rim_point(math.atan2(dz, dy)), dtype=float) - center
-        out[k] = rho < (1.0 - 1e-6) * math.hypot(*rim)
+    """Inside D: the surface lifts the point and D's boundary polyline contains it."""
     x = np.asarray(surface.lift(pts[:, 0], pts[:, 1]), dtype=float)
-    return out & np.isfinite(x)
+    contains = np.asarray(surface.domain.contains(pts[:, 0], pts[:, 1]), dtype=bool)
+    return np.isfinite(x) & contains
 
 
 def _segments_cross(p: np.ndarray) -> bool:
@@ -84,7 +76,8 @@ def check_points(surface, sequence: np.ndarray, names: list[str]) -> list[str]:
     the points checked for lying inside D (None entries are not checked)."""
     seq = np.asarray(sequence, dtype=float)
     problems = []
-    inside = _inside(surface, seq)
+    checked = [k for k, name in enumerate(names) if name is not None]
+    inside = dict(zip(checked, _inside(surface, seq[checked]), strict=True))
     for k, name in enumerate(names):
         if name is not None and not inside[k]:
             problems.append(f"sample point {name} ({seq[k, 0]:g}, {seq[k, 1]:g}) lies outside D")
@@ -101,14 +94,10 @@ def repair_points(points, surface, margin: float = 0.02) -> tuple[tuple[float, f
     """Sample points (y, z) mm pulled radially into D, to (1 - margin) of the rim
     distance along their ray from the centre; points inside stay put."""
     center = np.asarray(surface.domain.center, dtype=float)
-    out = []
-    for y, z in np.asarray(points, dtype=float).reshape(-1, 2):
-        d = np.array([y, z]) - center
-        rho = math.hypot(*d)
-        if rho > 0.0:
-            rim = np.asarray(surface.rim_point(math.atan2(d[1], d[0])), dtype=float) - center
-            limit = (1.0 - margin) * math.hypot(*rim)
-            if rho > limit:
-                d *= limit / rho
-        out.append((float(center[0] + d[0]), float(center[1] + d[1])))
-    return tuple(out)
+    d = np.asarray(points, dtype=float).reshape(-1, 2) - center
+    rho = np.hypot(d[:, 0], d[:, 1])
+    rim = rim_points(surface, np.arctan2(d[:, 1], d[:, 0])) - center
+    limit = (1.0 - margin) * np.hypot(rim[:, 0], rim[:, 1])
+    scale = np.where(rho > limit, limit / np.where(rho > 0.0, rho, 1.0), 1.0)
+    fixed = center + d * scale[:, None]
+    return tuple((float(y), float(z)) for y, z in fixed)
