@@ -35,46 +35,83 @@ from studio.mechanics.rotations import dts_inv_t, expm_so3, logm_so3, ts_inv
 _RHAT = np.array([-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 
+@njit(cache=True, inline="always")
+def _mm3(A, B, out):
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+
+
+@njit(cache=True, inline="always")
+def _mtm3(A, B, out):
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[0, i] * B[0, j] + A[1, i] * B[1, j] + A[2, i] * B[2, j]
+
+
 @njit(cache=True)
 def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_k):
     """Internal force fg (12) and tangent Kg (12x12, if want_k) of one element.
 
     pl (7) receives the local deformations [u, theta_1, theta_2] (mm, rad).
+    Written with explicit loops: the small products are faster than BLAS calls.
     """
     rhat = _RHAT
-    d = x2 - x1
-    ln2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+    d0 = x2[0] - x1[0]
+    d1 = x2[1] - x1[1]
+    d2 = x2[2] - x1[2]
+    ln2 = d0 * d0 + d1 * d1 + d2 * d2
     ln = math.sqrt(ln2)
-    r1 = d / ln
-    Q1 = Rg1 @ R0
-    Q2 = Rg2 @ R0
-    qg = 0.5 * (Q1[:, 1] + Q2[:, 1])
-    r3 = np.cross(r1, qg)
-    r3 /= math.sqrt(r3[0] * r3[0] + r3[1] * r3[1] + r3[2] * r3[2])
-    r2 = np.cross(r3, r1)
+    Q1 = np.empty((3, 3))
+    Q2 = np.empty((3, 3))
+    _mm3(Rg1, R0, Q1)
+    _mm3(Rg2, R0, Q2)
     Rr = np.empty((3, 3))
-    Rr[:, 0] = r1
-    Rr[:, 1] = r2
-    Rr[:, 2] = r3
-    Rb1 = Rr.T @ Q1
-    Rb2 = Rr.T @ Q2
+    r1 = np.empty(3)
+    qg = np.empty(3)
+    r1[0] = d0 / ln
+    r1[1] = d1 / ln
+    r1[2] = d2 / ln
+    for i in range(3):
+        qg[i] = 0.5 * (Q1[i, 1] + Q2[i, 1])
+    r30 = r1[1] * qg[2] - r1[2] * qg[1]
+    r31 = r1[2] * qg[0] - r1[0] * qg[2]
+    r32 = r1[0] * qg[1] - r1[1] * qg[0]
+    nr = math.sqrt(r30 * r30 + r31 * r31 + r32 * r32)
+    r30 /= nr
+    r31 /= nr
+    r32 /= nr
+    Rr[0, 0] = r1[0]
+    Rr[1, 0] = r1[1]
+    Rr[2, 0] = r1[2]
+    Rr[0, 2] = r30
+    Rr[1, 2] = r31
+    Rr[2, 2] = r32
+    Rr[0, 1] = r31 * r1[2] - r32 * r1[1]
+    Rr[1, 1] = r32 * r1[0] - r30 * r1[2]
+    Rr[2, 1] = r30 * r1[1] - r31 * r1[0]
+    Rb1 = np.empty((3, 3))
+    Rb2 = np.empty((3, 3))
+    _mtm3(Rr, Q1, Rb1)
+    _mtm3(Rr, Q2, Rb2)
     th1 = logm_so3(Rb1)
     th2 = logm_so3(Rb2)
     # (l^2 - l0^2)/(l + l0) avoids cancelling two nearly equal lengths
     ub = (ln2 - l0 * l0) / (ln + l0)
     pl[0] = ub
-    pl[1:4] = th1
-    pl[4:7] = th2
+    for i in range(3):
+        pl[1 + i] = th1[i]
+        pl[4 + i] = th2[i]
 
-    q1 = r1[0] * qg[0] + r1[1] * qg[1] + r1[2] * qg[2]
-    q2 = r2[0] * qg[0] + r2[1] * qg[1] + r2[2] * qg[2]
-    qa = Rb1[:, 1].copy()  # node 1's e_y in the element frame
-    qb = Rb2[:, 1].copy()
+    q1 = Rr[0, 0] * qg[0] + Rr[1, 0] * qg[1] + Rr[2, 0] * qg[2]
+    q2 = Rr[0, 1] * qg[0] + Rr[1, 1] * qg[1] + Rr[2, 1] * qg[2]
+    qa0, qa1, qa2 = Rb1[0, 1], Rb1[1, 1], Rb1[2, 1]  # node 1's e_y in the element frame
+    qb0, qb1, qb2 = Rb2[0, 1], Rb2[1, 1], Rb2[2, 1]
     eta = q1 / q2
-    e11 = qa[0] / q2
-    e12 = qa[1] / q2
-    e21 = qb[0] / q2
-    e22 = qb[1] / q2
+    e11 = qa0 / q2
+    e12 = qa1 / q2
+    e21 = qb0 / q2
+    e22 = qb1 / q2
     # G^T: local spin of the element frame in terms of the local DOF variations
     GT = np.zeros((3, 12))
     GT[0, 2] = eta / ln
@@ -88,12 +125,13 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
     GT[2, 1] = -1.0 / ln
     GT[2, 7] = 1.0 / ln
     # B: [r_hat; P], P = [0 I 0 0; 0 0 0 I] - [G^T; G^T] maps to local spins
-    B = np.zeros((7, 12))
-    B[0, :] = rhat
-    for i in range(3):
-        for j in range(12):
+    B = np.empty((7, 12))
+    for j in range(12):
+        B[0, j] = rhat[j]
+        for i in range(3):
             B[1 + i, j] = -GT[i, j]
             B[4 + i, j] = -GT[i, j]
+    for i in range(3):
         B[1 + i, 3 + i] += 1.0
         B[4 + i, 9 + i] += 1.0
 
@@ -113,19 +151,27 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
     ma2[2] = kz * (2.0 * th1[2] + 4.0 * th2[2])
     T1 = ts_inv(th1)
     T2 = ts_inv(th2)
-    m1 = T1.T @ ma1  # moments conjugate to the local spins
-    m2 = T2.T @ ma2
-    fl = np.empty(7)
+    fl = np.empty(7)  # [N, m1, m2], m_i = T_i^T ma_i conjugate to the local spins
     fl[0] = N
-    fl[1:4] = m1
-    fl[4:7] = m2
-    floc = B.T @ fl
+    for i in range(3):
+        fl[1 + i] = T1[0, i] * ma1[0] + T1[1, i] * ma1[1] + T1[2, i] * ma1[2]
+        fl[4 + i] = T2[0, i] * ma2[0] + T2[1, i] * ma2[1] + T2[2, i] * ma2[2]
+    floc = np.empty(12)
+    for j in range(12):
+        s = 0.0
+        for i in range(7):
+            s += B[i, j] * fl[i]
+        floc[j] = s
     for b in range(4):
-        fg[3 * b:3 * b + 3] = Rr @ floc[3 * b:3 * b + 3]
+        o = 3 * b
+        for i in range(3):
+            fg[o + i] = Rr[i, 0] * floc[o] + Rr[i, 1] * floc[o + 1] + Rr[i, 2] * floc[o + 2]
     if not want_k:
         return
 
-    # K_l = B_a^T K_a B_a + K_h
+    # K_l = B_a^T K_a B_a + K_h, with B_a = diag(1, T1, T2)
+    Kl = np.zeros((7, 7))
+    Kl[0, 0] = EA / l0
     Kr = np.zeros((6, 6))
     Kr[0, 0] = kx
     Kr[0, 3] = -kx
@@ -139,34 +185,56 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
     Kr[2, 5] = 2.0 * kz
     Kr[5, 2] = 2.0 * kz
     Kr[5, 5] = 4.0 * kz
-    Ba = np.zeros((6, 6))
-    Ba[0:3, 0:3] = T1
-    Ba[3:6, 3:6] = T2
-    Kl = np.zeros((7, 7))
-    Kl[0, 0] = EA / l0
-    Kl[1:7, 1:7] = Ba.T @ Kr @ Ba
-    Kl[1:4, 1:4] += dts_inv_t(th1, ma1) @ T1
-    Kl[4:7, 4:7] += dts_inv_t(th2, ma2) @ T2
-    Kloc = B.T @ Kl @ B
+    KB = np.empty((6, 6))  # Kr Ba
+    for i in range(6):
+        for j in range(3):
+            KB[i, j] = Kr[i, 0] * T1[0, j] + Kr[i, 1] * T1[1, j] + Kr[i, 2] * T1[2, j]
+            KB[i, 3 + j] = Kr[i, 3] * T2[0, j] + Kr[i, 4] * T2[1, j] + Kr[i, 5] * T2[2, j]
+    for i in range(3):
+        for j in range(6):
+            Kl[1 + i, 1 + j] = T1[0, i] * KB[0, j] + T1[1, i] * KB[1, j] + T1[2, i] * KB[2, j]
+            Kl[4 + i, 1 + j] = T2[0, i] * KB[3, j] + T2[1, i] * KB[4, j] + T2[2, i] * KB[5, j]
+    H1 = dts_inv_t(th1, ma1)
+    H2 = dts_inv_t(th2, ma2)
+    for i in range(3):
+        for j in range(3):
+            Kl[1 + i, 1 + j] += H1[i, 0] * T1[0, j] + H1[i, 1] * T1[1, j] + H1[i, 2] * T1[2, j]
+            Kl[4 + i, 4 + j] += H2[i, 0] * T2[0, j] + H2[i, 1] * T2[1, j] + H2[i, 2] * T2[2, j]
+    W = np.empty((7, 12))  # Kl B
+    for i in range(7):
+        for j in range(12):
+            s = 0.0
+            for k in range(7):
+                s += Kl[i, k] * B[k, j]
+            W[i, j] = s
+    Kloc = np.empty((12, 12))
+    for i in range(12):
+        for j in range(12):
+            s = 0.0
+            for k in range(7):
+                s += B[k, i] * W[k, j]
+            Kloc[i, j] = s
 
-    # variation of the element frame acting on the local forces: -Q G^T
-    Qf = np.zeros((12, 3))
+    # variation of the element frame acting on the local forces: -Q G^T,
+    # Q = blocks skew(floc_b)
     for b in range(4):
-        f0 = floc[3 * b]
-        f1 = floc[3 * b + 1]
-        f2 = floc[3 * b + 2]
-        Qf[3 * b, 1] = -f2
-        Qf[3 * b, 2] = f1
-        Qf[3 * b + 1, 0] = f2
-        Qf[3 * b + 1, 2] = -f0
-        Qf[3 * b + 2, 0] = -f1
-        Qf[3 * b + 2, 1] = f0
-    Kloc -= Qf @ GT
+        o = 3 * b
+        f0 = floc[o]
+        f1 = floc[o + 1]
+        f2 = floc[o + 2]
+        for j in range(12):
+            g0 = GT[0, j]
+            g1 = GT[1, j]
+            g2 = GT[2, j]
+            Kloc[o, j] -= -f2 * g1 + f1 * g2
+            Kloc[o + 1, j] -= f2 * g0 - f0 * g2
+            Kloc[o + 2, j] -= -f1 * g0 + f0 * g1
 
-    # variation of G: -sum_k msum_k dg_k/dp
-    ms = m1 + m2
-    dqa = np.empty((3, 12))  # d(qa)/dp = -skew(qa) P_1
-    dqb = np.empty((3, 12))
+    # variation of G: -sum_k msum_k dg_k/dp; d(q_a)/dp = -skew(q_a) P_1
+    ms0 = fl[1] + fl[4]
+    ms1 = fl[2] + fl[5]
+    ms2 = fl[3] + fl[6]
+    iq22 = 1.0 / (q2 * q2)
     for j in range(12):
         pa0 = B[1, j]
         pa1 = B[2, j]
@@ -174,37 +242,44 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
         pb0 = B[4, j]
         pb1 = B[5, j]
         pb2 = B[6, j]
-        dqa[0, j] = -(qa[1] * pa2 - qa[2] * pa1)
-        dqa[1, j] = -(qa[2] * pa0 - qa[0] * pa2)
-        dqb[0, j] = -(qb[1] * pb2 - qb[2] * pb1)
-        dqb[1, j] = -(qb[2] * pb0 - qb[0] * pb2)
-    iq22 = 1.0 / (q2 * q2)
-    for j in range(12):
-        dq1 = 0.5 * (dqa[0, j] + dqb[0, j])
-        dq2 = 0.5 * (dqa[1, j] + dqb[1, j])
+        dqa0 = -(qa1 * pa2 - qa2 * pa1)
+        dqa1 = -(qa2 * pa0 - qa0 * pa2)
+        dqb0 = -(qb1 * pb2 - qb2 * pb1)
+        dqb1 = -(qb2 * pb0 - qb0 * pb2)
+        dq1 = 0.5 * (dqa0 + dqb0)
+        dq2 = 0.5 * (dqa1 + dqb1)
         deta = (dq1 * q2 - q1 * dq2) * iq22
-        de11 = (dqa[0, j] * q2 - qa[0] * dq2) * iq22
-        de12 = (dqa[1, j] * q2 - qa[1] * dq2) * iq22
-        de21 = (dqb[0, j] * q2 - qb[0] * dq2) * iq22
-        de22 = (dqb[1, j] * q2 - qb[1] * dq2) * iq22
+        de11 = (dqa0 * q2 - qa0 * dq2) * iq22
+        de12 = (dqa1 * q2 - qa1 * dq2) * iq22
+        de21 = (dqb0 * q2 - qb0 * dq2) * iq22
+        de22 = (dqb1 * q2 - qb1 * dq2) * iq22
         dl = rhat[j]
         dge = deta / ln - eta * dl / ln2
-        Kloc[2, j] -= ms[0] * dge
-        Kloc[8, j] += ms[0] * dge
-        Kloc[3, j] -= ms[0] * 0.5 * de12
-        Kloc[4, j] += ms[0] * 0.5 * de11
-        Kloc[9, j] -= ms[0] * 0.5 * de22
-        Kloc[10, j] += ms[0] * 0.5 * de21
+        Kloc[2, j] -= ms0 * dge
+        Kloc[8, j] += ms0 * dge
+        Kloc[3, j] -= ms0 * 0.5 * de12
+        Kloc[4, j] += ms0 * 0.5 * de11
+        Kloc[9, j] -= ms0 * 0.5 * de22
+        Kloc[10, j] += ms0 * 0.5 * de21
         if dl != 0.0:
             # g_2, g_3 scale with 1/l: dg = -g dl / l
             for i in range(12):
-                Kloc[i, j] += (ms[1] * GT[1, i] + ms[2] * GT[2, i]) * dl / ln
+                Kloc[i, j] += (ms1 * GT[1, i] + ms2 * GT[2, i]) * dl / ln
 
     # to global: Kg = E Kloc E^T, E = diag(Rr, Rr, Rr, Rr)
+    T = np.empty((3, 3))
     for a in range(4):
+        oa = 3 * a
         for b in range(4):
-            blk = Rr @ Kloc[3 * a:3 * a + 3, 3 * b:3 * b + 3] @ Rr.T
-            Kg[3 * a:3 * a + 3, 3 * b:3 * b + 3] = blk
+            ob = 3 * b
+            for i in range(3):  # T = Kloc_ab Rr^T
+                for j in range(3):
+                    T[i, j] = (Kloc[oa + i, ob] * Rr[j, 0] + Kloc[oa + i, ob + 1] * Rr[j, 1]
+                               + Kloc[oa + i, ob + 2] * Rr[j, 2])
+            for i in range(3):
+                for j in range(3):
+                    Kg[oa + i, ob + j] = (Rr[i, 0] * T[0, j] + Rr[i, 1] * T[1, j]
+                                          + Rr[i, 2] * T[2, j])
 
 
 @njit(cache=True)

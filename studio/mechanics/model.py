@@ -13,6 +13,13 @@ Conventions (mm, N, MPa, rad):
   at load factor ``lam`` the node sits at ``X0 + lam * displacement`` and its
   triad is ``expm(lam * skew(rotation)) @ R0`` (rotation vector in the global
   frame, applied incrementally, so angles past pi are fine).
+- ``Support.dofs`` selects which of the six DOFs (ux, uy, uz, wx, wy, wz) are
+  prescribed (default all: a clamp). A partly fixed rotation prescribes those
+  spin components incrementally (their increments are lam-steps of
+  ``rotation``); free DOFs of a support node are solved for.
+- ``loads`` (N, 6) are dead nodal forces (N) and moments (N mm) in the global
+  frame at load factor 1, scaled by the load factor. A dead moment acts on the
+  spatial spin of its node.
 """
 
 from __future__ import annotations
@@ -29,6 +36,8 @@ class Support:
     node: int
     displacement: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (3,) mm
     rotation: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (3,) rotation vector, rad
+    #: which DOFs (ux, uy, uz, wx, wy, wz) are prescribed; default: clamped
+    dofs: tuple[bool, bool, bool, bool, bool, bool] = (True,) * 6
 
 
 @dataclass(frozen=True)
@@ -48,6 +57,8 @@ class FrameModel:
     #: optional fibre distance for strain output: half thickness and half width
     half_t: np.ndarray | None = None  # (M,) mm
     half_w: np.ndarray | None = None  # (M,) mm
+    #: optional dead nodal loads at load factor 1: forces N, moments N mm (global)
+    loads: np.ndarray | None = None  # (N, 6)
 
     @property
     def n_nodes(self) -> int:

@@ -1,0 +1,195 @@
+"""From a FrameModel to the arrays the kernels work on: element and nodal
+reference frames, stiffnesses, the DOF numbering (reverse Cuthill-McKee, so
+the reduced tangent is banded even for joined ribbons) and the supports.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+from studio.mechanics.model import FrameModel
+
+
+@dataclass
+class Prepared:
+    """Plain arrays derived once from a FrameModel (mm, N, MPa, rad)."""
+
+    X: np.ndarray  # (N, 3) reference positions
+    elements: np.ndarray  # (M, 2) int64
+    R0e: np.ndarray  # (M, 3, 3) element reference frames [chord, e1, e2]
+    T0: np.ndarray  # (N, 3, 3) nodal reference triads, columns e1, e2, e3
+    l0: np.ndarray  # (M,)
+    EA: np.ndarray
+    GJ: np.ndarray
+    EIy: np.ndarray  # about e1: E I_strong
+    EIz: np.ndarray  # about e2: E I_weak
+    half_t: np.ndarray
+    half_w: np.ndarray
+    rmap: np.ndarray  # (6N,) reduced index of each DOF, -1 if prescribed
+    free: np.ndarray  # (nf,) global DOF of each reduced index
+    bw: int  # half bandwidth of the reduced tangent
+    pdofs: np.ndarray  # (np,) prescribed global DOFs
+    pvals: np.ndarray  # (np,) their value at full load: displacement or rotation component
+    protational: np.ndarray  # (np,) bool, rotation DOF
+    f_ext: np.ndarray  # (6N,) dead loads at load factor 1
+    support_nodes: np.ndarray  # (ns,) int
+    free_nodes: np.ndarray  # nodes with no support
+    length: float  # characteristic length of the model
+    has_rotation: bool  # some support rotates
+    flat_on_substrate: bool  # every reference node on the plane X = 0
+
+
+def _frames(X: np.ndarray, elements: np.ndarray, e1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    chord = X[elements[:, 1]] - X[elements[:, 0]]
+    l0 = np.linalg.norm(chord, axis=1)
+    if np.any(l0 <= 0.0):
+        raise ValueError("an element has zero length")
+    x0 = chord / l0[:, None]
+    y0 = e1 - np.sum(e1 * x0, axis=1)[:, None] * x0
+    ny = np.linalg.norm(y0, axis=1)
+    if np.any(ny < 1e-6):
+        raise ValueError("e1 is parallel to an element's chord")
+    y0 /= ny[:, None]
+    z0 = np.cross(x0, y0)
+    return np.stack([x0, y0, z0], axis=2), l0
+
+
+def _node_triads(n_nodes: int, elements: np.ndarray, R0e: np.ndarray) -> np.ndarray:
+    """Nodal reference triads [e1, e2, e3]: the mean of the two element frames
+    at an interior chain node (so e3 is the bisecting tangent), otherwise the
+    frame of the first element at the node."""
+    T = np.zeros((n_nodes, 3, 3))
+    count = np.zeros(n_nodes, dtype=int)
+    first = np.full(n_nodes, -1)
+    Te = R0e[:, :, [1, 2, 0]]  # element frames as [e1, e2, e3]
+    for end in (0, 1):
+        nodes = elements[:, end]
+        np.add.at(count, nodes, 1)
+        np.add.at(T, nodes, Te)
+    for e in range(elements.shape[0] - 1, -1, -1):  # lowest element index wins
+        first[elements[e, 0]] = e
+        first[elements[e, 1]] = e
+    out = Te[np.maximum(first, 0)].copy()
+    two = np.flatnonzero(count == 2)
+    for n in two:
+        A = T[n]
+        if np.dot(A[:, 2], A[:, 2]) < 1.0:  # chords turn by more than 90 degrees
+            continue
+        U, _, Vt = np.linalg.svd(A)  # nearest rotation to the mean frame
+        R = U @ Vt
+        if np.linalg.det(R) > 0:
+            out[n] = R
+    return out
+
+
+def prepare(model: FrameModel) -> Prepared:
+    """Validate a FrameModel and derive the solver's arrays."""
+    X = np.ascontiguousarray(model.nodes, dtype=float)
+    el = np.ascontiguousarray(model.elements, dtype=np.int64)
+    N = X.shape[0]
+    M = el.shape[0]
+    if X.ndim != 2 or X.shape[1] != 3 or el.ndim != 2 or el.shape[1] != 2 or M == 0:
+        raise ValueError("nodes must be (N, 3) and elements (M, 2), M >= 1")
+    if el.min() < 0 or el.max() >= N or np.any(el[:, 0] == el[:, 1]):
+        raise ValueError("element node index out of range or repeated")
+    e1 = np.broadcast_to(np.asarray(model.e1, dtype=float), (M, 3))
+    R0e, l0 = _frames(X, el, e1)
+    R0e = np.ascontiguousarray(R0e)
+    T0 = np.ascontiguousarray(_node_triads(N, el, R0e))
+
+    def arr(v):
+        return np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), (M,)))
+
+    E, G = arr(model.E), arr(model.G)
+    A, Iw, Is, J = arr(model.A), arr(model.I_weak), arr(model.I_strong), arr(model.J)
+    half_t = arr(model.half_t) if model.half_t is not None else np.sqrt(3.0 * Iw / A)
+    half_w = arr(model.half_w) if model.half_w is not None else np.sqrt(3.0 * Is / A)
+
+    # supports: prescribed DOFs and their full-load values
+    pd, pv, prot = [], [], []
+    snodes = []
+    has_rot = False
+    for s in model.supports:
+        if not 0 <= s.node < N:
+            raise ValueError(f"support node {s.node} out of range")
+        snodes.append(s.node)
+        disp = np.asarray(s.displacement, dtype=float).reshape(3)
+        rot = np.asarray(s.rotation, dtype=float).reshape(3)
+        for k in range(6):
+            if s.dofs[k]:
+                pd.append(6 * s.node + k)
+                pv.append(disp[k] if k < 3 else rot[k - 3])
+                prot.append(k >= 3)
+        if np.any(rot != 0.0):
+            has_rot = True
+    pdofs = np.array(pd, dtype=np.int64)
+    if len(set(pd)) != len(pd):
+        raise ValueError("a DOF is prescribed twice")
+
+    # node ordering: reverse Cuthill-McKee keeps the reduced tangent banded
+    graph = coo_matrix((np.ones(M), (el[:, 0], el[:, 1])), shape=(N, N)).tocsr()
+    graph = graph + graph.T
+    order = reverse_cuthill_mckee(graph, symmetric_mode=True)
+    rmap = np.full(6 * N, -1, dtype=np.int64)
+    prescribed = np.zeros(6 * N, dtype=bool)
+    prescribed[pdofs] = True
+    idx = 0
+    free = []
+    for n in order:
+        for k in range(6):
+            g = 6 * n + k
+            if not prescribed[g]:
+                rmap[g] = idx
+                free.append(g)
+                idx += 1
+    free = np.array(free, dtype=np.int64)
+    dofs = np.concatenate([6 * el[:, :1] + np.arange(6), 6 * el[:, 1:] + np.arange(6)], axis=1)
+    rd = rmap[dofs]
+    bw = 0
+    for e in range(M):
+        r = rd[e][rd[e] >= 0]
+        if r.size:
+            bw = max(bw, int(r.max() - r.min()))
+
+    f_ext = np.zeros(6 * N)
+    if model.loads is not None:
+        f_ext = np.asarray(model.loads, dtype=float).reshape(N, 6).ravel().copy()
+
+    ext = X.max(axis=0) - X.min(axis=0)
+    length = float(max(np.linalg.norm(ext), l0.sum() / max(1, M) * 2))
+    support_nodes = np.array(sorted(set(snodes)), dtype=np.int64)
+    mask = np.ones(N, dtype=bool)
+    mask[support_nodes] = False
+    return Prepared(
+        X=X, elements=el, R0e=R0e, T0=T0, l0=l0,
+        EA=E * A, GJ=G * J, EIy=E * Is, EIz=E * Iw, half_t=half_t, half_w=half_w,
+        rmap=rmap, free=free, bw=max(bw, 1), pdofs=pdofs,
+        pvals=np.array(pv, dtype=float), protational=np.array(prot, dtype=bool),
+        f_ext=f_ext, support_nodes=support_nodes, free_nodes=np.flatnonzero(mask),
+        length=length, has_rotation=has_rot,
+        flat_on_substrate=bool(np.all(np.abs(X[:, 0]) <= 1e-9 * length)),
+    )
+
+
+def support_step_limit(p: Prepared, frac: float) -> tuple[float, float]:
+    """(largest load-factor increment that moves no support by more than frac
+    of its shortest adjacent element, largest prescribed rotation angle)."""
+    lim = np.inf
+    th_max = 0.0
+    if p.pdofs.size == 0:
+        return lim, th_max
+    nodes = p.pdofs // 6
+    lmin = np.full(p.X.shape[0], np.inf)
+    np.minimum.at(lmin, p.elements[:, 0], p.l0)
+    np.minimum.at(lmin, p.elements[:, 1], p.l0)
+    for n in np.unique(nodes):
+        sel = nodes == n
+        u = np.linalg.norm(p.pvals[sel & ~p.protational])
+        if u > 0:
+            lim = min(lim, frac * lmin[n] / u)
+        th_max = max(th_max, float(np.linalg.norm(p.pvals[sel & p.protational])))
+    return lim, th_max

@@ -1,0 +1,440 @@
+"""Nonlinear static solution of a FrameModel along a stable equilibrium path.
+
+Strategy (why: see docs/solver.md and beam-benchmarks.md case G):
+- Load factor lam in [0, 1]; support translations and dead loads scale with
+  lam, support rotations with g(lam) = lam**rotation_lead (the end rotations
+  lead the displacements: for an arc of chord d and end slope a the
+  inextensible length needs 1 - d/L ~ a^2/6, so a ~ sqrt(lam) keeps the
+  ribbon near a bending-only state and chooses the buckling side from the
+  first step).
+- Adaptive steps: tiny first step, doubled when Newton converges easily,
+  quartered when it fails or the step is rejected; no step moves a support by
+  more than a fraction of its adjacent element or turns it by more than
+  rot_step. Each step starts with a tangent predictor that carries the
+  prescribed increments into the free DOFs (moving only the supports would
+  grossly shorten the end elements).
+- A converged step is accepted only if it is stable (Cholesky of the
+  symmetric part of the reduced tangent succeeds), above the substrate X = 0
+  (when the reference lies on it) and does not reverse the direction of
+  motion. An unstable state is perturbed along its lowest eigenmode, oriented
+  towards +X, and re-converged by a shifted (descent) Newton iteration that
+  can only settle in a stable minimum; that is also how a flat ribbon with no
+  end rotation is made to buckle upward.
+- Warm start from a previous Solution of a nearby design: its displacements
+  and rotations as the initial guess at lam = 1, a tangent predictor to the
+  new support positions, then Newton; fall back to the full path on failure.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import LinAlgError, cholesky_banded, eig_banded, solve_banded
+
+from studio.mechanics.assembly import prepare, support_step_limit
+from studio.mechanics.element import apply_increment, assemble, symmetric_upper_band
+from studio.mechanics.model import FrameModel
+from studio.mechanics.results import PathRecord, Snapshot, Solution, SolverError
+from studio.mechanics.rotations import expm_so3, logm_so3
+
+
+@dataclass(frozen=True)
+class Options:
+    """Solver settings (defaults suit thin ribbons and the benchmarks)."""
+
+    rtol: float = 1e-8  # residual / (reaction and load scale)
+    utol: float = 1e-7  # last Newton increment / model length (and rad)
+    max_iter: int = 20  # Newton iterations per step
+    max_steps: int = 5000  # attempted steps, accepted or not
+    dlam0: float = 1e-4  # first load-factor step
+    dlam_max: float = 0.1
+    dlam_min: float = 1e-9
+    easy_iter: int = 5  # a step converging within this many iterations doubles the next
+    support_step: float = 0.5  # max support translation per step / adjacent element length
+    rot_step: float = 0.2  # max prescribed rotation per step, rad
+    rotation_lead: float = 0.5  # rotation factor g = lam**rotation_lead (1: no lead)
+    substrate: bool | None = None  # None: enforce X >= -tol iff the reference lies on X = 0
+    substrate_tol: float | None = None  # mm; default 1e-3 * mean element length
+    require_stable: bool = True
+    reject_reversal: bool = True
+    perturbation: tuple[float, ...] = (1e-3, 1e-2, 5e-2)  # eigenmode amplitudes / length
+    warm_start_max_iter: int = 12
+    stops: tuple[float, ...] = ()  # load factors to land on and record as snapshots
+    max_wall_time: float | None = None  # s
+    cancel: Callable[[], bool] | None = None  # polled once per step
+
+
+class PathSolver:
+    """The state of one path-following solution (used by solve() and stability)."""
+
+    def __init__(self, model: FrameModel, options: Options | None = None):
+        self.model = model
+        self.opt = options or Options()
+        p = self.p = prepare(model)
+        N = p.X.shape[0]
+        nf = p.free.size
+        self.x = p.X.copy()
+        self.Rg = np.ascontiguousarray(np.broadcast_to(np.eye(3), (N, 3, 3)).copy())
+        self.lam = 0.0
+        self.g = 0.0
+        self.ab = np.zeros((2 * p.bw + 1, nf))
+        self.abu = np.zeros((p.bw + 1, nf))
+        self.fint = np.zeros(6 * N)
+        self.kdp = np.zeros(6 * N)
+        self.dp = np.zeros(6 * N)
+        self.plocal = np.zeros((p.elements.shape[0], 7))
+        self.ftrans = (p.free % 6) < 3
+        self.ptrans = ~p.protational
+        # round-off floor of the internal forces: eps * EA * (model length / element)
+        self.noise = 30.0 * np.finfo(float).eps * float(np.max(p.EA)) * p.length / p.l0.min()
+        self.res = math.inf
+        lead = self.opt.rotation_lead if p.has_rotation else 1.0
+        self.lead = float(lead)
+        self.dlam_u, self.th_max = support_step_limit(p, self.opt.support_step)
+        sub = self.opt.substrate
+        self.substrate = p.flat_on_substrate if sub is None else bool(sub)
+        tol = self.opt.substrate_tol
+        self.sub_tol = 1e-3 * float(p.l0.mean()) if tol is None else float(tol)
+        self.record = PathRecord()
+        self.snapshots: list[Snapshot] = []
+
+    # ------------------------------------------------------------------ basics
+    def gfun(self, lam: float) -> float:
+        return lam if self.lead == 1.0 else lam**self.lead
+
+    def assemble(self, want_k: bool = True, use_dp: bool = False) -> None:
+        p = self.p
+        assemble(self.x, self.Rg, p.elements, p.R0e, p.l0, p.EA, p.GJ, p.EIy, p.EIz, p.rmap,
+                 p.bw, self.ab, self.fint, want_k, self.dp, self.kdp, use_dp, self.plocal)
+
+    def residual_norm(self, r: np.ndarray, lam: float) -> float:
+        """Free residual over its tolerance: rtol times the reaction and load
+        scale (forces and moments apart) plus the round-off floor; <= 1 passes."""
+        p = self.p
+        rf = r[p.free]
+        rp = r[p.pdofs]
+        fe = lam * p.f_ext
+        F = max(np.abs(rp[self.ptrans]).max(initial=0.0),
+                np.abs(fe.reshape(-1, 6)[:, :3]).max(initial=0.0))
+        Mo = max(np.abs(rp[~self.ptrans]).max(initial=0.0),
+                 np.abs(fe.reshape(-1, 6)[:, 3:]).max(initial=0.0))
+        L = p.length
+        tol = self.opt.rtol
+        fl = self.noise
+        a = np.abs(rf[self.ftrans]).max(initial=0.0)
+        b = np.abs(rf[~self.ftrans]).max(initial=0.0)
+        self.res = max(a, b)
+        return max(a / (tol * max(F, Mo / L) + fl), b / (tol * max(Mo, F * L) + fl * L))
+
+    def _solve(self, rhs: np.ndarray, shift: float = 0.0) -> np.ndarray:
+        bw = self.p.bw
+        ab = self.ab
+        if shift != 0.0:
+            ab = ab.copy()
+            ab[bw] += shift
+        return solve_banded((bw, bw), ab, rhs, check_finite=False)
+
+    def is_stable(self) -> bool:
+        """Cholesky of the symmetric part of the reduced tangent (assembled at
+        the current state) succeeds iff it is positive definite."""
+        if self.p.free.size == 0:
+            return True
+        symmetric_upper_band(self.ab, self.p.bw, self.abu)
+        try:
+            cholesky_banded(self.abu, lower=False, overwrite_ab=True, check_finite=False)
+        except LinAlgError:
+            return False
+        return True
+
+    def lowest_mode(self) -> tuple[float, np.ndarray]:
+        """Lowest eigenpair of the symmetric part of the reduced tangent."""
+        symmetric_upper_band(self.ab, self.p.bw, self.abu)
+        w, v = eig_banded(self.abu, lower=False, select="i", select_range=(0, 0),
+                          check_finite=False)
+        return float(w[0]), v[:, 0]
+
+    def above_substrate(self) -> bool:
+        if not self.substrate or self.p.free_nodes.size == 0:
+            return True
+        return bool(self.x[self.p.free_nodes, 0].min() >= -self.sub_tol)
+
+    def _limit(self, d_f: np.ndarray, frac: float) -> float:
+        """Damping factor so one iteration moves no node by more than frac of
+        the model length nor turns one by more than 1 rad."""
+        du = np.abs(d_f[self.ftrans]).max(initial=0.0)
+        dw = np.abs(d_f[~self.ftrans]).max(initial=0.0)
+        s = 1.0
+        if du > frac * self.p.length:
+            s = frac * self.p.length / du
+        if dw * s > 1.0:
+            s = 1.0 / dw
+        return s
+
+    # ----------------------------------------------------------------- Newton
+    def newton(self, lam: float, max_iter: int, shifted: bool = False) -> tuple[bool, int]:
+        """Newton-Raphson at fixed lam from the current state.
+
+        shifted: where the tangent is indefinite, solve with K + mu I (mu above
+        the most negative eigenvalue), a descent step that leaves saddles; the
+        iteration then converges only to a stable state.
+        """
+        p = self.p
+        opt = self.opt
+        fe = lam * p.f_ext
+        last = math.inf
+        res0 = None
+        d = np.zeros(6 * p.X.shape[0])
+        for it in range(max_iter + 1):
+            self.assemble(want_k=True)
+            r = self.fint - fe
+            res = self.residual_norm(r, lam)
+            if not math.isfinite(res):
+                return False, it
+            if res0 is None:
+                res0 = res
+            elif res > 1e10 * max(res0, 1.0):
+                return False, it
+            shift = 0.0
+            if shifted and not self.is_stable():
+                lmin, _ = self.lowest_mode()
+                shift = -2.0 * lmin if lmin < 0 else 0.0
+            if res <= 1.0 and (last <= opt.utol or res <= 1e-3):
+                if shifted and shift != 0.0:
+                    return False, it  # back on the saddle
+                return True, it
+            if it == max_iter:
+                break
+            d_f = self._solve(-r[p.free], shift)
+            s = self._limit(d_f, 0.05 if shifted else 0.5)
+            d[p.free] = d_f
+            apply_increment(self.x, self.Rg, d, s)
+            last = s * max(np.abs(d_f[self.ftrans]).max(initial=0.0) / p.length,
+                           np.abs(d_f[~self.ftrans]).max(initial=0.0))
+        return False, max_iter
+
+    def _set_dp(self, dlam: float, dg: float) -> None:
+        p = self.p
+        self.dp[:] = 0.0
+        self.dp[p.pdofs] = np.where(p.protational, dg, dlam) * p.pvals
+
+    def predict(self, lam_new: float) -> None:
+        """Tangent predictor: the prescribed increments in self.dp and the load
+        change, carried into the free DOFs by the current tangent."""
+        p = self.p
+        self.assemble(want_k=True, use_dp=True)
+        r = self.fint - lam_new * p.f_ext
+        d_f = self._solve(-(r[p.free] + self.kdp[p.free]))
+        d = self.dp.copy()
+        d[p.free] = d_f * self._limit(d_f, 0.5)
+        apply_increment(self.x, self.Rg, d, 1.0)
+
+    def step(self, lam_new: float) -> tuple[bool, int]:
+        """Predictor and Newton from the current state to lam_new."""
+        g_new = self.gfun(lam_new)
+        self._set_dp(lam_new - self.lam, g_new - self.g)
+        self.predict(lam_new)
+        self.lam, self.g = lam_new, g_new
+        ok, it = self.newton(lam_new, self.opt.max_iter)
+        return ok, it + 1
+
+    def save(self):
+        return self.x.copy(), self.Rg.copy(), self.lam, self.g
+
+    def restore(self, s) -> None:
+        self.x[:], self.Rg[:], self.lam, self.g = s[0], s[1], s[2], s[3]
+
+    # ------------------------------------------------------------ acceptance
+    def recover(self) -> bool:
+        """From a converged unstable state: perturb along the lowest eigenmode
+        towards +X and re-converge with the shifted Newton iteration."""
+        p = self.p
+        base = self.save()
+        for amp in self.opt.perturbation:
+            self.restore(base)
+            self.assemble(want_k=True)
+            lmin, v = self.lowest_mode()
+            if lmin >= 0:
+                return True
+            phi = np.zeros(6 * p.X.shape[0])
+            phi[p.free] = v
+            xs = phi.reshape(-1, 6)[:, 0]
+            s = xs.sum()
+            if abs(s) < 1e-12 * np.abs(xs).max(initial=0.0):
+                s = xs[np.argmax(np.abs(xs))]
+            if s < 0:
+                phi = -phi
+            m = np.abs(phi.reshape(-1, 6)[:, :3]).max()
+            if m == 0.0:
+                m = np.abs(phi).max() * p.length
+            apply_increment(self.x, self.Rg, phi, amp * p.length / m)
+            ok, _ = self.newton(self.lam, 4 * self.opt.max_iter, shifted=True)
+            if ok and self.is_stable() and self.above_substrate():
+                return True
+        self.restore(base)
+        self.assemble(want_k=True)
+        return False
+
+    def accept(self, before, prev_inc) -> tuple[bool, str]:
+        """Checks of a converged step; may move the state (eigenmode recovery)."""
+        switched = False
+        if self.opt.require_stable and not self.is_stable():
+            if not self.recover():
+                return False, "unstable and no stable state found along the lowest eigenmode"
+            switched = True
+            self._measure("eigenmode perturbation towards +X")
+        if not self.above_substrate():
+            return False, "below the substrate"
+        if self.opt.reject_reversal and prev_inc is not None and not switched:
+            inc = self.x - before[0]
+            if float(np.sum(inc * prev_inc)) < 0.0:
+                return False, "reverses the direction of motion"
+        return True, ""
+
+    def _measure(self, m: str) -> None:
+        if m not in self.record.measures:
+            self.record.measures.append(m)
+
+    def _snapshot(self) -> None:
+        self.snapshots.append(Snapshot(self.lam, self.x.copy(), self.triads(), self.reactions()))
+
+    # ------------------------------------------------------------------ paths
+    def run_path(self, lam_end: float = 1.0, t0: float | None = None) -> None:
+        """Follow the path from the current state to lam_end (raises SolverError)."""
+        opt = self.opt
+        t0 = time.perf_counter() if t0 is None else t0
+        if self.lead != 1.0:
+            self._measure(f"rotation lead g = lam^{self.lead:g}")
+        stops = sorted({float(s) for s in opt.stops if self.lam < s < lam_end} | {lam_end})
+        dlam = opt.dlam0
+        prev_inc = None
+        attempts = 0
+        reason = "step size below dlam_min"
+        while self.lam < lam_end:
+            attempts += 1
+            if attempts > opt.max_steps:
+                raise SolverError("too many steps", self.lam, self.res)
+            if opt.cancel is not None and opt.cancel():
+                raise SolverError("cancelled", self.lam, self.res)
+            if opt.max_wall_time is not None and time.perf_counter() - t0 > opt.max_wall_time:
+                raise SolverError("wall-time limit reached", self.lam, self.res)
+            lam = self.lam
+            target = lam + min(dlam, self.dlam_u, opt.dlam_max)
+            if self.th_max > 0.0:
+                gmax = self.g + opt.rot_step / self.th_max
+                target = min(target, gmax ** (1.0 / self.lead) if gmax < 1.0 else lam_end)
+            stop = next(s for s in stops if s > lam)
+            clipped = target >= stop - 0.05 * (target - lam)
+            if clipped:
+                target = stop
+            before = self.save()
+            ok, it = self.step(target)
+            if ok:
+                ok, reason = self.accept(before, prev_inc)
+            else:
+                reason = "Newton did not converge"
+            if not ok:
+                self.restore(before)
+                self.record.rejected_steps += 1
+                dlam = 0.25 * (target - lam)
+                if dlam < opt.dlam_min:
+                    raise SolverError(reason, self.lam, self.res)
+                continue
+            prev_inc = self.x - before[0]
+            self.record.load_factors.append(self.lam)
+            self.record.iterations.append(it)
+            if self.lam == stop and stop != lam_end:
+                self._snapshot()
+            step = target - lam
+            if it <= opt.easy_iter:
+                dlam = 2.0 * step if not clipped else max(dlam, step)
+            elif it > 10:
+                dlam = 0.5 * step
+            else:
+                dlam = step if not clipped else max(dlam, step)
+
+    def warm_start(self, start: Solution) -> bool:
+        """Initial guess from a nearby solution; Newton at lam = 1. True if accepted."""
+        p = self.p
+        if start.positions.shape != self.x.shape:
+            return False
+        self.x[:] = p.X + start.displacements
+        self.Rg[:] = start.rotations
+        # increments from the guess to the new supports' final state
+        self.dp[:] = 0.0
+        for s in self.model.supports:
+            n = s.node
+            for k in range(3):
+                if s.dofs[k]:
+                    self.dp[6 * n + k] = p.X[n, k] + float(s.displacement[k]) - self.x[n, k]
+            if all(s.dofs[3:]):
+                target = expm_so3(np.asarray(s.rotation, dtype=float))
+                self.dp[6 * n + 3:6 * n + 6] = logm_so3(target @ self.Rg[n].T)
+        self.predict(1.0)
+        self.lam = self.g = 1.0
+        ok, it = self.newton(1.0, self.opt.warm_start_max_iter)
+        if ok and (not self.opt.require_stable or self.is_stable()) and self.above_substrate():
+            self.record.load_factors.append(1.0)
+            self.record.iterations.append(it + 1)
+            self.record.warm_start = True
+            self._measure("warm start")
+            return True
+        return False
+
+    def reset(self) -> None:
+        self.x[:] = self.p.X
+        self.Rg[:] = np.eye(3)
+        self.lam = self.g = 0.0
+
+    # ---------------------------------------------------------------- results
+    def triads(self) -> np.ndarray:
+        return np.einsum("nij,njk->nik", self.Rg, self.p.T0)
+
+    def reactions(self) -> np.ndarray:
+        r = (self.fint - self.lam * self.p.f_ext).reshape(-1, 6)
+        return np.array([r[s.node] for s in self.model.supports]).reshape(-1, 6)
+
+    def max_strain(self) -> np.ndarray:
+        p = self.p
+        pl = self.plocal
+        axial = np.abs(pl[:, 0]) / p.l0
+        ks = np.maximum(np.abs(4 * pl[:, 2] + 2 * pl[:, 5]), np.abs(2 * pl[:, 2] + 4 * pl[:, 5]))
+        kw = np.maximum(np.abs(4 * pl[:, 3] + 2 * pl[:, 6]), np.abs(2 * pl[:, 3] + 4 * pl[:, 6]))
+        return axial + kw / p.l0 * p.half_t + ks / p.l0 * p.half_w
+
+    def solution(self) -> Solution:
+        self.assemble(want_k=True)
+        lmin = self.lowest_mode()[0] if self.p.free.size else math.inf
+        return Solution(
+            positions=self.x.copy(), triads=self.triads(), reactions=self.reactions(),
+            max_strain=self.max_strain(), lowest_eigenvalue=lmin,
+            stable=bool(lmin > 0.0 and self.is_stable()), path=self.record,
+            displacements=self.x - self.p.X, rotations=self.Rg.copy(),
+            snapshots=self.snapshots, n_elements=int(self.p.elements.shape[0]),
+        )
+
+
+def solve(model: FrameModel, options: Options | None = None,
+          start: Solution | None = None) -> Solution:
+    """Equilibrium of the model at load factor 1 along a stable path.
+
+    start: a Solution of a model with the same nodes/elements count (a nearby
+    design) to warm-start from; falls back to the full path if that fails.
+    Raises SolverError when no accepted state at lam = 1 is reached.
+    """
+    t0 = time.perf_counter()
+    ps = PathSolver(model, options)
+    done = False
+    if start is not None and not ps.opt.stops:
+        done = ps.warm_start(start)
+        if not done:
+            ps.reset()
+            ps.record = PathRecord(measures=["warm start failed: full path"])
+    if not done:
+        ps.run_path(1.0, t0)
+    sol = ps.solution()
+    sol.path.wall_time = time.perf_counter() - t0
+    return sol
