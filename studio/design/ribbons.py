@@ -62,7 +62,14 @@ def check_design(design: CentralDesign, surface=None) -> list[str]:
     if problem:
         return [problem]
     seq = sample_sequence(design, surface)
-    return check_points(surface, seq, _sequence_names(len(half_points(design, surface))))
+    k = len(half_points(design, surface))
+    problems = check_points(surface, seq, _sequence_names(k))
+    if any("cusp" in p or "crosses" in p for p in problems):
+        # the commonest slip: A placed on the R half, so the line doubles back
+        center, A, R = seq[k + 1], seq[1], seq[-1]
+        if np.dot(A - center, R - center) > 0.0:
+            problems.append("A1 must lie on the L half of D (the line runs L, A, O, -A, R)")
+    return problems
 
 
 def build_ribbon0(design: CentralDesign, surface, rtol: float = RTOL, check: bool = True) -> Ribbon:

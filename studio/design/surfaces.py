@@ -25,9 +25,10 @@ def resolve_surface(spec):
             return presets.surface_from_spec(spec)
     except DesignError:
         raise
-    except (ValueError, KeyError, TypeError, FileNotFoundError) as exc:
-        what = f"preset {spec!r}" if isinstance(spec, str) else "surface spec"
-        raise DesignError(f"unknown or invalid {what}: {exc}") from exc
+    except (ValueError, KeyError, TypeError, LookupError, OSError) as exc:
+        if isinstance(spec, str):
+            raise DesignError(str(exc).strip("'\"")) from exc
+        raise DesignError(f"invalid surface spec: {exc}") from exc
     raise DesignError(f"surface must be a preset name or a spec object, got {spec!r}")
 
 

@@ -1,0 +1,135 @@
+"""``studio design PRESET_OR_PROJECT``: target ribbons, flat precursor, end loads.
+
+Without ``--json`` prints a short summary; with ``--json OUT`` writes the design
+document of docs/design-json.md (``-`` for stdout).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+
+from studio.cli import UserError
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "design",
+        help="target ribbons, flat precursor and end loads of a central design",
+        description="Build a central design on a preset surface or from a project file "
+        "(see docs/design-json.md).",
+    )
+    p.add_argument("source", metavar="PRESET_OR_PROJECT",
+                   help="a preset name (see 'studio presets') or a project JSON file")
+    p.add_argument("--json", metavar="OUT", help="write the design document here (- for stdout)")
+    p.add_argument("--point", action="append", metavar="y,z", default=None,
+                   help="sample point A (mm) of the L half; repeat for A1, A2, ...")
+    p.add_argument("--ribbons", type=int, metavar="n", help="number of ribbons (default 8)")
+    p.add_argument("--elements", type=int, metavar="N", help="elements per ribbon (default 60)")
+    p.add_argument("--widths", metavar="w1,w2", help="normalised width variables in [0.05, 1]")
+    p.add_argument("--central-fraction", type=float, metavar="a",
+                   help="half length of the uniform centre, fraction of Ls (default 0.05)")
+    p.add_argument("--thickness", metavar="t", help="thickness in mm, or a rule like Ls/900")
+
+
+def _pair(text: str, what: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        a, b = (float(v) for v in parts)
+    except ValueError:
+        raise UserError(f"{what} must be two numbers 'a,b', got {text!r}") from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise UserError(f"{what} must be finite, got {text!r}")
+    return a, b
+
+
+def _document(args):
+    from studio.design.central import CentralDesign
+    from studio.design.document import DesignDocument
+
+    source = args.source
+    path = Path(source)
+    if path.suffix.lower() == ".json" or path.is_file():
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise UserError(f"cannot read {source}: {exc.strerror or exc}") from None
+        return DesignDocument.from_json(text)
+    from studio.design.surfaces import resolve_surface
+
+    resolve_surface(source)  # unknown presets fail here, with the known names
+    return DesignDocument(design=CentralDesign(surface=source))
+
+
+def _overrides(args) -> dict:
+    out = {}
+    if args.point:
+        out["points"] = tuple(_pair(p, "--point") for p in args.point)
+    if args.ribbons is not None:
+        out["n_ribbons"] = args.ribbons
+    if args.elements is not None:
+        out["elements"] = args.elements
+    if args.widths is not None:
+        out["widths"] = _pair(args.widths, "--widths")
+    if args.central_fraction is not None:
+        out["central_fraction"] = args.central_fraction
+    if args.thickness is not None:
+        try:
+            out["thickness"] = float(args.thickness)
+        except ValueError:
+            out["thickness"] = args.thickness
+    return out
+
+
+def _summary(out: dict) -> str:
+    r = out["ribbons"][0]
+    surface = out["surface"]
+    name = surface if isinstance(surface, str) else surface.get("name", "a surface spec")
+    lines = [
+        f"{out['strategy']['name']} strategy on {name}",
+        f"ribbons: {len(out['ribbons'])}, elements {len(r['S']) - 1} each",
+        f"Ls = {r['length']:.4f} mm, t = {r['thickness']:.5f} mm, "
+        f"width {min(r['width']):.3f}..{max(r['width']):.3f} mm",
+        f"precursor orientation beta = {math.degrees(r['precursor']['beta']):.3f} deg",
+    ]
+    for e in r["ends"]:
+        u = e["displacement"]
+        lines.append(
+            f"end {e['name']}: U = ({u[0]:.4f}, {u[1]:.4f}, {u[2]:.4f}) mm, "
+            f"|U| = {math.hypot(*u):.4f} mm, incline {math.degrees(e['incline']):.3f} deg, "
+            f"twist {math.degrees(e['twist']):.2e} deg"
+        )
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from studio.design.errors import DesignError
+    from studio.design.output import design_document
+
+    try:
+        doc = _document(args)
+        over = _overrides(args)
+        if over:
+            doc = dataclasses.replace(doc, design=dataclasses.replace(doc.design, **over))
+        out = design_document(doc)
+    except DesignError as exc:
+        raise UserError(str(exc)) from None
+    if args.json is None:
+        print(_summary(out))
+        return 0
+    text = json.dumps(out, allow_nan=False)
+    if args.json == "-":
+        sys.stdout.write(text + "\n")
+    else:
+        try:
+            Path(args.json).write_text(text + "\n", encoding="utf-8")
+        except OSError as exc:
+            raise UserError(f"cannot write {args.json}: {exc.strerror or exc}") from None
+        print(f"studio design: wrote {args.json}", file=sys.stderr)
+    return 0
