@@ -15,7 +15,7 @@ Readings we take (docs/errors.md says why):
   the Frenet frame rotated by theta, so matching e1 and e3 matches the twist.
 - delta_theta (eq. 11) divides by sum |theta_target| (theta is signed and odd
   about the midpoint of a central ribbon, so the plain sum is ~0), over the
-  nodes where the target's kappa* is well defined.
+  nodes where the target's kappa* is well defined; NaN for an untwisted target.
 """
 
 from __future__ import annotations
@@ -23,6 +23,9 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+#: mean |theta_target| (rad) below which delta_theta is undefined (NaN)
+UNTWISTED = 1e-6
 
 #: the paper's weights for delta_C, delta_e3, delta_e1 (eq. 12)
 PAPER_WEIGHTS = (0.5, 0.25, 0.25)
@@ -96,7 +99,9 @@ def shape_errors(
             ok = ks > 1e-3 * np.nanmax(ks)
         ok &= np.isfinite(target_theta)
         den = float(np.sum(np.abs(np.asarray(target_theta)[ok])))
-        if den > 0.0:
+        # an untwisted target (a great circle: theta = 0 up to round-off) leaves
+        # eq. 11 undefined rather than a ratio of round-off noise
+        if den > UNTWISTED * max(int(np.count_nonzero(ok)), 1):
             d_t = float(np.sum(np.abs(theta[ok] - np.asarray(target_theta)[ok]))) / den
     wc, w3, w1 = weights
     return ShapeErrors(wc * d_c + w3 * d_3 + w1 * d_1, d_c, d_3, d_1, d_t)

@@ -81,3 +81,13 @@ def test_mean_errors_ignores_undefined_theta():
     m = mean_errors([a, b])
     assert m.delta_C == pytest.approx(2.0 / R)
     assert np.isnan(m.delta_theta)
+
+
+def test_delta_theta_is_undefined_for_an_untwisted_target_and_hand_computed_otherwise():
+    S, p, e1, e3 = semicircle(401)
+    theta0 = np.zeros(len(S))
+    err = shape_errors(S, p, e1, e3, p, e1, e3, np.zeros(3), target_theta=theta0)
+    assert np.isnan(err.delta_theta)
+    # target twisted by 0.2 rad everywhere, result untwisted: delta_theta = 1
+    err = shape_errors(S, p, e1, e3, p, e1, e3, np.zeros(3), target_theta=theta0 + 0.2)
+    assert err.delta_theta == pytest.approx(1.0, abs=1e-4)
