@@ -21,9 +21,10 @@ class TargetRibbon:
     e1 is the surface normal (eq. 3), e3 the unit tangent (from L to R), e2 =
     e3 x e1. e1_star is the Frenet normal r''/|r''| (eq. 2), NaN rows where
     kappa1_star * Ls < 1e-9. theta (eq. 4) is the angle from e1* to e1 about
-    e3 (right-hand rule), atan2(kappa1, kappa2), so it needs no Frenet frame
-    (0 where the curvature vanishes). kappa1 = -e3' . e2 = kappa1_star sin
-    theta (eq. 7), the in-plane curvature the flat ribbon keeps; kappa2 =
+    e3 (right-hand rule), atan2(kappa1, kappa2), so it needs no Frenet frame;
+    it lies in (-pi, pi] and is 0 where the curvature vanishes (the drum's flat
+    apex). kappa1 = -e3' . e2 = kappa1_star sin theta (eq. 7), the in-plane
+    curvature the flat ribbon keeps; kappa2 =
     e3' . e1 the normal curvature. width is eq. 8 (mm).
     """
 
@@ -69,7 +70,12 @@ def target_ribbon(
     kstar = np.hypot(g.kappa1, g.kappa2)
     with np.errstate(invalid="ignore", divide="ignore"):
         e1_star = acc / kstar[:, None]
-    e1_star[kstar * Ls < FRENET_TINY] = np.nan
+    flat = kstar * Ls < FRENET_TINY
+    e1_star[flat] = np.nan
+    theta = np.where(flat, 0.0, np.arctan2(g.kappa1, g.kappa2))
+    # e1* opposite to e1 (a concave stretch, the sinusoid's outer ring) is pi,
+    # whatever sign the rounding gave kappa1
+    theta = np.where(theta < -np.pi + 1e-9, theta + 2.0 * np.pi, theta)
     rho_hold = hold_radius(line, central_fraction)
     width = state_width(line, S, states, rho_hold, n_ribbons, central_fraction)
     return TargetRibbon(
@@ -79,7 +85,7 @@ def target_ribbon(
         e2=g.e2,
         e3=g.e3,
         e1_star=e1_star,
-        theta=np.arctan2(g.kappa1, g.kappa2),
+        theta=theta,
         kappa1=g.kappa1,
         kappa1_star=kstar,
         kappa2=g.kappa2,

@@ -1,0 +1,104 @@
+"""The central strategy on the paper's presets (studio.geometry), against
+closed-form meridian lengths and rim inclines of the surfaces of revolution."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from studio.design.central import CentralDesign
+from studio.design.errors import DesignError
+from studio.design.ribbons import build_ribbon0
+from studio.design.surfaces import resolve_surface
+
+
+def _meridian(slope, rho_max: float, scale: float) -> float:
+    """2 * scale * int_0^rho_max sqrt(1 + x'(rho)^2) d rho (equation units)."""
+    val, _ = quad(lambda r: math.sqrt(1.0 + slope(r) ** 2), 0.0, rho_max, epsabs=1e-14,
+                  epsrel=1e-13, limit=200)
+    return 2.0 * scale * val
+
+
+# preset -> (straight-ribbon length, rim incline), from the paper's equations
+CASES = {
+    "hemisphere": (math.pi * 25.0, math.pi / 2),
+    # eq. 14: 2x + rho^2 = 1 at 25 mm per unit
+    "paraboloid": (_meridian(lambda r: -r, 1.0, 25.0), math.pi / 4),
+    # eq. 15: 2x - cos(pi rho) = 1: the rim is horizontal
+    "sinusoid": (_meridian(lambda r: -0.5 * math.pi * math.sin(math.pi * r), 1.0, 25.0), 0.0),
+    # eq. 18: 9x + rho^4 = 9 at 14.5 mm per unit, rim at rho = sqrt(3)
+    "drum": (_meridian(lambda r: -4.0 * r**3 / 9.0, math.sqrt(3.0), 14.5),
+             math.atan(4.0 * 3.0**1.5 / 9.0)),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def preset(request):
+    name = request.param
+    surface = resolve_surface(name)
+    return name, surface, build_ribbon0(CentralDesign(surface=name), surface)
+
+
+def test_straight_ribbon_is_the_meridian(preset):
+    name, _, r = preset
+    length, incline = CASES[name]
+    assert r.Ls == pytest.approx(length, rel=1e-9)
+    # a meridian of a surface of revolution is a geodesic in a vertical plane
+    assert np.max(np.abs(r.target.kappa1)) < 1e-7 / r.Ls
+    # theta is 0 where the meridian bends towards e1 and pi where it bends away
+    t = r.target
+    expected = np.where(t.kappa2 * t.Ls < -1e-6, math.pi, 0.0)
+    assert np.max(np.abs(t.theta - expected)) < 1e-6
+    assert np.allclose(r.target.points[:, 1], 0.0, atol=1e-9)
+    for e in r.ends:
+        assert e.incline == pytest.approx(incline, abs=1e-7)
+        assert e.twist == pytest.approx(0.0, abs=1e-9)
+        # both ends move inward along the ribbon axis by (Ls/2 - rim radius)
+        rim = abs(e.target_point[2])
+        assert np.allclose(e.displacement, [0.0, 0.0, -np.sign(e.target_point[2]) *
+                                            (length / 2 - rim)], atol=1e-7)
+
+
+def test_paraboloid_normal_is_analytic():
+    surface = resolve_surface("paraboloid")
+    r = build_ribbon0(CentralDesign(surface="paraboloid", points=((6.0, -10.0),)), surface)
+    X, Y, Z = r.target.points.T
+    g = np.column_stack([np.ones_like(Y), Y / 25.0, Z / 25.0])
+    assert np.allclose(r.target.e1, -g / np.linalg.norm(g, axis=1, keepdims=True), atol=1e-9)
+    assert np.allclose(X, 12.5 * (1.0 - (Y / 25.0) ** 2 - (Z / 25.0) ** 2), atol=1e-9)
+
+
+def test_curved_design_on_every_preset(preset):
+    name, surface, _ = preset
+    rim = float(np.hypot(*surface.rim_point(-math.pi / 2)))
+    d = CentralDesign(surface=name, points=((0.2 * rim, -0.5 * rim),))
+    r = build_ribbon0(d, surface)
+    t = r.target
+    assert np.max(np.abs(t.kappa1)) > 1e-3 / rim
+    assert np.allclose(t.kappa1, -t.kappa1[::-1], atol=1e-8 / rim)
+    F = np.stack([t.e1, t.e2, t.e3], axis=1)
+    assert np.max(np.abs(np.einsum("kij,klj->kil", F, F) - np.eye(3))) < 1e-12
+    for e in r.ends:
+        assert np.allclose(e.displacement, e.target_point - e.precursor_point)
+        if e.incline > 0:
+            assert e.twist == pytest.approx(0.0, abs=1e-9)
+        else:  # horizontal rim: a flat pad, identity rotation
+            assert np.allclose(e.rotation, 0.0) and np.allclose(e.axis, 0.0)
+
+
+def test_sinusoid_flat_ends_align_the_chord():
+    surface = resolve_surface("sinusoid")
+    r = build_ribbon0(CentralDesign(surface="sinusoid", points=((5.0, -12.5),)), surface)
+    chord_t = r.target.points[-1, 1:] - r.target.points[0, 1:]
+    chord_f = r.precursor.points[-1, 1:] - r.precursor.points[0, 1:]
+    cross = chord_t[0] * chord_f[1] - chord_t[1] * chord_f[0]
+    assert abs(cross) < 1e-9 * np.linalg.norm(chord_t) * np.linalg.norm(chord_f)
+    assert np.dot(chord_t, chord_f) > 0
+
+
+def test_unknown_preset():
+    with pytest.raises(DesignError, match="unknown preset 'nope'"):
+        resolve_surface("nope")
