@@ -46,6 +46,14 @@ class Drawing:
     loops: dict[str, list[np.ndarray]] = field(default_factory=dict)  # closed rings (k, 2)
     paths: dict[str, list[np.ndarray]] = field(default_factory=dict)  # open polylines
     texts: list[Text] = field(default_factory=list)
+    _segments: dict = field(default_factory=dict, repr=False)
+
+    def segments(self, layer: str, i: int, tol: float) -> list[Segment]:
+        """Loop i of a layer as LINE/ARC segments, fitted once per drawing."""
+        key = (layer, i, tol)
+        if key not in self._segments:
+            self._segments[key] = lines_and_arcs(self.loops[layer][i], tol)
+        return self._segments[key]
 
     def add_loop(self, layer: str, ring: np.ndarray) -> None:
         self.loops.setdefault(layer, []).append(np.asarray(ring, dtype=float))
@@ -130,14 +138,29 @@ def lines_and_arcs(ring: np.ndarray, tol: float = CHORD_TOL) -> list[Segment]:
         while j + 1 <= n and _line_fits(pts[i : j + 2], eps):
             j += 1
         best = Segment(pts[i], pts[j])
-        k = i + 2
+        # gallop then bisect for the longest run one arc fits (a run that fits
+        # has sub-runs that fit, so the longest is found in log steps)
         arc_end, arc = None, None
-        while k <= n:
-            fit = _arc_fits(pts[i : k + 1], eps)
+        lo, step = i + 1, 1
+        hi = None
+        while True:
+            k = min(i + 1 + step, n)
+            fit = _arc_fits(pts[i : k + 1], eps) if k >= i + 2 else None
             if fit is None:
+                hi = k
                 break
-            arc_end, arc = k, fit
-            k += 1
+            arc_end, arc, lo = k, fit, k
+            if k == n:
+                break
+            step *= 2
+        if hi is not None:
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                fit = _arc_fits(pts[i : mid + 1], eps) if mid >= i + 2 else None
+                if fit is None:
+                    hi = mid
+                else:
+                    arc_end, arc, lo = mid, fit, mid
         if arc is not None and arc_end is not None and arc_end > j:
             centre, r, ccw = arc
             best = Segment(pts[i], pts[arc_end], centre, r, ccw)
@@ -201,9 +224,9 @@ def write_dxf(
         if not want(name):
             continue
         _ensure_layer(doc, name)
-        for ring in rings:
+        for i, ring in enumerate(rings):
             if lines_arcs:
-                _add_segments(msp, lines_and_arcs(ring, tol), name)
+                _add_segments(msp, drawing.segments(name, i, tol), name)
             else:
                 msp.add_lwpolyline(ring.tolist(), close=True, dxfattribs={"layer": name})
     for name, paths in drawing.paths.items():

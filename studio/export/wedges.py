@@ -110,15 +110,22 @@ def _face_corners(rib: Ribbon, end: End, opt: WedgeOptions) -> np.ndarray:
 
 def _solid(face: np.ndarray, n: np.ndarray, opt: WedgeOptions) -> trimesh.Trimesh:
     base = face * np.array([0.0, 1.0, 1.0])
-    pts = [face, base]
     nh = n * np.array([0.0, 1.0, 1.0])
     nh_len = float(np.linalg.norm(nh))
-    if nh_len > 1e-6:
+    if nh_len <= 1e-6:  # a level face: a box under it
+        pts = [face, base]
+    else:
         m = nh / nh_len
-        # a base deep enough to stand on, and, for an overhang, deep enough that
-        # the base lies behind the face plane
-        depth = max(opt.min_thickness, float(np.max(face[:, 0])) * max(0.0, -n[0]) / nh_len)
-        pts.append(base - (depth + 1.0) * m)
+        # The hull keeps the face only if every other point lies behind its
+        # plane. A corner's foot (X = 0) does when the face looks up; for an
+        # overhang (n_X < 0) it must move back by X n_X / |n_h| and a little more.
+        shift = np.maximum(0.0, face[:, 0] * -n[0] / nh_len)
+        if n[0] < 0:
+            shift = shift + 0.5
+        front = base - shift[:, None] * m
+        # and a base deep enough to stand on, whatever the face angle
+        back = base - (float(shift.max()) + opt.min_thickness + 1.0) * m
+        pts = [face, front, back]
     hull = trimesh.convex.convex_hull(np.vstack(pts))
     hull.fix_normals()
     return hull
