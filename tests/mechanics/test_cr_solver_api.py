@@ -1,0 +1,91 @@
+"""Solver behaviour beyond the benchmarks: warm start, failure, options, results."""
+
+import numpy as np
+import pytest
+
+from studio.mechanics.benchmarks import hemisphere_ribbon
+from studio.mechanics.model import FrameModel, Support, rectangle_section
+from studio.mechanics.results import SolverError
+from studio.mechanics.solver import Options, solve
+
+
+@pytest.fixture(scope="module")
+def base():
+    return solve(hemisphere_ribbon(60))
+
+
+def test_warm_start_after_a_one_percent_change_needs_few_iterations(base):
+    moved = hemisphere_ribbon(60, width_scale=1.01, end_scale=1.01)
+    warm = solve(moved, start=base)
+    cold = solve(moved)
+    assert warm.path.warm_start and "warm start" in warm.path.measures
+    assert warm.path.total_iterations <= 8
+    assert np.abs(warm.positions - cold.positions).max() < 1e-6 * 25.0
+    assert warm.stable
+
+
+def test_warm_start_falls_back_to_the_full_path_when_far_off(base):
+    far = hemisphere_ribbon(60, end_scale=0.6)  # ends much closer: a different shape
+    s = solve(far, start=base)
+    cold = solve(far)
+    assert np.abs(s.positions - cold.positions).max() < 1e-6 * 25.0
+    assert s.stable and s.positions[1:-1, 0].min() > 0
+
+
+def test_solution_conventions(base):
+    s = base
+    n = s.n_nodes
+    assert s.positions.shape == (n, 3) and s.triads.shape == (n, 3, 3)
+    # triads are rotations; e3 follows the centroid line, e1 starts as +X
+    assert np.allclose(np.einsum("nji,njk->nik", s.triads, s.triads), np.eye(3), atol=1e-12)
+    chord = np.diff(s.positions, axis=0)
+    chord /= np.linalg.norm(chord, axis=1)[:, None]
+    mid = 0.5 * (s.triads[:-1, :, 2] + s.triads[1:, :, 2])
+    assert np.min(np.sum(mid * chord, axis=1)) > 0.999
+    # both ends stand out of the plane: e3 = +X at the left end, -X at the right
+    assert np.allclose(s.triads[0][:, 2], [1, 0, 0], atol=1e-12)
+    assert np.allclose(s.triads[-1][:, 2], [-1, 0, 0], atol=1e-12)
+    # reactions balance: sum of forces zero, thin-ribbon strains small
+    assert s.reactions.shape == (2, 6)
+    assert np.abs(s.reactions[0, :3] + s.reactions[1, :3]).max() < 1e-9
+    assert 0 < s.max_strain.max() < 0.01
+    assert s.path.load_factors[-1] == 1.0 and len(s.path.iterations) == len(s.path.load_factors)
+
+
+def test_semicircle_strain_is_the_bending_strain():
+    s = solve(hemisphere_ribbon(60, tapered=False, uniform_width=2.0))
+    t = np.pi * 25.0 / 900.0
+    assert np.allclose(s.max_strain, t / 2 / 25.0, rtol=3e-3)
+
+
+def _impossible():
+    """A ribbon whose ends are pulled apart by 50 %: no small-strain equilibrium
+    the step control can reach within a tight step budget."""
+    n = 10
+    X = np.column_stack([np.zeros(n + 1), np.zeros(n + 1), np.linspace(0, 10, n + 1)])
+    sec = rectangle_section(np.full(n, 1.0), 0.1, 2500.0, 0.34)
+    el = np.column_stack([np.arange(n), np.arange(1, n + 1)])
+    return FrameModel(nodes=X, elements=el, e1=np.tile([1.0, 0, 0], (n, 1)),
+                      supports=(Support(0), Support(n, np.array([0, 0, 5.0]))), **sec)
+
+
+def test_failure_raises_solver_error_with_progress():
+    with pytest.raises(SolverError) as exc:
+        solve(_impossible(), Options(max_steps=5))
+    err = exc.value
+    assert isinstance(err, RuntimeError)
+    assert 0.0 <= err.load_fraction < 1.0 and err.reason
+
+
+def test_cancel_stops_the_solve():
+    with pytest.raises(SolverError, match="cancelled"):
+        solve(hemisphere_ribbon(30), Options(cancel=lambda: True))
+
+
+def test_bad_model_is_rejected():
+    m = _impossible()
+    bad = FrameModel(nodes=m.nodes, elements=np.array([[0, 0]]), e1=m.e1[:1], E=m.E[:1],
+                     G=m.G[:1], A=m.A[:1], I_weak=m.I_weak[:1], I_strong=m.I_strong[:1],
+                     J=m.J[:1])
+    with pytest.raises(ValueError):
+        solve(bad)
