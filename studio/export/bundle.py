@@ -157,7 +157,11 @@ def export_all(
             "note": pl.note,
             "sites": site_records(pl),
         },
-        "wedges": wedge_records(ws, out_dir),
+        "wedges": [
+            {**rec, "overlaps": sorted({b if a == rec["name"] else a
+                                        for a, b, _ in clashes if rec["name"] in (a, b)})}
+            for rec in wedge_records(ws, out_dir)
+        ],
         "wedge_overlaps": [{"wedges": [a, b], "area": area} for a, b, area in clashes],
         "wedge_lift": ws.lift,
         "max_wedge_angle_deg": float(np.degrees(opt.max_wedge_angle)),

@@ -24,6 +24,8 @@ from studio.export.wedges import WedgeSet  # noqa: E402
 
 
 def _history_series(history: tuple[dict[str, Any], ...]) -> dict[str, np.ndarray]:
+    if not history:
+        return {}
     keys = [k for k in ("best", "mean", "worst") if all(k in h for h in history)]
     if not keys and history:
         keys = [k for k, v in history[0].items()
