@@ -102,3 +102,18 @@ def test_sinusoid_flat_ends_align_the_chord():
 def test_unknown_preset():
     with pytest.raises(DesignError, match="unknown preset 'nope'"):
         resolve_surface("nope")
+
+
+def test_central_strategy_needs_rotational_symmetry():
+    from studio.geometry.spec import surface_from_spec
+
+    # the semi-ellipsoid of eq. 22 is symmetric under a half turn but not a
+    # quarter turn (n = 2 ribbons) or an eighth (n = 8)
+    spec = {"kind": "implicit", "F": "x/4 + y^2/9 + z^2/25 - 1", "side": "x > 0", "scale": 5.0}
+    surface = surface_from_spec(spec)
+    for n in (2, 8):
+        with pytest.raises(DesignError, match=f"symmetric under rotation by pi/{n} about X; "
+                                              "use the general caged strategy"):
+            build_ribbon0(CentralDesign(surface=spec, n_ribbons=n), surface)
+    # a half turn is a symmetry: one ribbon along the long axis builds
+    assert build_ribbon0(CentralDesign(surface=spec, n_ribbons=1), surface).Ls > 0
