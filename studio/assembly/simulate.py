@@ -16,6 +16,7 @@ import numpy as np
 from studio.assembly.errors import PAPER_WEIGHTS, ShapeErrors, shape_errors
 from studio.assembly.frame import ribbon_model
 from studio.design.central import CentralDesign
+from studio.design.document import DesignDocument
 from studio.design.errors import DesignError
 from studio.design.ribbons import DesignBuild, build_central
 from studio.design.surfaces import resolve_surface
@@ -83,20 +84,34 @@ def _assembled(build: DesignBuild, sol: Solution) -> tuple[AssembledRibbon, ...]
     return tuple(out)
 
 
+def document_weights(doc: DesignDocument) -> tuple[float, float, float]:
+    """The (w_C, w_e3, w_e1) weights of a project's error measure."""
+    w = doc.weights
+    return (float(w["w_C"]), float(w["w_e3"]), float(w["w_e1"]))
+
+
 def simulate(
-    design: CentralDesign,
+    design: CentralDesign | DesignDocument,
     *,
     surface=None,
     start: Simulation | Solution | None = None,
     options: Options | None = None,
-    weights: tuple[float, float, float] = PAPER_WEIGHTS,
+    weights: tuple[float, float, float] | None = None,
 ) -> Simulation:
     """Build, assemble and measure a central design (mm, MPa, rad).
 
+    ``design``: the strategy design, or a whole project document (whose error
+    weights then apply unless ``weights`` is given; default the paper's).
     ``start``: a previous Simulation or Solution of a nearby design with the
     same mesh, to warm-start the solver (it falls back to the full path).
     Raises SimulationError naming the stage that failed.
     """
+    if isinstance(design, DesignDocument):
+        if weights is None:
+            weights = document_weights(design)
+        design = design.design
+    if weights is None:
+        weights = PAPER_WEIGHTS
     try:
         if surface is None:
             surface = resolve_surface(design.surface)

@@ -23,9 +23,14 @@ def add_parser(subparsers) -> None:
         description="Build a central design on a preset surface or from a project file "
         "(see docs/design-json.md).",
     )
+    add_design_arguments(p)
+    p.add_argument("--json", metavar="OUT", help="write the design document here (- for stdout)")
+
+
+def add_design_arguments(p: argparse.ArgumentParser) -> None:
+    """The source and design-variable options shared by design, solve and export."""
     p.add_argument("source", metavar="PRESET_OR_PROJECT",
                    help="a preset name (see 'studio presets') or a project JSON file")
-    p.add_argument("--json", metavar="OUT", help="write the design document here (- for stdout)")
     p.add_argument("--point", action="append", metavar="y,z", default=None,
                    help="sample point A (mm) of the L half; repeat for A1, A2, ...")
     p.add_argument("--ribbons", type=int, metavar="n", help="number of ribbons (default 8)")

@@ -1,0 +1,81 @@
+"""``studio solve PRESET_OR_PROJECT``: build a design and simulate its assembly.
+
+Writes the design document plus the assembled shape, the solver's path, the
+stability of the final state, reactions, strains, the errors (eqs. 9-12) and
+the frame model (docs/solve-json.md); without ``--json`` prints a summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+from studio.cli import UserError
+from studio.cli.design_cmd import _document, _overrides, add_design_arguments
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "solve",
+        help="simulate the buckling assembly of a design and measure its errors",
+        description="Build a central design and assemble it with the co-rotational "
+        "beam solver (see docs/solve-json.md).",
+    )
+    add_design_arguments(p)
+    p.add_argument("--json", metavar="OUT", help="write the solve document here (- for stdout)")
+
+
+def _summary(out: dict) -> str:
+    e = out["errors"]
+    s = out["solver"]
+
+    def pct(v):
+        return "n/a" if v is None else f"{100 * v:.3f} %"
+
+    apex = max(p[0] for p in out["ribbons"][0]["assembled"]["points"])
+    return "\n".join([
+        f"assembled in {len(s['load_factors'])} steps, {sum(s['iterations'])} Newton iterations, "
+        f"{1000 * s['wall_time']:.1f} ms" + (" (warm start)" if s["warm_start"] else ""),
+        f"path measures: {', '.join(s['measures']) or 'none'}",
+        f"stable: {out['stability']['stable']} (lowest eigenvalue "
+        f"{out['stability']['lowest_eigenvalue']:.4g})",
+        f"apex height X = {apex:.4f} mm, max strain {100 * out['strain']['max']:.4f} %",
+        f"delta = {pct(e['delta'])}  (delta_C {pct(e['delta_C'])}, delta_e3 {pct(e['delta_e3'])}, "
+        f"delta_e1 {pct(e['delta_e1'])}, delta_theta {pct(e['delta_theta'])})",
+    ])
+
+
+def run(args: argparse.Namespace) -> int:
+    from studio.assembly.report import solve_document
+    from studio.assembly.simulate import SimulationError, simulate
+    from studio.design.errors import DesignError
+    from studio.design.surfaces import resolve_surface
+
+    try:
+        doc = _document(args)
+        over = _overrides(args)
+        if over:
+            doc = dataclasses.replace(doc, design=dataclasses.replace(doc.design, **over))
+        surface = resolve_surface(doc.design.surface)
+        sim = simulate(doc, surface=surface)
+        out = solve_document(doc, sim, surface)
+    except (DesignError, SimulationError) as exc:
+        raise UserError(str(exc)) from None
+    if args.json is None:
+        print(_summary(out))
+        return 0
+    text = json.dumps(out, allow_nan=False)
+    if args.json == "-":
+        sys.stdout.write(text + "\n")
+    else:
+        try:
+            Path(args.json).write_text(text + "\n", encoding="utf-8")
+        except OSError as exc:
+            raise UserError(f"cannot write {args.json}: {exc.strerror or exc}") from None
+        print(f"studio solve: wrote {args.json}", file=sys.stderr)
+    return 0
+
+
