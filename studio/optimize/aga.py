@@ -387,7 +387,9 @@ def run(
             else:
                 cancelled = True
         for gen in range(search.generation + 1, settings.generations + 1):
-            if cancelled or state.cancelled():
+            # pause and cancel also between generations that need no new
+            # evaluation (all cached), which would otherwise never look
+            if cancelled or not search.hold():
                 cancelled = True
                 break
             offspring, pc_mean, pm_mean = search.vary(search.population)

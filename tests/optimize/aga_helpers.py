@@ -1,0 +1,35 @@
+"""Helpers of the optimiser tests (a module with a unique name, since
+several test folders have a conftest)."""
+
+from studio.optimize.settings import AGASettings
+
+
+def small(**kw) -> AGASettings:
+    """A tiny budget: the tests check behaviour, not optimisation quality."""
+    base = {"population": 16, "generations": 6, "workers": 1, "seed": 7}
+    base.update(kw)
+    return AGASettings(**base)
+
+
+def deterministic(history):
+    return [rec.deterministic() for rec in history]
+
+
+class RecordingMap:
+    """An injected order-preserving map (as a cluster engine would be) that
+    records every design it was asked to evaluate."""
+
+    def __init__(self, on_call=None):
+        self.calls: list[list[tuple[float, ...]]] = []
+        self.on_call = on_call
+
+    def __call__(self, fn, xs):
+        xs = list(xs)
+        self.calls.append(xs)
+        if self.on_call is not None:
+            self.on_call(len(self.calls))
+        return [fn(x) for x in xs]
+
+    @property
+    def designs(self):
+        return [x for call in self.calls for x in call]
