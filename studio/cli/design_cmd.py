@@ -10,6 +10,8 @@ import argparse
 import dataclasses
 import json
 import math
+import os
+import re
 import sys
 from pathlib import Path
 
@@ -31,14 +33,18 @@ def add_design_arguments(p: argparse.ArgumentParser) -> None:
     """The source and design-variable options shared by design, solve and export."""
     p.add_argument("source", metavar="PRESET_OR_PROJECT",
                    help="a preset name (see 'studio presets') or a project JSON file")
-    p.add_argument("--point", action="append", metavar="y,z", default=None,
-                   help="sample point A (mm) of the L half; repeat for A1, A2, ...")
+    p.add_argument("--point", action="extend", nargs="+", metavar="y,z", default=None,
+                   help="sample points A1, A2, ... (mm) of the L half, next to L first")
     p.add_argument("--ribbons", type=int, metavar="n", help="number of ribbons (default 8)")
     p.add_argument("--elements", type=int, metavar="N", help="elements per ribbon (default 60)")
     p.add_argument("--widths", metavar="w1,w2", help="normalised width variables in [0.05, 1]")
     p.add_argument("--central-fraction", type=float, metavar="a",
                    help="half length of the uniform centre, fraction of Ls (default 0.05)")
     p.add_argument("--thickness", metavar="t", help="thickness in mm, or a rule like Ls/900")
+    # let "--point -5,-12" through: argparse would take "-5,-12" for an option
+    # (its own test accepts only plain negative numbers)
+    if hasattr(p, "_negative_number_matcher"):
+        p._negative_number_matcher = re.compile(r"^-\d+$|^-\d*\.\d+$|^-[\d.][\d.eE+-]*,")
 
 
 def _pair(text: str, what: str) -> tuple[float, float]:
@@ -113,6 +119,15 @@ def _summary(out: dict) -> str:
     return "\n".join(lines)
 
 
+def _write_stdout(text: str) -> int:
+    try:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    except BrokenPipeError:  # the reader (head, a pager) left early: not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from studio.design.errors import DesignError
     from studio.design.output import design_document
@@ -126,11 +141,10 @@ def run(args: argparse.Namespace) -> int:
     except DesignError as exc:
         raise UserError(str(exc)) from None
     if args.json is None:
-        print(_summary(out))
-        return 0
+        return _write_stdout(_summary(out) + "\n")
     text = json.dumps(out, allow_nan=False)
     if args.json == "-":
-        sys.stdout.write(text + "\n")
+        return _write_stdout(text + "\n")
     else:
         try:
             Path(args.json).write_text(text + "\n", encoding="utf-8")

@@ -91,3 +91,10 @@ def test_malformed_project(tmp_path, capsys):
     assert main(["design", str(bad)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "version 7 is newer" in err
+
+
+def test_negative_point_coordinates(capsys):
+    # "-5,-12" must reach --point, not be taken for an option
+    assert main(["design", "hemisphere", "--point", "-5,-12", "2,-5", "--json", "-"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["strategy"]["points"] == [[-5.0, -12.0], [2.0, -5.0]]
