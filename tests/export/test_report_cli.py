@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 import synthetic as sy
 
@@ -31,10 +32,11 @@ def test_optimize_result_report(sandwich_export):
 
 def test_design_and_solve_documents_are_accepted(tmp_path):
     design = sy.design_doc([sy.arc_ribbon()])
-    a = export_all(design, tmp_path / "d", ExportOptions())
+    a = export_all(design, tmp_path / "d", ExportOptions(figure=False))
     b = export_all(sy.solve_doc(design), tmp_path / "s", ExportOptions())
     assert a.data["solved"] is False and b.data["solved"] is True
-    assert (tmp_path / "d" / "report.png").is_file()
+    assert (tmp_path / "s" / "report.png").is_file()
+    assert not (tmp_path / "d" / "report.png").exists()
 
 
 def test_bad_documents_are_refused(tmp_path):
@@ -46,12 +48,12 @@ def test_bad_documents_are_refused(tmp_path):
         export_all(doc, tmp_path)
 
 
-def test_cli_writes_files_and_prints_summary(tmp_path, capsys, hemisphere_doc):
+def test_cli_writes_files_and_prints_summary(tmp_path, capsys):
     src = tmp_path / "hemi.json"
-    src.write_text(json.dumps(hemisphere_doc))
+    src.write_text(json.dumps(sy.star_design(n=4, alpha0=np.pi / 2, name="hemisphere")))
     out = tmp_path / "out"
     rc = main(["export", str(src), "--out", str(out), "--kerf", "0.05", "--lines-arcs",
-               "--max-wedge-angle", "80", "--min-thickness", "4"])
+               "--max-wedge-angle", "80", "--min-thickness", "4", "--no-figure"])
     assert rc == 0
     cap = capsys.readouterr()
     rep = json.loads(cap.out)
