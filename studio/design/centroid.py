@@ -113,9 +113,11 @@ _FD_WEIGHTS = np.array([1.0, -8.0, 8.0, -1.0]) / 12.0
 class SurfaceField:
     """The surface normal field near the surface, with its spatial derivative.
 
-    Uses only ``surface.normal``: at points off the surface (the integrator's
-    trial stages, the difference stencil) it answers with the normal of the
-    surface point of the same (y, z) where ``normal`` itself gives none.
+    Uses only ``surface.normal`` (and ``rim_point`` for the fallback): where
+    the surface gives no normal (off D, for surfaces whose normal field stops
+    at the rim) the point is pulled radially back onto D. The derivative is a
+    4th-order central difference; where only one side of a stencil had to be
+    pulled back, a 2nd-order one-sided difference from the other side.
     """
 
     def __init__(self, surface, scale: float):
@@ -131,23 +133,46 @@ class SurfaceField:
         for j in range(3):
             self.diff[j, 1 + 4 * j : 5 + 4 * j] = _FD_WEIGHTS / self.h
 
-    def normal(self, P: np.ndarray) -> np.ndarray:
-        """Unit normal e1 (eq. 3) at points (m, 3) near the surface."""
+    def _raw(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Normals at P (m, 3) and where the surface gave none (pulled into D)."""
         n = np.asarray(self.surface.normal(P), dtype=float)
         bad = ~np.all(np.isfinite(n), axis=1)
         if bad.any():
+            from studio.design.surfaces import rim_points
+
             Q = P[bad].copy()
-            Q[:, 0] = self.surface.lift(Q[:, 1], Q[:, 2])
+            center = np.asarray(self.surface.domain.center, dtype=float)
+            d = Q[:, 1:] - center
+            rho = np.hypot(d[:, 0], d[:, 1])
+            rim = rim_points(self.surface, np.arctan2(d[:, 1], d[:, 0])) - center
+            limit = (1.0 - 1e-12) * np.hypot(rim[:, 0], rim[:, 1])
+            Q[:, 1:] = center + d * np.minimum(1.0, limit / np.where(rho > 0, rho, 1.0))[:, None]
             n = n.copy()
             n[bad] = self.surface.normal(Q)
-        return n
+        return n, bad
+
+    def normal(self, P: np.ndarray) -> np.ndarray:
+        """Unit normal e1 (eq. 3) at points (m, 3) near the surface."""
+        return self._raw(P)[0]
 
     def normal_and_jacobian(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """n (m, 3) and dn/dx (m, 3, 3) with J[k, i, j] = d n_i / d x_j."""
         m = len(P)
-        nn = self.normal((P[:, None, :] + self.offsets[None, :, :]).reshape(-1, 3))
+        nn, pulled = self._raw((P[:, None, :] + self.offsets[None, :, :]).reshape(-1, 3))
         nn = nn.reshape(m, len(self.offsets), 3)
-        return nn[:, 0], np.einsum("jo,moi->mij", self.diff, nn)
+        J = np.einsum("jo,moi->mij", self.diff, nn)
+        if pulled.any():
+            pulled = pulled.reshape(m, len(self.offsets))
+            n0 = nn[:, 0]
+            for j in range(3):
+                c = 1 + 4 * j  # offsets -2, -1, +1, +2 at c .. c + 3
+                minus = pulled[:, c] | pulled[:, c + 1]
+                plus = pulled[:, c + 2] | pulled[:, c + 3]
+                back = ~minus & plus
+                fwd = minus & ~plus
+                J[back, :, j] = (3 * n0[back] - 4 * nn[back, c + 1] + nn[back, c]) / (2 * self.h)
+                J[fwd, :, j] = (-3 * n0[fwd] + 4 * nn[fwd, c + 2] - nn[fwd, c + 3]) / (2 * self.h)
+        return nn[:, 0], J
 
 
 @dataclass(frozen=True)
@@ -265,12 +290,12 @@ class _ScalarRhs:
         self.coef = [[tuple(c) for c in path.coef[j]] for j in range(4)]
 
     def __call__(self, _s, y):
-        out = self._rhs(y, self.field.surface.normal)
+        out = self._rhs(y, robust=False)
         if not np.all(np.isfinite(out)):  # off the surface's own normal field: fall back
-            out = self._rhs(y, self.field.normal)
+            out = self._rhs(y, robust=True)
         return out
 
-    def _rhs(self, y, normal):
+    def _rhs(self, y, robust: bool):
         u, X, psi = float(y[0]), float(y[1]), float(y[2])
         i = min(max(bisect_right(self.breaks, u) - 1, 0), self.last)
         d = u - self.breaks[i]
@@ -282,9 +307,14 @@ class _ScalarRhs:
         ddy = 6.0 * a0y * d + 2.0 * a1y
         ddz = 6.0 * a0z * d + 2.0 * a1z
         f = self.field
-        nn = np.asarray(normal(np.array([X, py, pz]) + f.offsets), dtype=float)
-        (n0, n1, n2), = nn[:1].tolist()
-        J = (f.diff @ nn).tolist()  # J[j][i] = d n_i / d x_j
+        P = np.array([X, py, pz])
+        if robust:
+            n, Jm = f.normal_and_jacobian(P[None, :])
+            (n0, n1, n2), J = n[0].tolist(), Jm[0].T.tolist()
+        else:
+            nn = np.asarray(f.surface.normal(P + f.offsets), dtype=float)
+            (n0, n1, n2), = nn[:1].tolist()
+            J = (f.diff @ nn).tolist()  # J[j][i] = d n_i / d x_j
         sp2 = dy * dy + dz * dz
         sp = math.sqrt(sp2)
         cy, cz = -dz / sp, dy / sp  # c_hat = (0, cy, cz)

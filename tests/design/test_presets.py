@@ -117,3 +117,22 @@ def test_central_strategy_needs_rotational_symmetry():
             build_ribbon0(CentralDesign(surface=spec, n_ribbons=n), surface)
     # a half turn is a symmetry: one ribbon along the long axis builds
     assert build_ribbon0(CentralDesign(surface=spec, n_ribbons=1), surface).Ls > 0
+
+
+def test_surface_whose_normal_stops_at_the_rim():
+    """A drawn generatrix (revolution surface) has no normal beyond the rim: the
+    integrator's trial points there are pulled back onto D."""
+    from scipy.interpolate import CubicSpline
+
+    from studio.geometry.spec import surface_from_spec
+
+    cp = [[0.0, 10.0], [10.0, 8.0], [20.0, 3.0], [25.0, 0.0]]
+    spec = {"kind": "revolution", "control_points": cp}
+    r = build_ribbon0(CentralDesign(surface=spec, elements=30), surface_from_spec(spec))
+    g = CubicSpline(*np.array(cp).T, bc_type=((1, 0.0), "not-a-knot"))
+    dg = g.derivative()
+    length = _meridian(lambda rho: float(dg(rho)), 25.0, 1.0)
+    assert r.Ls == pytest.approx(length, rel=1e-8)
+    for e in r.ends:
+        assert e.incline == pytest.approx(math.atan(abs(float(dg(25.0)))), abs=1e-7)
+    assert np.max(np.abs(r.target.kappa1)) < 1e-6 / r.Ls
