@@ -6,8 +6,10 @@ Everything works in mm (physical = scale * equation coordinates). Start with
 ``load_preset('hemisphere')`` or ``surface_from_spec({...})``.
 """
 
+from studio.geometry.explicit import ExplicitSurface
 from studio.geometry.expr import Expression, ExpressionError, compile_expression
 from studio.geometry.implicit import ImplicitSurface
+from studio.geometry.parametric import ParametricSurface
 from studio.geometry.presets import (
     PaperError,
     PresetError,
@@ -17,6 +19,7 @@ from studio.geometry.presets import (
     preset_info,
     preset_names,
 )
+from studio.geometry.revolution import RevolutionSurface
 from studio.geometry.spec import surface_from_spec
 from studio.geometry.surface import Domain, Surface, SurfaceError
 
@@ -24,10 +27,13 @@ __all__ = [
     "Domain",
     "Expression",
     "ExpressionError",
+    "ExplicitSurface",
     "ImplicitSurface",
     "PaperError",
+    "ParametricSurface",
     "PresetError",
     "PresetInfo",
+    "RevolutionSurface",
     "Surface",
     "SurfaceError",
     "compile_expression",

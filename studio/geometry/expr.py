@@ -453,7 +453,12 @@ def product_items(items) -> Node:
     if len(consts) > 1:  # fold the numeric factors into one leading constant
         with np.errstate(all="ignore"):
             value = Product(consts).ev({})
-        flat = [("*", Const(value))] + [(op, f) for op, f in flat if not isinstance(f, Const)]
+        rest = [(op, f) for op, f in flat if not isinstance(f, Const)]
+        if value < 0:
+            negative, value = not negative, -value
+        if value == 0:
+            return ZERO
+        flat = rest if value == 1 else [("*", Const(value))] + rest
     if not flat:
         node = ONE
     elif len(flat) == 1 and flat[0][0] == "*":

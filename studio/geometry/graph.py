@@ -335,3 +335,29 @@ def split_points(points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def isfinite_number(v) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def nan_safe(fn, x, y, z, rel: float = 1e-6):
+    """fn(x, y, z) with NaN results replaced by the mean over symmetric
+    neighbours p +- h e_i (those pairs that are finite). Symbolic derivatives
+    of smooth F such as cos(pi sqrt(y^2 + z^2)) are 0/0 on the axis; the
+    symmetric mean is their limit to O(h^2)."""
+    x, y, z = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, z)))
+    out = np.array(fn(x, y, z), dtype=float)
+    bad = np.isnan(out).reshape(out.shape[: x.ndim] + (-1,)).any(axis=-1)
+    bad &= np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
+    if not bad.any():
+        return out
+    p = [v[bad] for v in (x, y, z)]
+    h = rel * np.maximum(1.0, np.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2))
+    total, count = 0.0, 0.0
+    for axis in range(3):
+        plus = [v + h if i == axis else v for i, v in enumerate(p)]
+        minus = [v - h if i == axis else v for i, v in enumerate(p)]
+        pair = 0.5 * (np.asarray(fn(*plus)) + np.asarray(fn(*minus)))
+        ok = np.isfinite(pair)
+        total = total + np.where(ok, pair, 0.0)
+        count = count + ok
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out[bad] = np.where(count > 0, total / count, np.nan)
+    return out

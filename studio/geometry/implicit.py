@@ -26,7 +26,7 @@ import functools
 import numpy as np
 
 from studio.geometry.expr import compile_expression
-from studio.geometry.graph import GraphSurface, parse_side, split_points
+from studio.geometry.graph import GraphSurface, nan_safe, parse_side, split_points
 from studio.geometry.surface import SurfaceError
 
 _XYZ = ("x", "y", "z")
@@ -77,7 +77,7 @@ class ImplicitSurface(GraphSurface):
     def grad(self, points) -> np.ndarray:
         """Analytic gradient of F_mm at points (N, 3) -> (N, 3)."""
         x, y, z = self._eq(points)
-        return _patched(self._grad_eq, x, y, z) / self.scale
+        return nan_safe(self._grad_eq, x, y, z) / self.scale
 
     def _grad_eq(self, x, y, z):
         g = [d(x=x, y=y, z=z) for d in self._dF]
@@ -90,7 +90,7 @@ class ImplicitSurface(GraphSurface):
     def hessian(self, points) -> np.ndarray:
         """Analytic Hessian of F_mm at points (N, 3) -> (N, 3, 3)."""
         x, y, z = self._eq(points)
-        return _patched(self._hessian_eq, x, y, z) / self.scale**2
+        return nan_safe(self._hessian_eq, x, y, z) / self.scale**2
 
     def _hessian_eq(self, x, y, z):
         d2 = self._d2F
@@ -208,29 +208,3 @@ class ImplicitSurface(GraphSurface):
         if self._height_given is not None:
             out["height"] = self._height_given
         return out
-
-
-def _patched(fn, x, y, z, rel: float = 1e-6):
-    """fn(x, y, z) with NaN results replaced by the mean over symmetric
-    neighbours p +- h e_i (those pairs that are finite). Symbolic derivatives
-    of smooth F such as cos(pi sqrt(y^2 + z^2)) are 0/0 on the axis; the
-    symmetric mean is their limit to O(h^2)."""
-    x, y, z = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, z)))
-    out = np.array(fn(x, y, z), dtype=float)
-    bad = np.isnan(out).reshape(out.shape[: x.ndim] + (-1,)).any(axis=-1)
-    bad &= np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
-    if not bad.any():
-        return out
-    p = [v[bad] for v in (x, y, z)]
-    h = rel * np.maximum(1.0, np.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2))
-    total, count = 0.0, 0.0
-    for axis in range(3):
-        plus = [v + h if i == axis else v for i, v in enumerate(p)]
-        minus = [v - h if i == axis else v for i, v in enumerate(p)]
-        pair = 0.5 * (np.asarray(fn(*plus)) + np.asarray(fn(*minus)))
-        ok = np.isfinite(pair)
-        total = total + np.where(ok, pair, 0.0)
-        count = count + ok
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out[bad] = np.where(count > 0, total / count, np.nan)
-    return out

@@ -179,15 +179,13 @@ class Surface(ABC):
         s = np.array([0.35, 0.7])
         p0 = s[:, None, None] * rim0[None, :, :]  # (S, K, 2)
         x0 = self.lift(c[0] + p0[..., 0], c[1] + p0[..., 1])
-        cs, sn = np.cos(turns), np.sin(turns)
-        for i in range(len(turns)):
-            py = cs[i] * p0[..., 0] - sn[i] * p0[..., 1]
-            pz = sn[i] * p0[..., 0] + cs[i] * p0[..., 1]
-            x1 = self.lift(c[0] + py, c[1] + pz)
-            with np.errstate(invalid="ignore"):
-                good = np.all(np.abs(x1 - x0) <= tol * size)
-            ok[i] = ok[i] and bool(good)
-        return ok
+        cs, sn = np.cos(turns)[:, None, None], np.sin(turns)[:, None, None]
+        py = cs * p0[None, ..., 0] - sn * p0[None, ..., 1]  # (T, S, K)
+        pz = sn * p0[None, ..., 0] + cs * p0[None, ..., 1]
+        x1 = self.lift(c[0] + py, c[1] + pz)
+        with np.errstate(invalid="ignore"):
+            good = np.all(np.abs(x1 - x0[None]) <= tol * size, axis=(1, 2))
+        return ok & good
 
     def is_revolution(self, tol: float = 1e-9) -> bool:
         """True if the surface is (numerically) a surface of revolution about

@@ -1,0 +1,490 @@
+"""Parametric surfaces (x, y, z)(alpha, beta) over a parameter rectangle.
+
+Normals: e1 = -sigma (P_alpha x P_beta) / |P_alpha x P_beta|, where sigma is
+the sign of the Jacobian det d(y, z)/d(alpha, beta) (= the X component of
+P_alpha x P_beta). Where the surface is a graph over YZ this det keeps one
+sign, so e1 . X = -|det|/|P_alpha x P_beta| <= 0 everywhere: the rule of the
+implicit forms. If the det changes sign (not a graph), sigma is its sign at
+the highest sampled point and the normal stays continuous.
+
+The projection domain D is the image of the parameter rectangle's boundary
+(a slit polygon if one parameter is periodic, e.g. the cone band of eq. 29,
+whose D is an annulus). ``lift`` inverts (alpha, beta) -> (y, z) by Newton
+(Levenberg-damped near the singular rim and poles) from the nearest sample of
+a parameter grid; it raises SurfaceError for surfaces that are not graphs.
+``rim_point`` intersects the ray from O with the images of the rectangle's
+edges exactly (bisection on the edge parameter), skipping periodic seams and
+edges that collapse to a point.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from studio.geometry.expr import compile_expression
+from studio.geometry.graph import as_pair, as_point, positive, split_points
+from studio.geometry.surface import Domain, Surface, SurfaceError
+
+_SAMPLES = 129  # per parameter, for initial guesses and the graph check
+_EDGE = 1024  # samples per rectangle edge for the rim search
+
+
+class ParametricSurface(Surface):
+    """(x, y, z)(alpha, beta) in equation units times ``scale`` mm."""
+
+    kind = "parametric"
+    name = "parametric"
+
+    def __init__(
+        self,
+        x_text: str,
+        y_text: str,
+        z_text: str,
+        alpha_range,
+        beta_range,
+        scale: float = 1.0,
+        parameters=("alpha", "beta"),
+        center=None,
+        name: str | None = None,
+    ):
+        if name is not None:
+            self.name = str(name)
+        try:
+            pa, pb = (str(p) for p in parameters)
+        except (TypeError, ValueError):
+            raise SurfaceError(f"parameters must be two names, got {parameters!r}") from None
+        if pa == pb or not (pa.isidentifier() and pb.isidentifier()):
+            raise SurfaceError(f"parameters must be two different names, got {parameters!r}")
+        self.parameters = (pa, pb)
+        self.texts = (x_text, y_text, z_text)
+        self.scale = positive(scale, "scale")
+        self.alpha_range_spec, self.beta_range_spec = alpha_range, beta_range
+        self.alpha_range = as_pair(alpha_range, "alpha_range")
+        self.beta_range = as_pair(beta_range, "beta_range")
+        self._center_given = None if center is None else as_point(center, "center")
+        try:
+            self._P = tuple(compile_expression(t, self.parameters) for t in self.texts)
+        except ValueError as exc:
+            raise SurfaceError(str(exc)) from None
+        self._dPa = tuple(e.diff(pa) for e in self._P)
+        self._dPb = tuple(e.diff(pb) for e in self._P)
+        self._sample()
+
+    # -- evaluation in parameters -------------------------------------------------
+
+    def _env(self, a, b):
+        return {self.parameters[0]: a, self.parameters[1]: b}
+
+    def _xyz(self, exprs, a, b):
+        env = self._env(a, b)
+        return np.stack(np.broadcast_arrays(*(e(**env) for e in exprs)), axis=-1)
+
+    def evaluate(self, alpha, beta) -> np.ndarray:
+        """Surface points (..., 3) mm at parameters (alpha, beta)."""
+        a, b = np.broadcast_arrays(np.asarray(alpha, dtype=float), np.asarray(beta, dtype=float))
+        return self.scale * self._xyz(self._P, a, b)
+
+    def tangents(self, alpha, beta) -> tuple[np.ndarray, np.ndarray]:
+        """dP/dalpha and dP/dbeta (..., 3), mm per radian (per parameter unit)."""
+        a, b = np.broadcast_arrays(np.asarray(alpha, dtype=float), np.asarray(beta, dtype=float))
+        return self.scale * self._xyz(self._dPa, a, b), self.scale * self._xyz(self._dPb, a, b)
+
+    def normal_at(self, alpha, beta) -> np.ndarray:
+        """Unit normal e1 at parameters (orientation rule in the module docstring).
+
+        Where P_alpha x P_beta vanishes (a pole, a collapsed edge) the normal is
+        the limit from inside the rectangle."""
+        a, b = np.broadcast_arrays(np.asarray(alpha, dtype=float), np.asarray(beta, dtype=float))
+        n = self._raw_normal(a, b)
+        bad = ~np.all(np.isfinite(n), axis=-1) & np.isfinite(a) & np.isfinite(b)
+        if bad.any():
+            (a0, a1), (b0, b1) = self.alpha_range, self.beta_range
+            ca, cb = 0.5 * (a0 + a1), 0.5 * (b0 + b1)
+            for k in (1e-7, 1e-5, 1e-3):  # step towards the rectangle's centre
+                aa = a[bad] + k * (ca - a[bad])
+                bb = b[bad] + k * (cb - b[bad])
+                nb = self._raw_normal(aa, bb)
+                fix = np.all(np.isfinite(nb), axis=-1)
+                sub = n[bad]
+                sub[fix] = nb[fix]
+                n[bad] = sub
+                bad = ~np.all(np.isfinite(n), axis=-1) & np.isfinite(a) & np.isfinite(b)
+                if not bad.any():
+                    break
+        return n
+
+    def _raw_normal(self, a, b):
+        ta, tb = self._xyz(self._dPa, a, b), self._xyz(self._dPb, a, b)
+        c = np.cross(ta, tb)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            norm = np.linalg.norm(c, axis=-1, keepdims=True)
+            n = -self._sigma * c / norm
+        tiny = norm <= 1e-13 * np.maximum(
+            np.linalg.norm(ta, axis=-1, keepdims=True) * np.linalg.norm(tb, axis=-1, keepdims=True),
+            1e-300,
+        )
+        return np.where(tiny, np.nan, n)
+
+    # -- sampling: graph check, orientation, periodicity ------------------------------
+
+    def _sample(self):
+        (a0, a1), (b0, b1) = self.alpha_range, self.beta_range
+        a = np.linspace(a0, a1, _SAMPLES)
+        b = np.linspace(b0, b1, _SAMPLES)
+        A, B = np.meshgrid(a, b, indexing="ij")
+        P = self._xyz(self._P, A, B)
+        if not np.all(np.isfinite(P)):
+            i = np.argwhere(~np.all(np.isfinite(P), axis=-1))[0]
+            pa, pb = self.parameters
+            raise SurfaceError(
+                f"{self.name}: the surface is not defined at {pa} = {A[tuple(i)]:.4g}, "
+                f"{pb} = {B[tuple(i)]:.4g} (inside the parameter ranges)"
+            )
+        ta, tb = self._xyz(self._dPa, A, B), self._xyz(self._dPb, A, B)
+        det = ta[..., 1] * tb[..., 2] - ta[..., 2] * tb[..., 1]
+        inner = det[1:-1, 1:-1]
+        big = np.max(np.abs(inner)) if inner.size else 0.0
+        if not big > 0:
+            raise SurfaceError(f"{self.name}: the surface projects onto a curve of the YZ plane")
+        sig = np.abs(inner) > 1e-9 * big
+        signs = np.sign(inner[sig])
+        self.is_graph = bool(np.all(signs == signs[0]))
+        if self.is_graph:
+            self._sigma = float(signs[0])
+        else:
+            top = np.unravel_index(np.argmax(P[..., 0]), P[..., 0].shape)
+            self._sigma = float(np.sign(det[top]) or 1.0)
+        self._size_eq = float(np.max(np.ptp(P.reshape(-1, 3), axis=0)))
+        tol = 1e-9 * self._size_eq
+        self.periodic = (
+            bool(np.max(np.abs(P[0] - P[-1])) <= tol),
+            bool(np.max(np.abs(P[:, 0] - P[:, -1])) <= tol),
+        )
+        # initial guesses for the inversion: cell centres, never on an edge,
+        # where poles and the rim make the Jacobian singular
+        am, bm = 0.5 * (a[1:] + a[:-1]), 0.5 * (b[1:] + b[:-1])
+        Am, Bm = (g.ravel() for g in np.meshgrid(am, bm, indexing="ij"))
+        self._grid_params = (Am, Bm)
+        Pm = self._xyz(self._P[1:], Am, Bm)
+        from scipy.spatial import cKDTree  # imported here: scipy.spatial is slow to load
+
+        self._tree = cKDTree(Pm)
+
+    # -- inversion (alpha, beta) <- (y, z) -------------------------------------------------
+
+    def parameters_of(self, y, z) -> tuple[np.ndarray, np.ndarray]:
+        """(alpha, beta) above (y, z) mm, NaN outside D (graphs only)."""
+        if not self.is_graph:
+            raise SurfaceError(
+                f"{self.name} is not a graph over the YZ plane (the Jacobian of (y, z) in "
+                f"({', '.join(self.parameters)}) changes sign): points above (y, z) are not "
+                "unique; use evaluate(alpha, beta)"
+            )
+        y, z = np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(z, dtype=float))
+        shape = y.shape
+        ty, tz = y.ravel() / self.scale, z.ravel() / self.scale
+        A = np.full(ty.shape, np.nan)
+        B = np.full(ty.shape, np.nan)
+        ok = np.isfinite(ty) & np.isfinite(tz)
+        idx = np.nonzero(ok)[0]
+        if len(idx):
+            A[idx], B[idx] = self._invert(ty[idx], tz[idx])
+        return A.reshape(shape), B.reshape(shape)
+
+    def _wrap(self, a, b):
+        (a0, a1), (b0, b1) = self.alpha_range, self.beta_range
+        if self.periodic[0]:
+            a = a0 + np.mod(a - a0, a1 - a0)
+        if self.periodic[1]:
+            b = b0 + np.mod(b - b0, b1 - b0)
+        return a, b
+
+    def _residual(self, a, b, ty, tz):
+        env = self._env(a, b)
+        return self._P[1](**env) - ty, self._P[2](**env) - tz
+
+    def _invert(self, ty, tz):
+        _, near = self._tree.query(np.column_stack([ty, tz]), k=4)
+        a, b = self._newton(ty, tz, near[:, 0])
+        for j in range(1, near.shape[1]):  # retry failures from the next nearest samples
+            bad = np.nonzero(np.isnan(a))[0]
+            if not len(bad):
+                break
+            a[bad], b[bad] = self._newton(ty[bad], tz[bad], near[bad, j])
+        return a, b
+
+    def _clip(self, a, b):
+        a, b = self._wrap(a, b)
+        (a0, a1), (b0, b1) = self.alpha_range, self.beta_range
+        if not self.periodic[0]:
+            a = np.clip(a, a0, a1)
+        if not self.periodic[1]:
+            b = np.clip(b, b0, b1)
+        return a, b
+
+    def _newton(self, ty, tz, k):
+        a, b = self._grid_params[0][k].copy(), self._grid_params[1][k].copy()
+        ry, rz = self._residual(a, b, ty, tz)
+        r2 = ry**2 + rz**2
+        tol = (1e-13 * self._size_eq) ** 2
+        live = r2 > tol
+        for _ in range(80):
+            i = np.nonzero(live)[0]
+            if not len(i):
+                break
+            ai, bi = a[i], b[i]
+            env = self._env(ai, bi)
+            ya, yb = self._dPa[1](**env), self._dPb[1](**env)
+            za, zb = self._dPa[2](**env), self._dPb[2](**env)
+            # Levenberg-damped Newton: (J^T J + lam I) d = -J^T r
+            jtj11 = ya * ya + za * za
+            jtj12 = ya * yb + za * zb
+            jtj22 = yb * yb + zb * zb
+            lam = 1e-12 * (jtj11 + jtj22) + 1e-300
+            g1 = ya * ry[i] + za * rz[i]
+            g2 = yb * ry[i] + zb * rz[i]
+            step = np.ones(len(i))
+            accepted = np.zeros(len(i), dtype=bool)
+            with np.errstate(all="ignore"):
+                det = (jtj11 + lam) * (jtj22 + lam) - jtj12**2
+                da = -((jtj22 + lam) * g1 - jtj12 * g2) / det
+                db = -((jtj11 + lam) * g2 - jtj12 * g1) / det
+            da = np.where(np.isfinite(da), da, 0.0)
+            db = np.where(np.isfinite(db), db, 0.0)
+            # trust region: at most a tenth of a parameter range per step (near
+            # a pole the Newton step in the collapsing direction is huge)
+            (a0, a1), (b0, b1) = self.alpha_range, self.beta_range
+            reach = np.maximum(np.abs(da) / (a1 - a0), np.abs(db) / (b1 - b0)) / 0.1
+            shrink = np.where(reach > 1.0, 1.0 / np.maximum(reach, 1e-300), 1.0)
+            da, db = da * shrink, db * shrink
+            new_a, new_b = ai.copy(), bi.copy()
+            new_ry, new_rz, new_r2 = ry[i].copy(), rz[i].copy(), r2[i].copy()
+            for _half in range(12):
+                todo = ~accepted
+                if not todo.any():
+                    break
+                ca, cb = self._clip(
+                    ai[todo] + step[todo] * da[todo], bi[todo] + step[todo] * db[todo]
+                )
+                cy, cz = self._residual(ca, cb, ty[i][todo], tz[i][todo])
+                c2 = cy**2 + cz**2
+                better = np.isfinite(c2) & (c2 < r2[i][todo])
+                t_idx = np.nonzero(todo)[0][better]
+                new_a[t_idx], new_b[t_idx] = ca[better], cb[better]
+                new_ry[t_idx], new_rz[t_idx], new_r2[t_idx] = cy[better], cz[better], c2[better]
+                accepted[t_idx] = True
+                step[todo] *= 0.5
+            moved = np.maximum(np.abs(new_a - ai), np.abs(new_b - bi))
+            a[i], b[i] = new_a, new_b
+            ry[i], rz[i], r2[i] = new_ry, new_rz, new_r2
+            live[i] = accepted & (new_r2 > tol) & (moved > 1e-16)
+        (a0, a1), (b0, b1) = self.alpha_range, self.beta_range
+        ea, eb = 1e-9 * (a1 - a0), 1e-9 * (b1 - b0)
+        inside = (a >= a0 - ea) & (a <= a1 + ea) & (b >= b0 - eb) & (b <= b1 + eb)
+        converged = r2 <= (1e-8 * self._size_eq) ** 2  # poles and the rim are ill-conditioned
+        good = inside & converged
+        a = np.where(good, np.clip(a, a0, a1), np.nan)
+        b = np.where(good, np.clip(b, b0, b1), np.nan)
+        return a, b
+
+    # -- the Surface contract ------------------------------------------------------------
+
+    def lift(self, y, z) -> np.ndarray:
+        a, b = self.parameters_of(y, z)
+        return self.scale * self._P[0](**self._env(a, b))
+
+    def normal(self, points: np.ndarray) -> np.ndarray:
+        """e1 at surface points (N, 3): the normal above (y, z) for graphs (x is
+        not used), the normal at the nearest surface point otherwise."""
+        x, y, z = split_points(points)
+        if self.is_graph:
+            a, b = self.parameters_of(y, z)
+        else:
+            a, b = self._closest(np.stack([x, y, z], axis=-1))
+        return self.normal_at(a, b)
+
+    def _closest(self, p):
+        """Parameters of the nearest surface point (Gauss-Newton from the nearest sample)."""
+        q = np.asarray(p, dtype=float).reshape(-1, 3) / self.scale
+        A, B = self._grid_params
+        P = self._xyz(self._P, A, B)
+        from scipy.spatial import cKDTree
+
+        tree = cKDTree(P)
+        _, k = tree.query(q)
+        a, b = A[k].copy(), B[k].copy()
+        (a0, a1), (b0, b1) = self.alpha_range, self.beta_range
+        for _ in range(30):
+            r = self._xyz(self._P, a, b) - q
+            ta, tb = self._xyz(self._dPa, a, b), self._xyz(self._dPb, a, b)
+            m11 = np.einsum("ij,ij->i", ta, ta)
+            m12 = np.einsum("ij,ij->i", ta, tb)
+            m22 = np.einsum("ij,ij->i", tb, tb)
+            g1 = np.einsum("ij,ij->i", ta, r)
+            g2 = np.einsum("ij,ij->i", tb, r)
+            with np.errstate(all="ignore"):
+                det = m11 * m22 - m12**2 + 1e-300
+                da = -(m22 * g1 - m12 * g2) / det
+                db = -(m11 * g2 - m12 * g1) / det
+            a, b = self._wrap(a + np.nan_to_num(da), b + np.nan_to_num(db))
+            a, b = np.clip(a, a0, a1), np.clip(b, b0, b1)
+        shape = np.shape(p)[:-1]
+        return a.reshape(shape), b.reshape(shape)
+
+    # -- domain -----------------------------------------------------------------------
+
+    def _edges(self):
+        """The rectangle's four edges as (parameter functions, is_boundary) in
+        counter-clockwise parameter order."""
+        (a0, a1), (b0, b1) = self.alpha_range, self.beta_range
+        pa, pb = self.periodic
+        return [
+            (lambda s: (a0 + s * (a1 - a0), np.full_like(s, b0)), not pb),
+            (lambda s: (np.full_like(s, a1), b0 + s * (b1 - b0)), not pa),
+            (lambda s: (a1 - s * (a1 - a0), np.full_like(s, b1)), not pb),
+            (lambda s: (np.full_like(s, a0), b1 - s * (b1 - b0)), not pa),
+        ]
+
+    def _edge_yz(self, edge, s):
+        a, b = edge(np.asarray(s, dtype=float))
+        env = self._env(a, b)
+        return self.scale * np.stack(np.broadcast_arrays(self._P[1](**env), self._P[2](**env)), -1)
+
+    @functools.cached_property
+    def _edge_samples(self):
+        s = np.linspace(0.0, 1.0, _EDGE + 1)
+        out = []
+        for edge, boundary in self._edges():
+            pts = self._edge_yz(edge, s)
+            length = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+            degenerate = length <= 1e-9 * self._size_eq * self.scale
+            out.append((edge, pts, length, boundary and not degenerate))
+        return out
+
+    @functools.cached_property
+    def domain(self) -> Domain:
+        samples = self._edge_samples
+        total = sum(length for _, _, length, _ in samples)
+        rings = []
+        for edge, _, length, _ in samples:
+            n = max(2, int(round(400 * length / total)))
+            rings.append(self._edge_yz(edge, np.linspace(0.0, 1.0, n + 1)[:-1]))
+        pts = np.vstack(rings)
+        keep = np.ones(len(pts), dtype=bool)
+        step = np.hypot(*(pts - np.roll(pts, 1, axis=0)).T)
+        keep &= step > 1e-12 * self._size_eq * self.scale
+        pts = pts[keep] if keep.any() else pts[:1]
+        area = 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1])
+        if area < 0:
+            pts = pts[::-1].copy()
+        return Domain(boundary=pts, center=self._center_mm(Domain(pts, np.zeros(2))))
+
+    def _center_mm(self, provisional: Domain) -> np.ndarray:
+        if self._center_given is not None:
+            c = np.array(self._center_given) * self.scale
+            if not np.isfinite(self.lift(c[0], c[1])):
+                raise SurfaceError(f"{self.name}: the centre {tuple(c / self.scale)} is not in D")
+            return c
+        b = provisional.boundary
+        y, z = b[:, 0], b[:, 1]
+        cross = y * np.roll(z, -1) - np.roll(y, -1) * z
+        area = 0.5 * np.sum(cross)
+        cy = np.sum((y + np.roll(y, -1)) * cross) / (6 * area)
+        cz = np.sum((z + np.roll(z, -1)) * cross) / (6 * area)
+        if self.is_graph and np.isfinite(self.lift(cy, cz)) and provisional.contains(cy, cz):
+            return np.array([cy, cz])
+        (a0, a1), (b0, b1) = self.alpha_range, self.beta_range
+        return self.evaluate(0.5 * (a0 + a1), 0.5 * (b0 + b1))[1:].copy()
+
+    def rim_points(self, angles) -> np.ndarray:
+        """Exact rim points (M, 2) for the rays from O at ``angles``: the first
+        crossing with an edge image, refined by bisection on the edge parameter
+        to rounding."""
+        angles = np.atleast_1d(np.asarray(angles, dtype=float))
+        c = self.domain.center
+        d = np.column_stack([np.cos(angles), np.sin(angles)])  # (M, 2)
+        eps = 1e-12 * self._size_eq * self.scale
+        best = np.full((len(angles), 2), np.nan)
+        best_t = np.full(len(angles), np.inf)
+        for edge, pts, _, boundary in self._edge_samples:
+            if not boundary:
+                continue
+            rel = pts - c  # (K, 2)
+            f = rel[None, :, 0] * d[:, None, 1] - rel[None, :, 1] * d[:, None, 0]  # (M, K)
+            t = rel @ d.T  # (K, M)
+            sf = np.sign(f)
+            hit = (sf[:, :-1] * sf[:, 1:] <= 0) & (np.maximum(t[:-1], t[1:]).T > eps)
+            # a ray through a corner of D (e.g. the pole where two edges meet)
+            # may touch the edges only at their end points
+            for end in (0, len(pts) - 1):
+                at = np.nonzero((np.abs(f[:, end]) <= eps) & (t[end] > eps) & (t[end] < best_t))[0]
+                best[at], best_t[at] = pts[end], t[end, at]
+            m, k = np.nonzero(hit)
+            if not len(m):
+                continue
+            s = np.linspace(0.0, 1.0, len(pts))
+            lo, hi = s[k], s[k + 1]
+            flo = f[m, k]
+            dm = d[m]
+
+            def cross(u, edge=edge, dm=dm):
+                q = self._edge_yz(edge, u) - c
+                return q[:, 0] * dm[:, 1] - q[:, 1] * dm[:, 0]
+
+            for _ in range(64):  # bisection to the last floating-point step
+                mid = 0.5 * (lo + hi)
+                live = (mid > lo) & (mid < hi) & (flo != 0)
+                if not live.any():
+                    break
+                fm = cross(mid)
+                same = np.sign(fm) == np.sign(flo)
+                lo = np.where(live & same, mid, lo)
+                hi = np.where(live & ~same, mid, hi)
+                flo = np.where(live & same, fm, flo)
+            u = np.where(flo == 0, lo, 0.5 * (lo + hi))
+            q = self._edge_yz(edge, u)
+            tq = np.einsum("ij,ij->i", q - c, dm)
+            for mi, qi, ti in zip(m, q, tq, strict=True):
+                if eps < ti < best_t[mi]:
+                    best[mi], best_t[mi] = qi, ti
+        if np.isnan(best).any():
+            bad = float(angles[np.isnan(best[:, 0])][0])
+            raise SurfaceError(f"{self.name}: the ray at angle {bad:.4g} rad never leaves D")
+        return best
+
+    def rim_point(self, angle: float) -> np.ndarray:
+        return self.rim_points([float(angle)])[0]
+
+    # -- drawing and description ---------------------------------------------------------
+
+    def grid(self, n_alpha: int = 48, n_beta: int | None = None):
+        """(X, Y, Z) arrays (n_alpha, n_beta) mm over the parameter rectangle."""
+        n_beta = n_alpha if n_beta is None else n_beta
+        a = np.linspace(*self.alpha_range, max(int(n_alpha), 2))
+        b = np.linspace(*self.beta_range, max(int(n_beta), 2))
+        A, B = np.meshgrid(a, b, indexing="ij")
+        P = self.evaluate(A, B)
+        return P[..., 0], P[..., 1], P[..., 2]
+
+    def spec(self) -> dict:
+        out = {
+            "kind": self.kind,
+            "x": self.texts[0],
+            "y": self.texts[1],
+            "z": self.texts[2],
+            "alpha_range": list(self.alpha_range_spec),
+            "beta_range": list(self.beta_range_spec),
+            "scale": self.scale,
+        }
+        if self.parameters != ("alpha", "beta"):
+            out["parameters"] = list(self.parameters)
+        if self._center_given is not None:
+            out["center"] = list(self._center_given)
+        if self.name != type(self).name:
+            out["name"] = self.name
+        return out
+
+    def __repr__(self) -> str:
+        return f"ParametricSurface({self.name!r})"
