@@ -1,0 +1,232 @@
+"""``studio optimize PRESET_OR_PROJECT``: the inverse design by the adaptive GA.
+
+Shows one updating progress line on stderr, writes JSON with the best
+variables, their errors, the per-generation history, the settings and, under
+"solve", the full solve document of the best design (docs/optimizer.md).
+Ctrl-C stops after the current evaluation chunk: the checkpoint of the last
+complete generation stays, the partial result is written, exit status 130.
+A second Ctrl-C aborts at once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import signal
+import sys
+from pathlib import Path
+from typing import TextIO
+
+from studio.cli import UserError
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "optimize",
+        help="find the design variables that best reproduce the target (adaptive GA)",
+        description="Minimise the weighted error delta-bar (paper eq. 12, eq. 17 with --widths) "
+        "over the central sample point A with the adaptive genetic algorithm.",
+    )
+    p.add_argument("source", metavar="PRESET_OR_PROJECT", help="a preset name or a project file")
+    p.add_argument("--generations", type=int, default=50, help="generations (default 50)")
+    p.add_argument("--population", type=int, default=50, help="individuals (default 50)")
+    p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    p.add_argument(
+        "--workers", type=int, default=None, help="evaluation processes (default: one per core)"
+    )
+    p.add_argument("--json", metavar="OUT", help="write the result here (- for stdout)")
+    p.add_argument("--widths", action="store_true", help="also optimise the widths w1, w2")
+    p.add_argument("--refine", action="store_true", help="polish the best by a local search")
+    p.add_argument("--checkpoint", metavar="PATH", help="write a checkpoint every generation")
+    p.add_argument("--resume", metavar="PATH", help="continue the run of this checkpoint")
+    p.add_argument("--elements", type=int, default=None, help="beam elements per ribbon")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("-v", "--verbose", action="store_true", help="log every generation")
+
+
+def _load_central():
+    try:
+        from studio.optimize import central_problem
+    except ModuleNotFoundError as exc:
+        if exc.name != "studio.optimize.central_problem":
+            raise
+        raise UserError("the central inverse-design problem is not available") from None
+    return central_problem
+
+
+def _duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "--"
+    seconds = int(round(seconds))
+    h, rest = divmod(seconds, 3600)
+    m, s = divmod(rest, 60)
+    return f"{h}h{m:02d}m" if h else f"{m}m{s:02d}s" if m else f"{s}s"
+
+
+class ProgressLine:
+    """One progress line on a terminal (rewritten in place), one line per
+    generation when the stream is a file or a pipe."""
+
+    def __init__(self, stream: TextIO):
+        self.stream = stream
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+        self._width = 0
+
+    @staticmethod
+    def text(r) -> str:
+        mean = "--" if not math.isfinite(r.mean_fitness) else f"{100 * r.mean_fitness:.2f} %"
+        return (
+            f"generation {r.generation}/{r.generations}  best {100 * r.best_fitness:.3f} %  "
+            f"mean {mean}  evals {r.evaluations}  failures {r.failures}  ETA {_duration(r.eta)}"
+        )
+
+    def __call__(self, report) -> None:
+        line = self.text(report)
+        if self.tty:
+            pad = max(0, self._width - len(line))
+            self.stream.write("\r" + line + " " * pad)
+            self._width = len(line)
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.tty and self._width:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._width = 0
+
+
+class _CancelOnInterrupt:
+    """The first SIGINT asks the run to stop cleanly, a second aborts."""
+
+    def __init__(self, state, stream: TextIO):
+        self.state = state
+        self.stream = stream
+        self._previous = None
+
+    def _handle(self, signum, frame) -> None:
+        if self.state.cancelled():
+            raise KeyboardInterrupt
+        self.state.request_cancel()
+        self.stream.write("\nstudio optimize: stopping (Ctrl-C again to abort)\n")
+        self.stream.flush()
+
+    def __enter__(self):
+        try:
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        except ValueError:  # not the main thread: no signal handling there
+            self._previous = None
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+
+
+def _settings(args: argparse.Namespace):
+    from studio.optimize import AGASettings
+
+    if args.resume is not None and not Path(args.resume).is_file():
+        raise UserError(f"no checkpoint at {args.resume}")
+    try:
+        return AGASettings(
+            population=args.population,
+            generations=args.generations,
+            seed=args.seed,
+            workers=args.workers,
+            # a resumed run keeps writing to the checkpoint it came from
+            checkpoint=args.checkpoint or args.resume,
+            refine=args.refine,
+        )
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _summary(result) -> str:
+    ev = result.best_evaluation
+    e = ev.errors
+
+    def pct(key):
+        v = e.get(key)
+        return "n/a" if v is None or not math.isfinite(v) else f"{100 * v:.3f} %"
+
+    lines = [
+        f"best delta = {pct('delta')}  (delta_C {pct('delta_C')}, delta_e3 {pct('delta_e3')}, "
+        f"delta_e1 {pct('delta_e1')}, delta_theta {pct('delta_theta')})",
+        "variables: "
+        + ", ".join(f"{n} = {v:.4f}" for n, v in zip(result.names, result.best_x, strict=True)),
+        f"{result.evaluations} evaluations ({result.failures} failed) in "
+        f"{_duration(result.wall_time)}, {result.generations_done} generations"
+        + (" (cancelled)" if result.cancelled else ""),
+    ]
+    if result.refined is not None:
+        r = result.refined
+        lines.append(
+            f"refinement ({r.method}, {r.evaluations} evaluations): {100 * r.before:.3f} % -> "
+            f"{100 * r.after:.3f} %" + ("" if r.kept else " (not kept)")
+        )
+    return "\n".join(lines)
+
+
+def result_document(result, args: argparse.Namespace, solve: dict | None, solve_error: str):
+    """The JSON written by ``studio optimize``."""
+    out = result.to_dict()
+    out["problem"] = {
+        "source": args.source,
+        "widths": bool(args.widths),
+        "elements": args.elements,
+    }
+    out["solve"] = solve
+    if solve_error:
+        out["solve_error"] = solve_error
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from studio.design.errors import DesignError
+    from studio.optimize import RunState
+    from studio.optimize import run as optimize
+
+    central = _load_central()
+    settings = _settings(args)
+    if args.verbose:
+        logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        problem = central.build_problem(args.source, args.widths, args.elements)
+    except DesignError as exc:
+        raise UserError(str(exc)) from None
+
+    progress = ProgressLine(sys.stderr)
+    state = RunState(on_report=None if args.quiet else progress)
+    try:
+        with _CancelOnInterrupt(state, sys.stderr):
+            result = optimize(problem, settings, state, resume=args.resume)
+    except ValueError as exc:  # a checkpoint of another problem, or not a checkpoint
+        raise UserError(str(exc)) from None
+    finally:
+        progress.close()
+
+    solve, solve_error = None, ""
+    if result.best_evaluation.ok:
+        try:
+            solve = central.solve_document(problem, result.best_x)
+        except Exception as exc:  # noqa: BLE001 - the result is still worth writing
+            solve_error = f"{type(exc).__name__}: {exc}"
+    else:
+        solve_error = result.best_evaluation.message or "no successful design"
+
+    print(_summary(result), file=sys.stderr if args.json == "-" else sys.stdout)
+    if args.json is not None:
+        text = json.dumps(result_document(result, args, solve, solve_error), allow_nan=False)
+        if args.json == "-":
+            sys.stdout.write(text + "\n")
+        else:
+            try:
+                Path(args.json).write_text(text + "\n", encoding="utf-8")
+            except OSError as exc:
+                raise UserError(f"cannot write {args.json}: {exc.strerror or exc}") from None
+            print(f"studio optimize: wrote {args.json}", file=sys.stderr)
+    return 130 if result.cancelled else 0
