@@ -289,6 +289,9 @@ def _find_max_strain(doc: Any) -> float | None:
         node = stack.pop()
         if isinstance(node, dict):
             for key, val in node.items():
+                if "strain" in key.lower() and isinstance(val, dict) and "max" in val:
+                    val = val["max"]  # the solve document's {"per_element": [...], "max": m}
+                    key = "max_strain"
                 if "strain" in key.lower() and "max" in key.lower():
                     try:
                         v = float(val)

@@ -24,14 +24,17 @@ from studio.export.wedges import WedgeSet  # noqa: E402
 
 
 def _history_series(history: tuple[dict[str, Any], ...]) -> dict[str, np.ndarray]:
-    if not history:
-        return {}
-    keys = [k for k in ("best", "mean", "worst") if all(k in h for h in history)]
-    if not keys and history:
-        keys = [k for k, v in history[0].items()
-                if isinstance(v, (int, float)) and k not in ("generation", "gen", "evaluations")]
-        keys = [k for k in keys if all(isinstance(h.get(k), (int, float)) for h in history)][:2]
-    return {k: np.array([float(h[k]) for h in history]) for k in keys}
+    """Objective curves of an optimization history; missing values (a generation
+    where every design failed) are NaN gaps."""
+    def num(v: Any) -> float:
+        return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else np.nan
+
+    out = {}
+    for k in ("best", "gen_best", "mean"):
+        v = np.array([num(h.get(k)) for h in history])
+        if v.size and np.any(np.isfinite(v)):
+            out[k] = v
+    return out
 
 
 def write_figure(
@@ -92,6 +95,10 @@ def write_figure(
         lines.append(f"{len(ws.wedges)} wedges, {n_flag} flagged, lift {ws.lift:.2f} mm")
         if design.max_strain is not None:
             lines.append(f"max strain {100 * design.max_strain:.3f} %")
+        errs = [f"{k} {100 * v:.2f} %" for k, v in design.errors.items()
+                if isinstance(v, (int, float)) and not isinstance(v, bool)]
+        if errs:
+            lines.append("errors: " + ", ".join(errs))
         ax_hist.text(0.0, 1.0, "\n".join(lines), va="top", fontsize=9, wrap=True)
     fig.suptitle(f"Buckle Studio export: {design.name}")
     fig.tight_layout()

@@ -186,14 +186,20 @@ def solve_doc(design, shrink=0.97):
     for r in design["ribbons"]:
         r = dict(r)
         pts = np.asarray(r["target"]["points"]) * np.array([shrink, 1.0, 1.0])
-        r["assembled"] = {"points": pts.tolist(), "triads": [], "max_strain": 0.004}
+        r["assembled"] = {"points": pts.tolist(), "triads": []}
         r["errors"] = {"delta_C": 0.02, "delta_e3": 0.03, "delta_e1": 0.05, "delta_bar": 0.03}
         ribs.append(r)
     doc["ribbons"] = ribs
-    doc["errors"] = {"delta_bar": 0.03}
+    doc["format"] = "buckle-studio-solve"
+    # as studio solve writes them: a null where a measure is undefined, strain at the top
+    doc["errors"] = {"delta_bar": 0.03, "delta_theta": None}
+    doc["strain"] = {"per_element": [0.001, 0.004, 0.002], "max": 0.004}
     return doc
 
 
 def optimize_doc(solve):
-    history = [{"generation": g, "best": 0.2 / (g + 1), "mean": 0.3 / (g + 1)} for g in range(6)]
-    return {"solve": solve, "history": history}
+    history = [
+        {"generation": g, "best": 0.2 / (g + 1), "mean": None if g == 2 else 0.3 / (g + 1)}
+        for g in range(6)
+    ]
+    return {"best": {}, "history": history, "solve": solve}

@@ -17,7 +17,7 @@ def test_optimize_result_report(sandwich_export):
     rep = json.loads((out / "report.json").read_text())
     assert rep["format"] == "buckle-studio-export"
     assert rep["solved"] is True and rep["history"] == 6
-    assert rep["errors"] == {"delta_bar": 0.03}
+    assert rep["errors"] == {"delta_bar": 0.03, "delta_theta": None}
     assert rep["ribbon_errors"]["0"]["delta_e1"] == 0.05
     assert rep["max_strain"] == pytest.approx(0.004)
     assert rep["material"] == {"E": 2500.0, "nu": 0.34}
