@@ -104,3 +104,36 @@ def test_ctrl_c_stops_cleanly_with_checkpoint_and_partial_result(tmp_path):
     assert data["cancelled"] is True
     assert data["generations_done"] < 40
     assert load_checkpoint(ckpt).generation == data["generations_done"]
+
+
+def test_bench_optimize_reports_rate(tmp_path, capsys):
+    import argparse
+
+    from studio.cli.bench_optimize import add_arguments, run_bench
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    out = tmp_path / "bench.json"
+    args = parser.parse_args(
+        [
+            "--generations",
+            "1",
+            "--population",
+            "4",
+            "--workers",
+            "1",
+            "--elements",
+            "12",
+            "--quiet",
+            "--json",
+            str(out),
+        ]
+    )
+    assert run_bench(args) == 0
+    figures = json.loads(out.read_text())
+    assert figures["evaluations"] >= 4
+    assert figures["evaluations_per_second"] == pytest.approx(
+        figures["evaluations"] / figures["wall_time"]
+    )
+    assert figures["workers"] == 1 and figures["surface"] == "hemisphere"
+    assert "evaluations/s" in capsys.readouterr().out
