@@ -179,7 +179,6 @@ def compile_inequalities(text: str, variables: tuple[str, ...]) -> list[Expressi
     return out
 
 
-@functools.lru_cache(maxsize=256)
 def parse_side(text: str) -> tuple[str, str, float]:
     """'x > 0' (or '0 < x', 'x >= -1.5', 'x < 0') -> (variable, op, value),
     normalised so the variable is on the left."""
@@ -226,7 +225,17 @@ class GraphSurface(Surface):
         if name is not None:
             self.name = str(name)
         self._region_text = region
-        texts = [] if region is None else ([region] if isinstance(region, str) else list(region))
+        if region is None:
+            texts = []
+        elif isinstance(region, str):
+            texts = [region]
+        elif isinstance(region, list | tuple):
+            texts = list(region)
+        else:
+            raise SurfaceError(
+                f"region must be an inequality like 'y^2 + z^2 <= 1' or a list of them, "
+                f"got {region!r}"
+            )
         self._region = [g for t in texts for g in compile_inequalities(t, ("y", "z"))]
         self._center_given = None if center is None else as_point(center, "center")
         self._extent = positive(extent, "extent")

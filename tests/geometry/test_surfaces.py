@@ -150,6 +150,8 @@ def test_implicit_region_and_center():
         ({"F_text": "x^2 + open(y)"}, "unknown name 'open' at column 7"),
         ({"F_text": "x + y^2 + z^2 - 4", "center": (5, 5)}, "is not in the domain"),
         ({"F_text": "x - 1 + 0*y"}, "never leaves D"),
+        ({"F_text": "x^2 + y^2 + z^2 - 1", "region": 5}, "region must be an inequality"),
+        ({"F_text": "x^2 + y^2 + z^2 - 1", "side": ["x > 0"]}, "must be text like 'x > 0'"),
     ],
 )
 def test_implicit_errors(kwargs, words):
