@@ -7,6 +7,8 @@ unpickle them by module name.
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,6 +32,9 @@ class AnalyticProblem:
     like a solver that does not converge in part of the design space.
     raise_above: designs with x[0] > raise_above make ``evaluate`` raise, to
     test the optimiser's safety net (a real problem must never raise).
+    crash_above: designs with x[0] > crash_above kill the worker process
+    evaluating them (like a segfault in compiled code); in the main process
+    they raise instead, never killing the caller.
     """
 
     n: int = 2
@@ -40,6 +45,7 @@ class AnalyticProblem:
     disc: float = 0.0
     fail_above: float | None = None
     raise_above: float | None = None
+    crash_above: float | None = None
     step: float = 0.05
     penalty: float = 10.0
     names: tuple[str, ...] = field(init=False)
@@ -68,6 +74,10 @@ class AnalyticProblem:
 
     def evaluate(self, x: np.ndarray) -> Evaluation:
         x = np.asarray(x, dtype=float)
+        if self.crash_above is not None and x[0] > self.crash_above:
+            if multiprocessing.parent_process() is not None:
+                os._exit(3)
+            raise RuntimeError("analytic problem crashing on purpose")
         if self.raise_above is not None and x[0] > self.raise_above:
             raise RuntimeError("analytic problem raising on purpose")
         if self.fail_above is not None and x[0] > self.fail_above:

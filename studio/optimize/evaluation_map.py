@@ -16,6 +16,7 @@ import pickle
 import signal
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 
@@ -92,14 +93,36 @@ class Evaluator:
     def __enter__(self) -> Evaluator:
         if self._map_fn is None and self.workers > 1:
             # pickle here, so an unpicklable problem fails loudly in the parent
-            problem_bytes = pickle.dumps(self.problem)
-            self._pool = ProcessPoolExecutor(
-                max_workers=self.workers,
-                mp_context=multiprocessing.get_context(self._mp_context),
-                initializer=_init_worker,
-                initargs=(problem_bytes,),
-            )
+            self._problem_bytes = pickle.dumps(self.problem)
+            self._start_pool()
         return self
+
+    def _start_pool(self) -> None:
+        self._pool = ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=multiprocessing.get_context(self._mp_context),
+            initializer=_init_worker,
+            initargs=(self._problem_bytes,),
+        )
+
+    def _restart_pool(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+        self._start_pool()
+
+    def _isolate(self, xs: Sequence[tuple[float, ...]]) -> list[Evaluation]:
+        """Evaluate one design at a time on a fresh pool, so that a design
+        which kills its worker (a crash in compiled code, out of memory) is
+        penalised alone instead of ending the run."""
+        results = []
+        for x in xs:
+            try:
+                results.append(self._pool.submit(_evaluate_in_worker, x).result())
+            except BrokenProcessPool:
+                log.warning("a worker process died evaluating %s", x)
+                results.append(failed(self.problem, "the worker process died evaluating it"))
+                self._restart_pool()
+        return results
 
     def __exit__(self, *exc) -> None:
         self.close()
@@ -116,7 +139,11 @@ class Evaluator:
         if self._map_fn is not None:
             results = list(self._map_fn(EvaluateTask(self.problem), xs))
         elif self._pool is not None:
-            results = list(self._pool.map(_evaluate_in_worker, xs))
+            try:
+                results = list(self._pool.map(_evaluate_in_worker, xs))
+            except BrokenProcessPool:
+                self._restart_pool()
+                results = self._isolate(xs)
         else:
             results = [evaluate_safely(self.problem, x) for x in xs]
         if len(results) != len(xs):

@@ -111,3 +111,11 @@ def test_bad_settings_are_rejected():
         AGASettings(elite=50, population=50)
     with pytest.raises(ValueError):
         AGASettings(mp_context="fork")
+
+
+def test_a_design_that_kills_its_worker_is_penalised_alone():
+    problem = AnalyticProblem(n=2, kind="sphere", centre=(0.0, 0.0), crash_above=0.6)
+    result = run(problem, small(population=8, generations=1, workers=2, seed=3))
+    assert result.failure_messages.get("the worker process died evaluating it", 0) >= 1
+    assert result.best_evaluation.ok
+    assert len(result.history) == 2
