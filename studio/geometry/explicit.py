@@ -40,20 +40,15 @@ class ExplicitSurface(GraphSurface):
         self.y_range_spec, self.z_range_spec = y_range, z_range
         self.y_range = as_pair(y_range, "y_range")
         self.z_range = as_pair(z_range, "z_range")
-        half = max(self.y_range[1] - self.y_range[0], self.z_range[1] - self.z_range[0]) / 2
-        super().__init__(
-            scale=scale,
-            center=center,
-            name=name,
-            region=region,
-            extent=half if extent is None else extent,
-        )
-        self._extent_given = extent
+        super().__init__(scale=scale, center=center, name=name, region=region, extent=extent)
         self.f_text = f_text
         self.clip_to_platform = bool(clip_to_platform)
         self._f = compile_expression(f_text, _YZ)
         self._df = tuple(self._f.diff(v) for v in _YZ)
         self._center_eq  # noqa: B018 - validates the centre now
+
+    def _default_extent(self):
+        return max(self.y_range[1] - self.y_range[0], self.z_range[1] - self.z_range[0]) / 2
 
     def _default_center(self):
         return (0.5 * sum(self.y_range), 0.5 * sum(self.z_range))
@@ -118,7 +113,4 @@ class ExplicitSurface(GraphSurface):
         if not self.clip_to_platform:
             out["clip_to_platform"] = False
         out.update(self._common_spec())
-        out.pop("extent", None)
-        if self._extent_given is not None:
-            out["extent"] = self._extent_given
         return out

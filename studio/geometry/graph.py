@@ -219,7 +219,7 @@ class GraphSurface(Surface):
         center=None,
         name: str | None = None,
         region=None,
-        extent: float = 1.0,
+        extent: float | None = None,
     ):
         self.scale = positive(scale, "scale")
         if name is not None:
@@ -238,7 +238,8 @@ class GraphSurface(Surface):
             )
         self._region = [g for t in texts for g in compile_inequalities(t, ("y", "z"))]
         self._center_given = None if center is None else as_point(center, "center")
-        self._extent = positive(extent, "extent")
+        self._extent_given = extent
+        self._extent = self._default_extent() if extent is None else positive(extent, "extent")
 
     # -- to be provided: inside test in equation units, lift in equation units
 
@@ -250,6 +251,10 @@ class GraphSurface(Surface):
         for g in self._region:
             ok &= g(y=y, z=z) <= 0.0
         return ok
+
+    def _default_extent(self) -> float:
+        """A first guess of D's size, equation units (rays start there and double)."""
+        return 1.0
 
     def _default_center(self) -> tuple[float, float]:
         return (0.0, 0.0)
@@ -312,8 +317,8 @@ class GraphSurface(Surface):
             out["region"] = self._region_text
         if self._center_given is not None:
             out["center"] = [float(v) for v in self._center_given]
-        if self._extent != 1.0:
-            out["extent"] = self._extent
+        if self._extent_given is not None:
+            out["extent"] = self._extent_given
         if self.name != type(self).name:
             out["name"] = self.name
         return out

@@ -47,7 +47,7 @@ class ImplicitSurface(GraphSurface):
         region=None,
         center=None,
         name: str | None = None,
-        extent: float = 1.0,
+        extent: float | None = None,
         height: float | None = None,
     ):
         super().__init__(scale=scale, center=center, name=name, region=region, extent=extent)

@@ -59,24 +59,6 @@ class PresetInfo:
     notes: str = ""
     path: Path | None = None
 
-    def to_dict(self) -> dict:
-        return {
-            "name": self.name,
-            "title": self.title,
-            "equation": self.equation,
-            "equation_text": self.equation_text,
-            "strategy": self.strategy,
-            "kind": self.kind,
-            "scale": self.scale,
-            "paper_error": {
-                "value": self.paper_error.value,
-                "bound": self.paper_error.bound,
-                "note": self.paper_error.note,
-            },
-            "surface": self.spec,
-            "notes": self.notes,
-        }
-
 
 def presets_dir() -> Path:
     """The folder holding the preset JSON files."""

@@ -20,7 +20,6 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from studio.geometry.graph import GraphSurface, split_points
 from studio.geometry.surface import Domain, SurfaceError
@@ -41,6 +40,8 @@ class RevolutionSurface(GraphSurface):
         self._rho = pts[:, 0] * self.scale
         self._x = pts[:, 1] * self.scale
         self.rim_radius = float(self._rho[-1])
+        from scipy.interpolate import CubicSpline  # here: slow to import, only needed here
+
         self._g = CubicSpline(self._rho, self._x, bc_type=((1, 0.0), "not-a-knot"))
         self._dg = self._g.derivative(1)
         self._d2g = self._g.derivative(2)
@@ -56,7 +57,6 @@ class RevolutionSurface(GraphSurface):
                 f"the interpolated profile dips to x = {gx[low]:.3g} mm at rho = {r[low]:.3g} mm, "
                 "on or below the platform before the rim: move the control points up or apart"
             )
-        self._extent = self.rim_radius
 
     # -- profile -------------------------------------------------------------
 
