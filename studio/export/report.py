@@ -1,4 +1,4 @@
-"""The export report: a PNG figure (matplotlib, Agg) and the JSON summary's body.
+"""The export report: a PNG figure (matplotlib, Agg canvas) and the wedge records.
 
 The figure shows the target centroid lines against the assembled ones (side
 view X over Y, top view Z over Y) when the document holds an assembled shape,
@@ -11,16 +11,16 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")  # no display, no GUI toolkit: exports run headless and in workers
+# The figure is drawn on its own Agg canvas, never through pyplot: no global
+# backend switch, no GUI toolkit, safe in a GUI's worker thread or a process pool.
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from studio.export.document import Design  # noqa: E402
-from studio.export.placement import Placement  # noqa: E402
-from studio.export.wedges import WedgeSet  # noqa: E402
+from studio.export.document import Design
+from studio.export.placement import Placement
+from studio.export.wedges import WedgeSet
 
 
 def _history_series(history: tuple[dict[str, Any], ...]) -> dict[str, np.ndarray]:
@@ -46,7 +46,9 @@ def write_figure(
     path: Path,
 ) -> Path:
     """Draw the report figure to ``path`` (PNG)."""
-    fig, axes = plt.subplots(2, 2, figsize=(11, 8.5))
+    fig = Figure(figsize=(11, 8.5))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, 2)
     (ax_side, ax_top), (ax_flat, ax_hist) = axes
     for i, rib in enumerate(design.ribbons):
         lab_t = "target" if i == 0 else None
@@ -104,7 +106,6 @@ def write_figure(
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
