@@ -109,6 +109,11 @@ def export_all(
                 f"{np.degrees(opt.max_wedge_angle):.1f} deg limit"
                 + (" and overhangs (needs supports)" if "overhang" in w.flags else "")
             )
+        if "twist" in w.flags:
+            flags.append(
+                f"wedge {w.name}: the end needs a twist of {np.degrees(w.twist):.2f} deg about "
+                "e1 that the wedge cannot build; the ribbon lands turned by it"
+            )
     clashes = overlaps(ws.wedges)
     for a, b, area in clashes:
         flags.append(f"wedges {a} and {b} overlap by {area:.2f} mm^2 where they stand after "

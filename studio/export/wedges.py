@@ -20,6 +20,9 @@ Conventions (mm, rad; studio frame, X up, the substrate the plane X = 0):
   "steep": the file is still written, with ``_STEEP`` in its name, and the flag
   is in the summary and the report. Beyond 90 deg the face overhangs (flag
   "overhang"); it is written likewise but needs print supports.
+- The design's end ``twist`` (about e1) is what an inclined face cannot
+  build: the ribbon lands on the face turned by it from the target e3. Past
+  ``max_twist`` (1 deg) the wedge is flagged "twist".
 """
 
 from __future__ import annotations
@@ -45,6 +48,8 @@ class WedgeOptions:
     min_thickness: float = 5.0  # mm of material under the lowest face corner
     max_angle: float = np.radians(85.0)  # rad, steeper faces are flagged
     bed_spacing: float = 5.0  # mm between wedges on the print bed
+    #: rad; a larger twist (about e1, which no wedge builds) is flagged
+    max_twist: float = np.radians(1.0)
 
 
 @dataclass(frozen=True)
@@ -153,7 +158,10 @@ def build_wedges(design: Design, opt: WedgeOptions | None = None) -> WedgeSet:
             flags.append("steep")
         if angle > np.pi / 2 + 1e-9:
             flags.append("overhang")
-        name = f"wedge_r{rib.index}_{end.name}" + ("_STEEP" if flags else "")
+        if end.twist is not None and abs(end.twist) > opt.max_twist:
+            flags.append("twist")
+        steep = "steep" in flags
+        name = f"wedge_r{rib.index}_{end.name}" + ("_STEEP" if steep else "")
         wedges.append(
             Wedge(
                 ribbon=rib.index, end=end.name, name=name, end_point=p, normal=n, face=face,

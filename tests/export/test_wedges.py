@@ -140,3 +140,12 @@ def test_flat_end_gives_a_box_with_level_face():
     for w in ws.wedges:
         assert w.face_angle == pytest.approx(0.0, abs=1e-12)
         assert w.mesh.volume == pytest.approx(5.0 * (3.0 + 2) * (2.0 + 2), rel=1e-9)
+
+
+def test_twist_the_wedge_cannot_build_is_flagged():
+    doc = sy.star_design(n=2)
+    doc["ribbons"][1]["ends"][0]["twist"] = float(np.radians(3.0))
+    ws = build_wedges(load_design(doc))
+    flagged = {(w.ribbon, w.end) for w in ws.wedges if "twist" in w.flags}
+    assert flagged == {(1, "L")}
+    assert all("_STEEP" not in w.name for w in ws.wedges)
