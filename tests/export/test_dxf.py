@@ -66,6 +66,19 @@ def test_every_contour_closed_and_simple(star_export):
         assert rings, layer
         for r in rings:
             assert LinearRing(r).is_simple, f"self-intersecting contour on {layer}"
+    # what each layer holds: one united outline and three marks, two end
+    # patches per ribbon, the scale bar, one centroid line per ribbon
+    cut = loops(out / "precursor.dxf", "CUT_THICK")
+    assert sum(is_mark(r) for r in cut) == 3 and len(cut) == 4
+    assert len(loops(out / "precursor.dxf", "BONDING")) == 16
+    assert len(loops(out / "precursor.dxf", "ENGRAVE")) == 1
+    doc = ezdxf.readfile(out / "precursor.dxf")
+    assert len(doc.modelspace().query('LWPOLYLINE[layer=="CENTROID"]')) == 8
+    assert "CUT_THIN" not in doc.layers
+    # every end patch lies inside the cut outline
+    (outline,) = [Polygon(r) for r in cut if not is_mark(r)]
+    for r in loops(out / "precursor.dxf", "BONDING"):
+        assert outline.buffer(1e-6).contains(Polygon(r))
 
 
 def test_single_ribbon_area_is_integral_of_width(tmp_path):
