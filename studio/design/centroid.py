@@ -359,6 +359,7 @@ def integrate_centroid(
     psi0: float | None = None,
     symmetric: bool = False,
     rtol: float = RTOL,
+    method: str = "rk",
 ) -> CentroidLine:
     """Integrate the centroid over ``path`` from its sample point ``start_knot``
     to both ends of the path (the rim of D), carrying the flat centroid.
@@ -368,6 +369,10 @@ def integrate_centroid(
     direction there). ``symmetric`` integrates the forward half only; it is
     right only for a path and surface symmetric under rotation by pi about
     the X axis through the start point (the central strategy).
+    ``method`` "rk" integrates (DOP853); "auto" first tries Chebyshev
+    collocation (studio.design.spectral) on a symmetric line whose half is one
+    cubic piece, and integrates if that cannot vouch for its result;
+    "spectral" insists on collocation.
     """
     U = path.length
     lift = surface.lift
@@ -386,6 +391,20 @@ def integrate_centroid(
     if psi0 is None:
         e3 = local_geometry(field, path, [u0], [X0]).e3[0]
         psi0 = float(np.arctan2(e3[2], e3[1]))
+    if symmetric and method in ("auto", "spectral"):
+        inner = path.breaks[(path.breaks > u0 + 1e-9 * U) & (path.breaks < U * (1 - 1e-9))]
+        if not len(inner):  # one cubic piece: analytic, collocation converges fast
+            from studio.design.spectral import solve_half, spectral_tolerance
+
+            half = solve_half(field, path, u0, X0, psi0, np.array([y0, z0]), U, x_ends[1],
+                              spectral_tolerance(rtol))
+            if half is not None:
+                return CentroidLine(
+                    path=path, field=field, backward=None, forward=half, s_back=half.length,
+                    s_fwd=half.length, start_u=u0, start_yz=np.array([y0, z0]), symmetric=True,
+                )
+        if method == "spectral":
+            raise DesignError("the spectral solver cannot solve this centroid line")
     rhs = _ScalarRhs(field, path)
     state0 = np.array([u0, X0, psi0, y0, z0])
     s_max = 3.0 * U + 3.0 * abs(X0) + 1.0

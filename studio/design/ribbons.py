@@ -72,8 +72,14 @@ def check_design(design: CentralDesign, surface=None) -> list[str]:
     return problems
 
 
-def build_ribbon0(design: CentralDesign, surface, rtol: float = RTOL, check: bool = True) -> Ribbon:
-    """Ribbon 0 of a central design on ``surface`` (raises DesignError if invalid)."""
+def build_ribbon0(
+    design: CentralDesign, surface, rtol: float = RTOL, check: bool = True, method: str = "auto"
+) -> Ribbon:
+    """Ribbon 0 of a central design on ``surface`` (raises DesignError if invalid).
+
+    ``method`` picks the centroid solver (see ``integrate_centroid``): "auto"
+    (collocation where it can vouch for its result, else integration) or "rk".
+    """
     if check:
         problems = check_design(design, surface)
         if problems:
@@ -81,7 +87,9 @@ def build_ribbon0(design: CentralDesign, surface, rtol: float = RTOL, check: boo
     seq = sample_sequence(design, surface)
     path = projection_path(seq)
     k = len(half_points(design, surface))
-    line = integrate_centroid(surface, path, start_knot=k + 1, symmetric=True, rtol=rtol)
+    line = integrate_centroid(
+        surface, path, start_knot=k + 1, symmetric=True, rtol=rtol, method=method
+    )
     n, a = design.n_ribbons, design.central_fraction
     Ls = line.length
     # one dense evaluation on the outline's fine grid; nodes are every OUTLINE_PER_ELEMENT-th
@@ -135,11 +143,13 @@ def rotate_ribbon(ribbon: Ribbon, index: int, angle: float, center) -> Ribbon:
                   ends=ends)
 
 
-def build_central(design: CentralDesign, surface=None, rtol: float = RTOL) -> DesignBuild:
+def build_central(
+    design: CentralDesign, surface=None, rtol: float = RTOL, method: str = "auto"
+) -> DesignBuild:
     """All n ribbons of a central design (surface resolved from the design if None)."""
     if surface is None:
         surface = resolve_surface(design.surface)
-    r0 = build_ribbon0(design, surface, rtol=rtol)
+    r0 = build_ribbon0(design, surface, rtol=rtol, method=method)
     center = np.asarray(surface.domain.center, dtype=float)
     n = design.n_ribbons
     ribbons = (r0,) + tuple(rotate_ribbon(r0, k, k * math.pi / n, center) for k in range(1, n))

@@ -61,9 +61,11 @@ def test_curved_twist_and_kappa(curved):
 def test_width_eq8_and_uniform_centre(straight):
     t, n, a = straight.target, 8, 0.05
     rho = np.hypot(t.points[:, 1], t.points[:, 2])
-    centre = np.abs(t.S - t.Ls / 2) < a * t.Ls
-    assert centre.sum() == 5  # nodes 28..32 of 60
-    assert np.allclose(t.width[~centre], math.pi * rho[~centre] / n, rtol=1e-12)
+    # nodes 27 and 33 lie on the edge of the held centre, where both cases of
+    # eq. 8 agree; 28..32 inside
+    centre = np.abs(t.S - t.Ls / 2) < a * t.Ls * (1 - 1e-9)
+    assert centre.sum() == 5
+    assert np.allclose(t.width[~centre], math.pi * rho[~centre] / n, rtol=1e-9)
     # straight hemisphere ribbon: rho(Ls/2 - a Ls) = r sin(a pi)
     assert np.allclose(t.width[centre], math.pi * R * math.sin(a * math.pi) / n, rtol=1e-9)
     assert t.width[0] == pytest.approx(math.pi * R / n, rel=1e-9)

@@ -1,0 +1,51 @@
+"""The collocation solver against the Runge-Kutta integration of the same line."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from studio.design.central import CentralDesign, sample_sequence
+from studio.design.centroid import integrate_centroid, projection_path
+from studio.design.errors import DesignError
+from studio.design.spectral import _lobatto, _solve
+from studio.design.surfaces import resolve_surface
+
+
+def test_lobatto_differentiation_is_exact_for_polynomials():
+    sigma, D = _lobatto(12)
+    assert sigma[0] == 0.0 and sigma[-1] == pytest.approx(1.0)
+    assert np.allclose(D @ sigma**7, 7 * sigma**6, atol=1e-11)
+
+
+def test_own_elimination_solves():
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(40, 40))
+    b = rng.normal(size=40)
+    assert np.allclose(A @ _solve(A, b), b, atol=1e-10)
+
+
+@pytest.mark.parametrize("name, point", [("hemisphere", (5.0, -12.5)), ("drum", (4.0, -9.0)),
+                                         ("paraboloid", (-6.0, -11.0))])
+def test_spectral_matches_integration(name, point):
+    surface = resolve_surface(name)
+    path = projection_path(sample_sequence(CentralDesign(surface=name, points=(point,)), surface))
+    rk = integrate_centroid(surface, path, 2, symmetric=True, rtol=1e-12)
+    sp = integrate_centroid(surface, path, 2, symmetric=True, method="spectral")
+    assert sp.length == pytest.approx(rk.length, rel=1e-10)
+    S = np.linspace(0.0, rk.length, 97)
+    assert np.max(np.abs(sp.state(S) - rk.state(S))) < 1e-8
+    k_rk, k_sp = rk.geometry(S).kappa1, sp.geometry(S).kappa1
+    assert np.max(np.abs(k_rk)) > 1e-3
+    assert np.max(np.abs(k_sp - k_rk)) < 1e-9
+
+
+def test_spectral_refuses_what_it_cannot_vouch_for(sphere):
+    # two points per half: the projection has knots inside each half
+    d = CentralDesign(surface="test", points=((4.0, -18.0), (2.0, -8.0)))
+    path = projection_path(sample_sequence(d, sphere))
+    with pytest.raises(DesignError, match="spectral solver cannot"):
+        integrate_centroid(sphere, path, 3, symmetric=True, method="spectral")
+    # "auto" then integrates
+    line = integrate_centroid(sphere, path, 3, symmetric=True, method="auto")
+    assert line.backward is None and hasattr(line.forward, "n_segments")
