@@ -15,7 +15,7 @@ from studio.design.errors import DesignError
 from studio.design.surfaces import rim_points
 
 #: dense samples of the projection for the checks
-_SAMPLES = 64
+_SAMPLES = 96
 #: largest turn between consecutive dense chords before we call it a cusp (rad)
 _MAX_TURN = math.radians(60.0)
 
