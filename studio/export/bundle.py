@@ -124,7 +124,8 @@ def export_all(
     pl = placement(design, ws)
     if not pl.uniform:
         flags.append(pl.note)
-    files["placement"] = write_placement(pl, thick_rings, out_dir, opt.lines_arcs)
+    files["placement"] = write_placement(pl, thick_rings, out_dir, opt.lines_arcs,
+                                         design.centre[1:])
 
     thin_rings = contours(pre.thin_cut) if pre.thin_cut is not None else None
     if opt.figure:

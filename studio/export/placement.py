@@ -93,8 +93,12 @@ def placement(design: Design, wedges: WedgeSet) -> Placement:
     return Placement(sites, uniform, value, note)
 
 
-def placement_drawing(pl: Placement, precursor_contours: list[np.ndarray]) -> Drawing:
-    """SITES: site outlines, end markers and labels; PRECURSOR: the outline for reference."""
+def placement_drawing(
+    pl: Placement, precursor_contours: list[np.ndarray], centre: np.ndarray | None = None
+) -> Drawing:
+    """SITES: site outlines, end markers and labels; PRECURSOR: the outline for reference.
+    ``centre`` (Y, Z) is O, the default the origin."""
+    centre = np.zeros(2) if centre is None else np.asarray(centre, dtype=float)
     d = Drawing()
     for ring in precursor_contours:
         d.add_loop("PRECURSOR", ring)
@@ -108,17 +112,24 @@ def placement_drawing(pl: Placement, precursor_contours: list[np.ndarray]) -> Dr
         label = f"{s.ribbon}{s.end}"
         if np.isfinite(s.prestrain):
             label += f" eps={100 * s.prestrain:.2f}%"
-        d.texts.append(Text("SITES", label, (float(c[0]) + 1.0, float(c[1]) + 1.0), 1.5))
+        # the label sits outside the site, away from the centre
+        out = c - centre
+        out = out / np.linalg.norm(out) if np.linalg.norm(out) > 0 else np.array([1.0, 0.0])
+        reach = float(np.max((s.outline - c) @ out)) if len(s.outline) else 0.0
+        pos = c + out * (max(reach, 0.0) + 2.0)
+        if out[0] < 0:  # text runs left to right: start it further out on the left
+            pos = pos + np.array([-1.0 * len(label), 0.0])
+        d.texts.append(Text("SITES", label, (float(pos[0]), float(pos[1]) - 0.75), 1.5))
     if d.loops:
         minx, miny, _, _ = d.bounds()
-        d.texts.append(Text("SITES", pl.note, (minx, miny - 6.0), 2.0))
+        d.texts.append(Text("SITES", pl.note, (minx, miny - 10.0), 2.0))
     return d
 
 
 def write_placement(pl: Placement, precursor_contours: list[np.ndarray], out_dir: Path,
-                    lines_arcs: bool = False) -> Path:
-    return write_dxf(placement_drawing(pl, precursor_contours), Path(out_dir) / "placement.dxf",
-                     lines_arcs=lines_arcs)
+                    lines_arcs: bool = False, centre: np.ndarray | None = None) -> Path:
+    return write_dxf(placement_drawing(pl, precursor_contours, centre),
+                     Path(out_dir) / "placement.dxf", lines_arcs=lines_arcs)
 
 
 def site_records(pl: Placement) -> list[dict]:
