@@ -4,10 +4,7 @@ import io
 import json
 import os
 import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
+import threading
 
 import pytest
 from aga_helpers import small
@@ -17,7 +14,6 @@ from studio.cli.optimize_cmd import ProgressLine
 from studio.optimize import RunState, load_checkpoint, run
 from studio.optimize.analytic import AnalyticProblem
 
-ROOT = Path(__file__).resolve().parents[2]
 TINY = ["--population", "4", "--workers", "1", "--elements", "12", "--quiet"]
 
 
@@ -64,46 +60,34 @@ def test_progress_line_per_generation_on_a_pipe():
     assert all(" %  mean " in line and "failures 0" in line for line in lines)
 
 
-def test_ctrl_c_stops_cleanly_with_checkpoint_and_partial_result(tmp_path):
+def test_ctrl_c_stops_cleanly_with_checkpoint_and_partial_result(tmp_path, capsys):
+    """A real SIGINT to this process once the first checkpoint is written
+    (in-process: the solver is already compiled and loaded, so it is cheap)."""
     ckpt, out = tmp_path / "run.ckpt", tmp_path / "out.json"
-    cmd = [
-        sys.executable,
-        "-m",
-        "studio",
-        "optimize",
-        "hemisphere",
-        "--generations",
-        "40",
-        *TINY,
-        "--checkpoint",
-        str(ckpt),
-        "--json",
-        str(out),
-    ]
-    proc = subprocess.Popen(
-        cmd,
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
+    done = threading.Event()
+
+    def interrupt_after_first_checkpoint():
+        while not ckpt.exists() and not done.wait(0.05):
+            pass
+        if not done.is_set():
+            os.kill(os.getpid(), signal.SIGINT)
+
+    watcher = threading.Thread(target=interrupt_after_first_checkpoint, daemon=True)
+    watcher.start()
+    argv = ["optimize", "hemisphere", "--generations", "40", *TINY]
     try:
-        # wait for the first generation's checkpoint (a safety limit, not a timing check)
-        deadline = time.monotonic() + 300
-        while not ckpt.exists() and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert ckpt.exists(), proc.stderr.read().decode()
-        proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=300)
+        rc = main([*argv, "--checkpoint", str(ckpt), "--json", str(out)])
     finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130, stderr.decode()
-    assert b"Traceback" not in stderr
+        done.set()
+        watcher.join()
+    assert rc == 130
+    assert "stopping" in capsys.readouterr().err
     data = json.loads(out.read_text())
     assert data["cancelled"] is True
     assert data["generations_done"] < 40
     assert load_checkpoint(ckpt).generation == data["generations_done"]
+    # the handler is gone afterwards: Ctrl-C is Python's again
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
 def test_bench_optimize_reports_rate(tmp_path, capsys):
