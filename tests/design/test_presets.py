@@ -136,3 +136,21 @@ def test_surface_whose_normal_stops_at_the_rim():
     for e in r.ends:
         assert e.incline == pytest.approx(math.atan(abs(float(dg(25.0)))), abs=1e-7)
     assert np.max(np.abs(r.target.kappa1)) < 1e-6 / r.Ls
+
+
+def test_undefined_frenet_normal_is_null_in_the_document():
+    """The drum is flat at its apex (x = 1 - rho^4 / 9): kappa1* = 0 there, so
+    e1* is undefined; theta is 0 and the document writes null, never NaN."""
+    import json
+
+    from studio.design.document import DesignDocument
+    from studio.design.output import design_document
+
+    doc = DesignDocument(design=CentralDesign(surface="drum", n_ribbons=2, elements=20))
+    out = design_document(doc)
+    text = json.dumps(out, allow_nan=False)
+    r = json.loads(text)["ribbons"][0]
+    assert r["target"]["e1_star"][10] is None
+    assert r["target"]["theta"][10] == 0.0
+    assert r["target"]["kappa1_star"][10] < 1e-9 / r["length"]
+    assert all(v is not None for v in r["target"]["e1_star"][0])
