@@ -136,6 +136,11 @@ def unwrap(document: dict[str, Any]) -> tuple[dict[str, Any], tuple[dict[str, An
             if key != "design":
                 inner.setdefault(key, val)
         doc = inner
+    if doc.get("format") == "buckle-studio-project":
+        raise DocumentError(
+            "this is a project file: export the design it describes "
+            "(studio design FILE --json OUT, or studio solve) and export that"
+        )
     if doc.get("format", DESIGN_FORMAT) != DESIGN_FORMAT and "ribbons" not in doc:
         raise DocumentError(f"unknown document format {doc.get('format')!r}")
     if not isinstance(doc.get("ribbons"), list) or not doc["ribbons"]:

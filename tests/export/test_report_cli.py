@@ -72,3 +72,8 @@ def test_cli_bad_input_is_one_line(tmp_path, capsys):
     assert err.startswith("studio export:") and "\n" not in err
     assert main(["export", str(tmp_path / "missing.json"), "--out", str(tmp_path)]) == 2
     assert main(["export", str(bad), "--out", str(tmp_path), "--kerf", "-1"]) == 2
+
+
+def test_project_file_gets_a_pointer(tmp_path):
+    with pytest.raises(DocumentError, match="studio design"):
+        export_all({"format": "buckle-studio-project", "design": {}}, tmp_path)
