@@ -150,7 +150,7 @@ def test_undefined_frenet_normal_is_null_in_the_document():
     out = design_document(doc)
     text = json.dumps(out, allow_nan=False)
     r = json.loads(text)["ribbons"][0]
-    assert r["target"]["e1_star"][10] is None
+    assert r["target"]["e1_star"][10] == [None, None, None]
     assert r["target"]["theta"][10] == 0.0
     assert r["target"]["kappa1_star"][10] < 1e-9 / r["length"]
     assert all(v is not None for v in r["target"]["e1_star"][0])
