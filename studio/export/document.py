@@ -179,7 +179,11 @@ def _end(e: dict[str, Any], rib: dict[str, Any], ribbon_what: str) -> End:
     what = f"{ribbon_what} end {name}"
     S_all = _arr(rib["S"], f"{ribbon_what} S")
     S = float(e.get("S", S_all[0] if name == "L" else S_all[-1]))
-    k = int(np.argmin(np.abs(S_all - S)))
+    node = e.get("node")
+    if isinstance(node, int) and -len(S_all) <= node < len(S_all):
+        k = node % len(S_all)  # the document's own sample of this end
+    else:
+        k = int(np.argmin(np.abs(S_all - S)))
     tgt = rib.get("target", {})
     prec = rib.get("precursor", {})
 
