@@ -17,7 +17,7 @@ Choices of ours, all in :func:`population_stats` and the two rules below:
   would drag f_avg so far up that every real design looked "good" and
   almost nothing would cross or mutate. Failed individuals count as worse
   than average (k3, k4).
-- A converged population (f_avg − f_min ≤ tol) makes S&P's ratio 0/0. We
+- A converged population (f_avg − f_min ≤ tol · f_avg) makes S&P's ratio 0/0. We
   then use k3 and k4 for everyone: the population has lost its diversity and
   needs disruption; elitism keeps the best anyway.
 - pm never drops below ``pm_floor`` (0.005) so even the best individual's
@@ -40,10 +40,11 @@ class PopulationStats:
     n_ok: int
 
     def converged(self, tol: float) -> bool:
-        """True when the spread f_avg − f_min is too small to scale by."""
+        """True when the spread f_avg − f_min is below ``tol`` of f_avg."""
         if self.n_ok == 0:
             return True
-        return self.f_avg - self.f_min <= tol * max(1.0, abs(self.f_avg))
+        # relative to f_avg, plus an absolute floor for a population at 0
+        return self.f_avg - self.f_min <= tol * abs(self.f_avg) + 1e-15
 
 
 def population_stats(fitness: np.ndarray, ok: np.ndarray) -> PopulationStats:

@@ -236,13 +236,15 @@ class _Search:
             for i in range(1, n, 2):
                 # the better parent of the pair; a successful one beats a failed one
                 f_pair, ok_pair = min(parents[i - 1], parents[i], key=lambda p: (not p[1], p[0]))
-                pc = crossover_probability(f_pair, ok_pair, stats, s.k1, s.k3)
+                pc = crossover_probability(f_pair, ok_pair, stats, s.k1, s.k3, s.converged_tol)
                 pcs.append(pc)
                 if random.random() < pc:
                     tb.mate(offspring[i - 1], offspring[i])
                     del offspring[i - 1].fitness.values, offspring[i].fitness.values
             for i, ind in enumerate(offspring):
-                pm = mutation_probability(*parents[i], stats, s.k2, s.k4, s.pm_floor)
+                pm = mutation_probability(
+                    *parents[i], stats, s.k2, s.k4, s.pm_floor, s.converged_tol
+                )
                 pms.append(pm)
                 if random.random() < pm:
                     before = list(ind)

@@ -15,6 +15,7 @@ ALGORITHM_FIELDS = (
     "k3",
     "k4",
     "pm_floor",
+    "converged_tol",
     "eta_crossover",
     "eta_mutation",
     "tournament",
@@ -36,6 +37,7 @@ class AGASettings:
     k3: float = 1.0
     k4: float = 0.5
     pm_floor: float = 0.005
+    converged_tol: float = 1e-12
     # distribution indices of SBX crossover and polynomial mutation: ~15-20
     # keeps children near their parents, as is usual for a few real variables
     eta_crossover: float = 15.0

@@ -74,3 +74,12 @@ def test_defaults_are_srinivas_patnaik():
     assert crossover_probability(0.3, True, stats) == pytest.approx(1.0)  # k1
     assert mutation_probability(0.6, True, stats) == 0.5  # k4
     assert mutation_probability(0.3, True, stats) == pytest.approx(0.5)  # k2
+
+
+def test_converged_tolerance_is_relative_to_the_mean():
+    # spread f_avg - f_min = 0.0001 on f_avg = 0.2001: 5e-4 of the mean
+    stats = population_stats(np.array([0.2, 0.2, 0.2003]), np.array([True, True, True]))
+    assert not stats.converged(1e-12)
+    assert stats.converged(1e-3)
+    assert crossover_probability(0.2, True, stats, **K) == 0.0  # S&P: the best is kept
+    assert crossover_probability(0.2, True, stats, **K, tol=1e-3) == pytest.approx(0.9)
