@@ -26,8 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from studio.gui.settings_dialog import DesignSettings
-from studio.gui.view3d import RibbonDraw, WedgeDraw
+from studio.gui.model import DesignSettings, RibbonDraw, WedgeDraw
 
 DEFAULT_PRESET = "hemisphere"
 GRID_N = 48  # surface drawing grid

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from studio.gui import core
-from studio.gui.view3d import RibbonDraw, WedgeDraw
+from studio.gui.model import RibbonDraw, WedgeDraw
 
 
 @dataclass(frozen=True)
@@ -74,3 +74,57 @@ class LiveSolve:
             errors=core.errors_of(sim), warm=start is not None,
             solve_seconds=time.perf_counter() - t0,
         )
+
+
+# ---------------------------------------------------------------------------
+# the live solve in its own process
+#
+# The worker thread could run LiveSolve itself, but the design build and the
+# solver are Python-heavy: a second thread holding the GIL starves the GUI
+# thread (measured: a 60 Hz drag took 20 s instead of 1 s, each mouse move
+# waiting ~300 ms). So the one worker thread hands each snapshot to one
+# dedicated child process and waits (releasing the GIL); the child keeps its
+# LiveSolve, and with it the warm-start solution, between requests. The child
+# is spawned and imports no Qt (this module and studio.gui.core are Qt-free).
+
+_CHILD_SOLVE: LiveSolve | None = None
+
+
+def _child_init() -> None:
+    global _CHILD_SOLVE
+    _CHILD_SOLVE = LiveSolve()
+
+
+def _child_call(request: LiveRequest) -> LiveResult:
+    assert _CHILD_SOLVE is not None
+    return _CHILD_SOLVE(request)
+
+
+class ProcessLiveSolve:
+    """Callable for the worker thread: LiveSolve in one spawned child process."""
+
+    def __init__(self) -> None:
+        self._pool = None
+
+    def __call__(self, request: LiveRequest) -> LiveResult:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+        from concurrent.futures.process import BrokenProcessPool
+
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(
+                max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                initializer=_child_init,
+            )
+        try:
+            return self._pool.submit(_child_call, request).result()
+        except BrokenProcessPool as exc:
+            self._pool = None  # the next request starts a fresh process
+            raise RuntimeError("the live-solve process stopped; it restarts with the next "
+                               "change") from exc
+
+    def close(self) -> None:
+        """Stop the child process (called after the worker thread has ended)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None

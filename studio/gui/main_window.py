@@ -32,7 +32,7 @@ from PySide6.QtWidgets import (
 from studio.gui import core
 from studio.gui.commands import SetDocumentCommand, move_point_command
 from studio.gui.layout_view import LayoutView
-from studio.gui.live import LiveRequest, LiveResult, LiveSolve
+from studio.gui.live import LiveRequest, LiveResult, LiveSolve, ProcessLiveSolve
 from studio.gui.optimize_panel import OptimizePanel
 from studio.gui.project import Autosave, RecentFiles, atomic_write, data_dir
 from studio.gui.settings_dialog import SettingsDialog
@@ -107,7 +107,10 @@ class MainWindow(QMainWindow):
         self.recent = RecentFiles(self.settings)
         self.state = AppState(self)
         self.undo_stack = QUndoStack(self)
-        self.live = LatestRequestWorker(LiveSolve(), synchronous=synchronous, parent=self)
+        # synchronous (tests, scripting): solve in this thread; otherwise one worker
+        # thread feeding one child process (see studio.gui.live)
+        self._live_fn = LiveSolve() if synchronous else ProcessLiveSolve()
+        self.live = LatestRequestWorker(self._live_fn, synchronous=synchronous, parent=self)
         self._drag_id = 0
         self._dragging = False
         self._pending_doc: Any = None
@@ -116,7 +119,7 @@ class MainWindow(QMainWindow):
         self._export_thread: TaskThread | None = None
         self._closing = False
 
-        self.throttle = QTimer(self)
+        self.throttle = QTimer(self, objectName="live-throttle")
         self.throttle.setSingleShot(True)
         self.throttle.setInterval(THROTTLE_MS)
         self.throttle.timeout.connect(self._post_pending)
@@ -326,15 +329,18 @@ class MainWindow(QMainWindow):
             self.layout_view.set_points(pts.points, pts.names, pts.movable)
         self.layout_view.set_centroid_lines(result.centroid_2d)
         self.layout_view.set_precursor(result.precursor)
-        self.view3d.set_target_lines(result.target_3d)
+        # one render per applied result: in software GL (Xvfb) a render is the
+        # most expensive part of an update
+        self.view3d.set_target_lines(result.target_3d, render=False)
         if result.ribbons:  # a failed solve keeps the last good shape drawn
-            self.view3d.set_ribbons(result.ribbons, result.wedges)
+            self.view3d.set_ribbons(result.ribbons, result.wedges, render=False)
             now = time.perf_counter()
             self._apply_times = [t for t in self._apply_times if now - t < 2.0] + [now]
             if len(self._apply_times) > 1:
                 span = self._apply_times[-1] - self._apply_times[0]
                 self.readout.show_rate((len(self._apply_times) - 1) / max(span, 1e-9))
             self.readout.show_result(result)
+        self.view3d.render()
 
     # -- edits ---------------------------------------------------------------
     def _drag_started(self, index: int) -> None:
@@ -556,11 +562,14 @@ class MainWindow(QMainWindow):
             return
         self._closing = True
         self.throttle.stop()
+        self.statusBar().clearMessage()  # stops the status bar's message timer
         self.autosave.stop()
         self.autosave.discard()  # a clean exit leaves no recovery file
         self.surface_panel.expression.timer.stop()
         self.optimize_panel.shutdown()
         self.live.shutdown()
+        if isinstance(self._live_fn, ProcessLiveSolve):
+            self._live_fn.close()
         if self._export_thread is not None:
             self._export_thread.wait()
         self.view3d.close_view()

@@ -69,7 +69,7 @@ class Autosave(QObject):
         super().__init__(parent)
         self.path = Path(recovery_path)
         self._source = None  # callable -> (json text, origin path or None) or None
-        self.timer = QTimer(self)
+        self.timer = QTimer(self, objectName="autosave")
         self.timer.setInterval(interval_ms)
         self.timer.timeout.connect(self.save_now)
 

@@ -7,8 +7,6 @@ Units are in every label: mm, MPa, %.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from PySide6.QtWidgets import (
     QComboBox,
     QDialog,
@@ -21,22 +19,9 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from studio.gui.model import DesignSettings
 
-@dataclass(frozen=True)
-class DesignSettings:
-    """The design-wide settings the dialog edits."""
-
-    E: float = 2500.0  # MPa, polyimide
-    nu: float = 0.34
-    thickness_rule: str = "ratio"  # "ratio": t = Ls / ratio; "fixed": t = thickness mm
-    thickness_ratio: float = 900.0
-    thickness: float = 0.05  # mm, used by the "fixed" rule
-    n_ribbons: int = 8
-    central_fraction: float = 0.1  # a: uniform width over |S - Ls/2| < a Ls
-    elements: int = 40  # beam elements per ribbon
-    w_C: float = 0.5  # error weights of δ̄ = wC δC + we3 δe3* + we1 δe1*
-    w_e3: float = 0.25
-    w_e1: float = 0.25
+__all__ = ["DesignSettings", "SettingsDialog"]
 
 
 def _spin(lo: float, hi: float, value: float, decimals: int, suffix: str,

@@ -121,7 +121,7 @@ class ExpressionEditor(QWidget):
         self.message.setWordWrap(True)
         self.message.setObjectName("expressionMessage")
         self.message.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
-        self.timer = QTimer(self)
+        self.timer = QTimer(self, objectName="expression-debounce")
         self.timer.setSingleShot(True)
         self.timer.setInterval(DEBOUNCE_MS)
         self.timer.timeout.connect(self.validate)

@@ -9,34 +9,17 @@ case while a handle is dragged.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pyvista as pv
 from PySide6.QtCore import Signal
 from PySide6.QtWidgets import QVBoxLayout, QWidget
+
+from studio.gui.model import RibbonDraw, WedgeDraw
+
+__all__ = ["RibbonDraw", "View3D", "WedgeDraw"]
 from pyvistaqt import QtInteractor
-
-
-@dataclass(frozen=True)
-class RibbonDraw:
-    """One assembled ribbon as the view draws it."""
-
-    points: np.ndarray  # (N, 3) centroid, mm
-    e2: np.ndarray  # (N, 3) in-plane width direction of the section
-    width: np.ndarray  # (N,) mm
-    u1: np.ndarray  # (N,) out-of-plane displacement, mm (colour)
-
-
-@dataclass(frozen=True)
-class WedgeDraw:
-    """A bonding wedge drawn as an oriented box."""
-
-    center: np.ndarray  # (3,) mm
-    axes: np.ndarray  # (3, 3) rows: length, width, height directions (unit)
-    size: tuple[float, float, float]  # mm along those directions
-
 
 CAMERAS = {
     # the platform is the YZ plane, X out of plane: "top" looks down -X
@@ -153,7 +136,7 @@ class View3D(QWidget):
             self._camera_set = True
         self.plotter.render()
 
-    def set_target_lines(self, lines: list[np.ndarray]) -> None:
+    def set_target_lines(self, lines: list[np.ndarray], render: bool = True) -> None:
         """Draw the target centroid lines (dark dashes on the surface)."""
         if self._target_actor is not None:
             self.plotter.remove_actor(self._target_actor, render=False)
@@ -163,9 +146,11 @@ class View3D(QWidget):
             self._target_actor = self.plotter.add_mesh(
                 mesh, color="black", line_width=2, name="target", render=False
             )
-        self.plotter.render()
+        if render:
+            self.plotter.render()
 
-    def set_ribbons(self, ribbons: list[RibbonDraw], wedges: list[WedgeDraw] = ()) -> None:
+    def set_ribbons(self, ribbons: list[RibbonDraw], wedges: list[WedgeDraw] = (),
+                    render: bool = True) -> None:
         """Draw the assembled ribbons (strip meshes coloured by U1) and the wedges."""
         new = strip_mesh(ribbons)
         if (
@@ -194,7 +179,8 @@ class View3D(QWidget):
             lo, hi = float(np.min(u)), float(np.max(u))
             self.plotter.update_scalar_bar_range((lo, hi if hi > lo else lo + 1e-9))
         self._set_wedges(list(wedges))
-        self.plotter.render()
+        if render:
+            self.plotter.render()
         self.draw_count += 1
         self.rendered.emit()
 
@@ -219,6 +205,9 @@ class View3D(QWidget):
                 self._best_actor = self.plotter.add_mesh(
                     mesh, color="#10a010", line_width=3, name="best", render=False
                 )
+        self.plotter.render()
+
+    def render(self) -> None:
         self.plotter.render()
 
     def clear_ribbons(self) -> None:
