@@ -29,10 +29,18 @@ import math
 import numpy as np
 from numba import njit
 
-from studio.mechanics.rotations import dts_inv_t, expm_so3, logm_so3, ts_inv
+from studio.mechanics.rotations import dts_inv_t_into, expm_so3, logm_into, ts_inv_into
 
 # local elongation direction in the 12 local DOFs: du = r_hat . dp
 _RHAT = np.array([-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
+@njit(cache=True)
+def make_work():
+    """Scratch arrays of one element evaluation (allocated once per assembly;
+    integer-indexed sub-arrays are free in numba, reshaped views are not)."""
+    return (np.empty((10, 3, 3)), np.empty((8, 3)), np.empty((3, 7, 12)), np.empty((1, 7, 7)),
+            np.empty((2, 6, 6)), np.empty((12, 12)), np.empty((2, 12)))
 
 
 @njit(cache=True, inline="always")
@@ -49,12 +57,13 @@ def _mtm3(A, B, out):
             out[i, j] = A[0, i] * B[0, j] + A[1, i] * B[1, j] + A[2, i] * B[2, j]
 
 
-@njit(cache=True)
-def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_k):
+@njit(cache=True, inline="always")
+def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_k, wk):
     """Internal force fg (12) and tangent Kg (12x12, if want_k) of one element.
 
-    pl (7) receives the local deformations [u, theta_1, theta_2] (mm, rad).
-    Written with explicit loops: the small products are faster than BLAS calls.
+    pl (7) receives the local deformations [u, theta_1, theta_2] (mm, rad);
+    wk is the scratch tuple of make_work(). Written with explicit loops and no
+    allocation: at this size BLAS calls and heap arrays cost more than the flops.
     """
     rhat = _RHAT
     d0 = x2[0] - x1[0]
@@ -62,13 +71,14 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
     d2 = x2[2] - x1[2]
     ln2 = d0 * d0 + d1 * d1 + d2 * d2
     ln = math.sqrt(ln2)
-    Q1 = np.empty((3, 3))
-    Q2 = np.empty((3, 3))
+    M3, V3, A7, S7, S6, Kloc, V12 = wk
+    Q1 = M3[0]
+    Q2 = M3[1]
     _mm3(Rg1, R0, Q1)
     _mm3(Rg2, R0, Q2)
-    Rr = np.empty((3, 3))
-    r1 = np.empty(3)
-    qg = np.empty(3)
+    Rr = M3[2]
+    r1 = V3[0]
+    qg = V3[1]
     r1[0] = d0 / ln
     r1[1] = d1 / ln
     r1[2] = d2 / ln
@@ -90,12 +100,14 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
     Rr[0, 1] = r31 * r1[2] - r32 * r1[1]
     Rr[1, 1] = r32 * r1[0] - r30 * r1[2]
     Rr[2, 1] = r30 * r1[1] - r31 * r1[0]
-    Rb1 = np.empty((3, 3))
-    Rb2 = np.empty((3, 3))
+    Rb1 = M3[3]
+    Rb2 = M3[4]
     _mtm3(Rr, Q1, Rb1)
     _mtm3(Rr, Q2, Rb2)
-    th1 = logm_so3(Rb1)
-    th2 = logm_so3(Rb2)
+    th1 = V3[2]
+    th2 = V3[3]
+    logm_into(Rb1, th1)
+    logm_into(Rb2, th2)
     # (l^2 - l0^2)/(l + l0) avoids cancelling two nearly equal lengths
     ub = (ln2 - l0 * l0) / (ln + l0)
     pl[0] = ub
@@ -113,7 +125,8 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
     e21 = qb0 / q2
     e22 = qb1 / q2
     # G^T: local spin of the element frame in terms of the local DOF variations
-    GT = np.zeros((3, 12))
+    GT = A7[0]  # rows 0..2 used
+    GT[:, :] = 0.0
     GT[0, 2] = eta / ln
     GT[0, 3] = 0.5 * e12
     GT[0, 4] = -0.5 * e11
@@ -125,7 +138,7 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
     GT[2, 1] = -1.0 / ln
     GT[2, 7] = 1.0 / ln
     # B: [r_hat; P], P = [0 I 0 0; 0 0 0 I] - [G^T; G^T] maps to local spins
-    B = np.empty((7, 12))
+    B = A7[1]
     for j in range(12):
         B[0, j] = rhat[j]
         for i in range(3):
@@ -140,8 +153,8 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
     ky = EIy / l0
     kz = EIz / l0
     N = EA / l0 * ub
-    ma1 = np.empty(3)
-    ma2 = np.empty(3)
+    ma1 = V3[4]
+    ma2 = V3[5]
     tors = kx * (th2[0] - th1[0])
     ma1[0] = -tors
     ma2[0] = tors
@@ -149,14 +162,16 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
     ma2[1] = ky * (2.0 * th1[1] + 4.0 * th2[1])
     ma1[2] = kz * (4.0 * th1[2] + 2.0 * th2[2])
     ma2[2] = kz * (2.0 * th1[2] + 4.0 * th2[2])
-    T1 = ts_inv(th1)
-    T2 = ts_inv(th2)
-    fl = np.empty(7)  # [N, m1, m2], m_i = T_i^T ma_i conjugate to the local spins
+    T1 = M3[5]
+    T2 = M3[6]
+    ts_inv_into(th1, T1)
+    ts_inv_into(th2, T2)
+    fl = V12[0]  # first 7: [N, m1, m2], m_i = T_i^T ma_i conjugate to the local spins
     fl[0] = N
     for i in range(3):
         fl[1 + i] = T1[0, i] * ma1[0] + T1[1, i] * ma1[1] + T1[2, i] * ma1[2]
         fl[4 + i] = T2[0, i] * ma2[0] + T2[1, i] * ma2[1] + T2[2, i] * ma2[2]
-    floc = np.empty(12)
+    floc = V12[1]
     for j in range(12):
         s = 0.0
         for i in range(7):
@@ -170,9 +185,11 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
         return
 
     # K_l = B_a^T K_a B_a + K_h, with B_a = diag(1, T1, T2)
-    Kl = np.zeros((7, 7))
+    Kl = S7[0]
+    Kl[:, :] = 0.0
     Kl[0, 0] = EA / l0
-    Kr = np.zeros((6, 6))
+    Kr = S6[0]
+    Kr[:, :] = 0.0
     Kr[0, 0] = kx
     Kr[0, 3] = -kx
     Kr[3, 0] = -kx
@@ -185,7 +202,7 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
     Kr[2, 5] = 2.0 * kz
     Kr[5, 2] = 2.0 * kz
     Kr[5, 5] = 4.0 * kz
-    KB = np.empty((6, 6))  # Kr Ba
+    KB = S6[1]  # Kr Ba
     for i in range(6):
         for j in range(3):
             KB[i, j] = Kr[i, 0] * T1[0, j] + Kr[i, 1] * T1[1, j] + Kr[i, 2] * T1[2, j]
@@ -194,20 +211,21 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
         for j in range(6):
             Kl[1 + i, 1 + j] = T1[0, i] * KB[0, j] + T1[1, i] * KB[1, j] + T1[2, i] * KB[2, j]
             Kl[4 + i, 1 + j] = T2[0, i] * KB[3, j] + T2[1, i] * KB[4, j] + T2[2, i] * KB[5, j]
-    H1 = dts_inv_t(th1, ma1)
-    H2 = dts_inv_t(th2, ma2)
+    H1 = M3[7]
+    H2 = M3[8]
+    dts_inv_t_into(th1, ma1, H1)
+    dts_inv_t_into(th2, ma2, H2)
     for i in range(3):
         for j in range(3):
             Kl[1 + i, 1 + j] += H1[i, 0] * T1[0, j] + H1[i, 1] * T1[1, j] + H1[i, 2] * T1[2, j]
             Kl[4 + i, 4 + j] += H2[i, 0] * T2[0, j] + H2[i, 1] * T2[1, j] + H2[i, 2] * T2[2, j]
-    W = np.empty((7, 12))  # Kl B
+    W = A7[2]  # Kl B
     for i in range(7):
         for j in range(12):
             s = 0.0
             for k in range(7):
                 s += Kl[i, k] * B[k, j]
             W[i, j] = s
-    Kloc = np.empty((12, 12))
     for i in range(12):
         for j in range(12):
             s = 0.0
@@ -267,7 +285,7 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
                 Kloc[i, j] += (ms1 * GT[1, i] + ms2 * GT[2, i]) * dl / ln
 
     # to global: Kg = E Kloc E^T, E = diag(Rr, Rr, Rr, Rr)
-    T = np.empty((3, 3))
+    T = M3[9]
     for a in range(4):
         oa = 3 * a
         for b in range(4):
@@ -287,8 +305,8 @@ def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, wan
              dp, kdp, use_dp, plocal):
     """Internal forces fint (6N) and the banded free-free tangent ab of all elements.
 
-    ab uses LAPACK general-band storage with bw sub- and super-diagonals:
-    ab[bw + i - j, j] = K[i, j] for reduced DOFs i, j (rmap >= 0). If use_dp,
+    ab uses LAPACK's dgbsv band storage with bw sub- and super-diagonals:
+    ab[2 bw + i - j, j] = K[i, j] for reduced DOFs i, j (rmap >= 0). If use_dp,
     kdp (6N) receives K dp (dp: full DOF vector of prescribed increments).
     plocal (M, 7) receives the local deformations of every element.
     """
@@ -301,11 +319,12 @@ def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, wan
     Kg = np.empty((12, 12))
     pl = np.empty(7)
     dofs = np.empty(12, dtype=np.int64)
+    wk = make_work()
     for e in range(elements.shape[0]):
         na = elements[e, 0]
         nb = elements[e, 1]
         element_forces(x[na], x[nb], Rg[na], Rg[nb], R0e[e], l0[e], EA[e], GJ[e],
-                       EIy[e], EIz[e], fg, Kg, pl, want_k or use_dp)
+                       EIy[e], EIz[e], fg, Kg, pl, want_k or use_dp, wk)
         plocal[e, :] = pl
         for k in range(6):
             dofs[k] = 6 * na + k
@@ -320,7 +339,7 @@ def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, wan
                 for b in range(12):
                     ib = rmap[dofs[b]]
                     if ib >= 0:
-                        ab[bw + ia - ib, ib] += Kg[a, b]
+                        ab[2 * bw + ia - ib, ib] += Kg[a, b]
         if use_dp:
             for a in range(12):
                 s = 0.0
@@ -339,11 +358,3 @@ def apply_increment(x, Rg, d, scale):
         if w[0] != 0.0 or w[1] != 0.0 or w[2] != 0.0:
             Rg[n] = expm_so3(w) @ Rg[n]
 
-
-@njit(cache=True)
-def symmetric_upper_band(ab, bw, out):
-    """Upper band (Cholesky layout) of the symmetric part of a general band."""
-    n = ab.shape[1]
-    for j in range(n):
-        for i in range(max(0, j - bw), j + 1):
-            out[bw + i - j, j] = 0.5 * (ab[bw + i - j, j] + ab[bw + j - i, i])

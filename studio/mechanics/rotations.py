@@ -61,22 +61,21 @@ def expm_so3(v: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def logm_so3(R: np.ndarray) -> np.ndarray:
-    """Rotation vector theta with expm(skew(theta)) = R, |theta| <= pi."""
+def logm_into(R: np.ndarray, out: np.ndarray) -> None:
+    """out = theta with expm(skew(theta)) = R, |theta| <= pi (no allocation)."""
     tr = R[0, 0] + R[1, 1] + R[2, 2]
     c = 0.5 * (tr - 1.0)
-    v = np.empty(3)
-    v[0] = 0.5 * (R[2, 1] - R[1, 2])
-    v[1] = 0.5 * (R[0, 2] - R[2, 0])
-    v[2] = 0.5 * (R[1, 0] - R[0, 1])
-    s = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    v0 = 0.5 * (R[2, 1] - R[1, 2])
+    v1 = 0.5 * (R[0, 2] - R[2, 0])
+    v2 = 0.5 * (R[1, 0] - R[0, 1])
+    s = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
     if c > -0.9:
         # well away from pi: theta = atan2(s, c) * v / s, series when s -> 0
-        if s < 1e-6:
-            f = 1.0 + s * s / 6.0
-        else:
-            f = math.atan2(s, c) / s
-        return v * f
+        f = 1.0 + s * s / 6.0 if s < 1e-6 else math.atan2(s, c) / s
+        out[0] = v0 * f
+        out[1] = v1 * f
+        out[2] = v2 * f
+        return
     # near pi the antisymmetric part vanishes: axis from the symmetric part
     x = math.atan2(s, c)
     k = 0
@@ -84,15 +83,22 @@ def logm_so3(R: np.ndarray) -> np.ndarray:
         k = 1
     if R[2, 2] > R[k, k]:
         k = 2
-    ax = np.empty(3)
     for i in range(3):
-        ax[i] = 0.5 * (R[i, k] + R[k, i])
-    ax[k] = R[k, k] - c
-    n = math.sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2])
-    ax /= n
-    if ax[0] * v[0] + ax[1] * v[1] + ax[2] * v[2] < 0.0:
-        ax = -ax
-    return ax * x
+        out[i] = 0.5 * (R[i, k] + R[k, i])
+    out[k] = R[k, k] - c
+    n = math.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2])
+    if out[0] * v0 + out[1] * v1 + out[2] * v2 < 0.0:
+        n = -n
+    for i in range(3):
+        out[i] *= x / n
+
+
+@njit(cache=True)
+def logm_so3(R: np.ndarray) -> np.ndarray:
+    """Rotation vector theta with expm(skew(theta)) = R, |theta| <= pi."""
+    out = np.empty(3)
+    logm_into(R, out)
+    return out
 
 
 @njit(cache=True, inline="always")
@@ -113,39 +119,59 @@ def _c_and_dc(x: float) -> tuple[float, float]:
 
 
 @njit(cache=True)
+def ts_inv_into(th: np.ndarray, T: np.ndarray) -> None:
+    """T = T_s^{-1}(theta) = I - skew/2 + c skew^2 (no allocation)."""
+    t0, t1, t2 = th[0], th[1], th[2]
+    x2 = t0 * t0 + t1 * t1 + t2 * t2
+    c, _ = _c_and_dc(math.sqrt(x2))
+    # skew^2 = theta theta^T - x^2 I
+    T[0, 0] = 1.0 + c * (t0 * t0 - x2)
+    T[1, 1] = 1.0 + c * (t1 * t1 - x2)
+    T[2, 2] = 1.0 + c * (t2 * t2 - x2)
+    T[0, 1] = 0.5 * t2 + c * t0 * t1
+    T[1, 0] = -0.5 * t2 + c * t0 * t1
+    T[0, 2] = -0.5 * t1 + c * t0 * t2
+    T[2, 0] = 0.5 * t1 + c * t0 * t2
+    T[1, 2] = 0.5 * t0 + c * t1 * t2
+    T[2, 1] = -0.5 * t0 + c * t1 * t2
+
+
+@njit(cache=True)
 def ts_inv(th: np.ndarray) -> np.ndarray:
     """T_s^{-1}(theta) = I - skew/2 + c skew^2."""
-    x = math.sqrt(th[0] * th[0] + th[1] * th[1] + th[2] * th[2])
-    c, _ = _c_and_dc(x)
-    S = np.empty((3, 3))
-    skew(th, S)
     T = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            s2 = S[i, 0] * S[0, j] + S[i, 1] * S[1, j] + S[i, 2] * S[2, j]
-            T[i, j] = -0.5 * S[i, j] + c * s2
-        T[i, i] += 1.0
+    ts_inv_into(th, T)
     return T
 
 
 @njit(cache=True)
-def dts_inv_t(th: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Derivative of T_s^{-T}(theta) v with respect to theta (3x3).
+def dts_inv_t_into(th: np.ndarray, v: np.ndarray, H: np.ndarray) -> None:
+    """H = d(T_s^{-T}(theta) v)/dtheta (3x3, no allocation).
 
     T_s^{-T} v = v + theta x v / 2 + c (theta (theta.v) - x^2 v), hence
     d/dtheta = -skew(v)/2 + c((theta.v) I + theta v^T - 2 v theta^T)
                + (theta (theta.v) - x^2 v) (c'/x) theta^T.
     """
     x2 = th[0] * th[0] + th[1] * th[1] + th[2] * th[2]
-    x = math.sqrt(x2)
-    c, dcx = _c_and_dc(x)
+    c, dcx = _c_and_dc(math.sqrt(x2))
     tv = th[0] * v[0] + th[1] * v[1] + th[2] * v[2]
-    H = np.empty((3, 3))
-    S = np.empty((3, 3))
-    skew(v, S)
     for i in range(3):
         wi = th[i] * tv - x2 * v[i]
         for j in range(3):
-            H[i, j] = -0.5 * S[i, j] + c * (th[i] * v[j] - 2.0 * v[i] * th[j]) + wi * dcx * th[j]
+            H[i, j] = c * (th[i] * v[j] - 2.0 * v[i] * th[j]) + wi * dcx * th[j]
         H[i, i] += c * tv
+    # - skew(v) / 2
+    H[0, 1] += 0.5 * v[2]
+    H[0, 2] -= 0.5 * v[1]
+    H[1, 0] -= 0.5 * v[2]
+    H[1, 2] += 0.5 * v[0]
+    H[2, 0] += 0.5 * v[1]
+    H[2, 1] -= 0.5 * v[0]
+
+
+@njit(cache=True)
+def dts_inv_t(th: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Derivative of T_s^{-T}(theta) v with respect to theta (3x3)."""
+    H = np.empty((3, 3))
+    dts_inv_t_into(th, v, H)
     return H

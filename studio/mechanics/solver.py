@@ -33,10 +33,17 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import LinAlgError, cholesky_banded, eig_banded, solve_banded
 
 from studio.mechanics.assembly import prepare, support_step_limit
-from studio.mechanics.element import apply_increment, assemble, symmetric_upper_band
+from studio.mechanics.element import apply_increment, assemble
+from studio.mechanics.linalg import (
+    band_arrays,
+    cholesky,
+    lowest_eigenvalue,
+    lowest_mode,
+    solve_general,
+    symmetric_part,
+)
 from studio.mechanics.model import FrameModel
 from studio.mechanics.results import PathRecord, Snapshot, Solution, SolverError
 from studio.mechanics.rotations import expm_so3, logm_so3
@@ -48,14 +55,15 @@ class Options:
 
     rtol: float = 1e-8  # residual / (reaction and load scale)
     utol: float = 1e-7  # last Newton increment / model length (and rad)
+    path_rtol: float = 1e-5  # looser residual test for intermediate steps of the path
     max_iter: int = 20  # Newton iterations per step
     max_steps: int = 5000  # attempted steps, accepted or not
-    dlam0: float = 1e-4  # first load-factor step
-    dlam_max: float = 0.1
+    dlam0: float = 3e-4  # first load-factor step
+    dlam_max: float = 0.25
     dlam_min: float = 1e-9
-    easy_iter: int = 5  # a step converging within this many iterations doubles the next
-    support_step: float = 0.5  # max support translation per step / adjacent element length
-    rot_step: float = 0.2  # max prescribed rotation per step, rad
+    easy_iter: int = 7  # a step converging within this many iterations doubles the next
+    support_step: float = 0.9  # max support translation per step / adjacent element length
+    rot_step: float = 0.5  # max prescribed rotation per step, rad
     rotation_lead: float = 0.5  # rotation factor g = lam**rotation_lead (1: no lead)
     substrate: bool | None = None  # None: enforce X >= -tol iff the reference lies on X = 0
     substrate_tol: float | None = None  # mm; default 1e-3 * mean element length
@@ -81,8 +89,8 @@ class PathSolver:
         self.Rg = np.ascontiguousarray(np.broadcast_to(np.eye(3), (N, 3, 3)).copy())
         self.lam = 0.0
         self.g = 0.0
-        self.ab = np.zeros((2 * p.bw + 1, nf))
-        self.abu = np.zeros((p.bw + 1, nf))
+        self.ab, self.abu = band_arrays(nf, p.bw)
+        self.lu = np.empty_like(self.ab)
         self.fint = np.zeros(6 * N)
         self.kdp = np.zeros(6 * N)
         self.dp = np.zeros(6 * N)
@@ -134,28 +142,32 @@ class PathSolver:
         bw = self.p.bw
         ab = self.ab
         if shift != 0.0:
-            ab = ab.copy()
-            ab[bw] += shift
-        return solve_banded((bw, bw), ab, rhs, check_finite=False)
+            ab = ab.copy(order="F")
+            ab[2 * bw] += shift
+        return solve_general(ab, bw, rhs, self.lu)
+
+    def _factor(self):
+        symmetric_part(self.ab, self.p.bw, self.abu)
+        return cholesky(self.abu)
 
     def is_stable(self) -> bool:
         """Cholesky of the symmetric part of the reduced tangent (assembled at
         the current state) succeeds iff it is positive definite."""
         if self.p.free.size == 0:
             return True
-        symmetric_upper_band(self.ab, self.p.bw, self.abu)
-        try:
-            cholesky_banded(self.abu, lower=False, overwrite_ab=True, check_finite=False)
-        except LinAlgError:
-            return False
-        return True
+        return self._factor() is not None
+
+    def lowest_eigenvalue(self) -> float:
+        """Lowest eigenvalue of the symmetric part of the reduced tangent."""
+        if self.p.free.size == 0:
+            return math.inf
+        c = self._factor()
+        return lowest_eigenvalue(self.abu, c)
 
     def lowest_mode(self) -> tuple[float, np.ndarray]:
         """Lowest eigenpair of the symmetric part of the reduced tangent."""
-        symmetric_upper_band(self.ab, self.p.bw, self.abu)
-        w, v = eig_banded(self.abu, lower=False, select="i", select_range=(0, 0),
-                          check_finite=False)
-        return float(w[0]), v[:, 0]
+        symmetric_part(self.ab, self.p.bw, self.abu)
+        return lowest_mode(self.abu)
 
     def above_substrate(self) -> bool:
         if not self.substrate or self.p.free_nodes.size == 0:
@@ -175,8 +187,12 @@ class PathSolver:
         return s
 
     # ----------------------------------------------------------------- Newton
-    def newton(self, lam: float, max_iter: int, shifted: bool = False) -> tuple[bool, int]:
+    def newton(self, lam: float, max_iter: int, shifted: bool = False,
+               loose: bool = False) -> tuple[bool, int]:
         """Newton-Raphson at fixed lam from the current state.
+
+        loose: intermediate path state, residual to path_rtol only (the next
+        step corrects what is left; the final state and stops use rtol).
 
         shifted: where the tangent is indefinite, solve with K + mu I (mu above
         the most negative eigenvalue), a descent step that leaves saddles; the
@@ -188,6 +204,7 @@ class PathSolver:
         last = math.inf
         res0 = None
         d = np.zeros(6 * p.X.shape[0])
+        loose_ratio = opt.path_rtol / opt.rtol
         for it in range(max_iter + 1):
             self.assemble(want_k=True)
             r = self.fint - fe
@@ -202,7 +219,7 @@ class PathSolver:
             if shifted and not self.is_stable():
                 lmin, _ = self.lowest_mode()
                 shift = -2.0 * lmin if lmin < 0 else 0.0
-            if res <= 1.0 and (last <= opt.utol or res <= 1e-3):
+            if (res <= 1.0 and (last <= opt.utol or res <= 1e-3)) or (loose and res <= loose_ratio):
                 if shifted and shift != 0.0:
                     return False, it  # back on the saddle
                 return True, it
@@ -232,13 +249,13 @@ class PathSolver:
         d[p.free] = d_f * self._limit(d_f, 0.5)
         apply_increment(self.x, self.Rg, d, 1.0)
 
-    def step(self, lam_new: float) -> tuple[bool, int]:
+    def step(self, lam_new: float, loose: bool = False) -> tuple[bool, int]:
         """Predictor and Newton from the current state to lam_new."""
         g_new = self.gfun(lam_new)
         self._set_dp(lam_new - self.lam, g_new - self.g)
         self.predict(lam_new)
         self.lam, self.g = lam_new, g_new
-        ok, it = self.newton(lam_new, self.opt.max_iter)
+        ok, it = self.newton(lam_new, self.opt.max_iter, loose=loose)
         return ok, it + 1
 
     def save(self):
@@ -278,21 +295,22 @@ class PathSolver:
         self.assemble(want_k=True)
         return False
 
-    def accept(self, before, prev_inc) -> tuple[bool, str]:
-        """Checks of a converged step; may move the state (eigenmode recovery)."""
+    def accept(self, before, prev_inc) -> tuple[bool, str, bool]:
+        """Checks of a converged step; may move the state (eigenmode recovery).
+        Returns (accepted, reason if not, branch switched)."""
         switched = False
         if self.opt.require_stable and not self.is_stable():
             if not self.recover():
-                return False, "unstable and no stable state found along the lowest eigenmode"
+                return False, "unstable and no stable state along the lowest eigenmode", False
             switched = True
             self._measure("eigenmode perturbation towards +X")
         if not self.above_substrate():
-            return False, "below the substrate"
+            return False, "below the substrate", switched
         if self.opt.reject_reversal and prev_inc is not None and not switched:
             inc = self.x - before[0]
             if float(np.sum(inc * prev_inc)) < 0.0:
-                return False, "reverses the direction of motion"
-        return True, ""
+                return False, "reverses the direction of motion", switched
+        return True, "", switched
 
     def _measure(self, m: str) -> None:
         if m not in self.record.measures:
@@ -331,9 +349,9 @@ class PathSolver:
             if clipped:
                 target = stop
             before = self.save()
-            ok, it = self.step(target)
+            ok, it = self.step(target, loose=not clipped)
             if ok:
-                ok, reason = self.accept(before, prev_inc)
+                ok, reason, switched = self.accept(before, prev_inc)
             else:
                 reason = "Newton did not converge"
             if not ok:
@@ -407,11 +425,11 @@ class PathSolver:
 
     def solution(self) -> Solution:
         self.assemble(want_k=True)
-        lmin = self.lowest_mode()[0] if self.p.free.size else math.inf
+        lmin = self.lowest_eigenvalue()
         return Solution(
             positions=self.x.copy(), triads=self.triads(), reactions=self.reactions(),
             max_strain=self.max_strain(), lowest_eigenvalue=lmin,
-            stable=bool(lmin > 0.0 and self.is_stable()), path=self.record,
+            stable=bool(lmin > 0.0), path=self.record,
             displacements=self.x - self.p.X, rotations=self.Rg.copy(),
             snapshots=self.snapshots, n_elements=int(self.p.elements.shape[0]),
         )

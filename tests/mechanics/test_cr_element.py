@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from studio.mechanics.element import element_forces
+from studio.mechanics.element import element_forces, make_work
 from studio.mechanics.rotations import dts_inv_t, expm_so3, logm_so3, ts_inv
 
 
@@ -18,7 +18,7 @@ def _forces(x1, x2, R1, R2, R0, l0, sec, want_k=False):
     f = np.zeros(12)
     K = np.zeros((12, 12))
     pl = np.zeros(7)
-    element_forces(x1, x2, R1, R2, R0, l0, *sec, f, K, pl, want_k)
+    element_forces(x1, x2, R1, R2, R0, l0, *sec, f, K, pl, want_k, make_work())
     return f, K, pl
 
 
