@@ -33,3 +33,32 @@ class RecordingMap:
     @property
     def designs(self):
         return [x for call in self.calls for x in call]
+
+
+class ModulesProblem:
+    """A sphere whose evaluations say which GUI modules their process has
+    loaded (importable in spawned workers: tests/optimize is on sys.path)."""
+
+    GUI = ("PySide6", "vtk", "vtkmodules", "pyvista", "pyvistaqt")
+
+    def __init__(self):
+        from studio.optimize.analytic import AnalyticProblem
+
+        self.inner = AnalyticProblem(n=2)
+        self.names, self.lower, self.upper = self.inner.names, self.inner.lower, self.inner.upper
+        self.penalty = self.inner.penalty
+
+    def repair(self, x):
+        return self.inner.repair(x)
+
+    def evaluate(self, x):
+        import dataclasses
+        import os
+        import sys
+
+        ev = self.inner.evaluate(x)
+        loaded = sorted(m for m in self.GUI if m in sys.modules)
+        return dataclasses.replace(ev, extra={"gui_modules": loaded, "pid": os.getpid()})
+
+    def describe(self, x):
+        return self.inner.describe(x)

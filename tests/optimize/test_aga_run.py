@@ -119,3 +119,15 @@ def test_a_design_that_kills_its_worker_is_penalised_alone():
     assert result.failure_messages.get("the worker process died evaluating it", 0) >= 1
     assert result.best_evaluation.ok
     assert len(result.history) == 2
+
+
+def test_workers_start_without_the_gui_parent_modules():
+    import os
+
+    from aga_helpers import ModulesProblem
+
+    pytest.importorskip("PySide6.QtCore")  # the parent is a "GUI" process
+    result = run(ModulesProblem(), small(population=8, generations=1, workers=2))
+    extra = result.best_evaluation.extra
+    assert extra["pid"] != os.getpid()  # evaluated in a worker
+    assert extra["gui_modules"] == []
