@@ -405,9 +405,8 @@ def build(doc: Any):
         raise DesignProblem(str(exc)) from exc
 
 
-def design_drawing(doc: Any) -> dict:
-    """Layout and 3D drawings of the target, precursor and wedges of ``doc``."""
-    built = build(doc)
+def design_drawing(built: Any) -> dict:
+    """Layout and 3D drawings of the target, precursor and wedges of a built design."""
     centroid_2d, target_3d, precursor, wedges = [], [], [], []
     for r in built.ribbons:
         pts = np.asarray(r.target.points, dtype=float)
@@ -460,8 +459,8 @@ def _rotation_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 def solver_available() -> bool:
-    assembly = _module("studio.assembly")
-    return assembly is not None and hasattr(assembly, "simulate")
+    simulate_mod = _module("studio.assembly.simulate")
+    return simulate_mod is not None and hasattr(simulate_mod, "simulate")
 
 
 def missing_solver_message() -> str:
@@ -476,13 +475,24 @@ def warm_start_key(doc: Any) -> Any:
 
 
 def simulate(doc: Any, start: Any = None):
-    from studio.assembly import simulate as _simulate
+    """Assemble the document's design (raises DesignProblem or SimulationError)."""
+    from studio.assembly.simulate import SimulationError
+    from studio.assembly.simulate import simulate as _simulate
 
-    return _simulate(doc, start=start)
+    try:
+        return _simulate(doc, surface=surface_of(doc), start=start)
+    except SimulationError as exc:
+        if getattr(exc, "stage", "") == "design":
+            raise DesignProblem(str(exc)) from exc
+        raise
 
 
 def solution_of(sim: Any) -> Any:
     return getattr(sim, "solution", None)
+
+
+def build_of(sim: Any) -> Any:
+    return getattr(sim, "build", None)
 
 
 def ribbons_to_draw(sim: Any) -> list[RibbonDraw]:
@@ -490,8 +500,8 @@ def ribbons_to_draw(sim: Any) -> list[RibbonDraw]:
     for r in sim.ribbons:
         triads = np.asarray(r.triads, dtype=float)
         out.append(RibbonDraw(points=np.asarray(r.points, dtype=float), e2=triads[:, :, 1],
-                              width=np.asarray(r.widths, dtype=float),
-                              u1=np.asarray(r.U1, dtype=float)))
+                              width=np.asarray(r.width, dtype=float),
+                              u1=np.asarray(r.u1, dtype=float)))
     return out
 
 
@@ -501,8 +511,7 @@ def errors_of(sim: Any) -> dict[str, float]:
         return {}
     if isinstance(errors, dict):
         return {k: float(v) for k, v in errors.items()}
-    return {k: float(getattr(errors, k)) for k in
-            ("delta", "delta_C", "delta_e3", "delta_e1", "delta_theta") if hasattr(errors, k)}
+    return {k: float(v) for k, v in errors.to_dict().items()}
 
 
 def max_strain_of(sim: Any) -> float | None:
@@ -520,9 +529,16 @@ def stable_of(sim: Any) -> bool | None:
 
 
 def build_problem(doc: Any, width_variables: bool):
-    from studio.optimize.central_problem import build_problem as _build
+    """The optimiser's problem for the document being edited (not a file)."""
+    from studio.optimize.central_problem import CentralProblem
 
-    return _build(doc, widths=width_variables, elements=_design(doc).elements)
+    return CentralProblem(_as_document(doc), widths=width_variables)
+
+
+def _as_document(doc: Any) -> Any:
+    from studio.design.document import DesignDocument
+
+    return doc if isinstance(doc, DesignDocument) else DesignDocument(design=doc)
 
 
 def with_best(doc: Any, best_design: dict, best_x: Any) -> Any:
@@ -558,7 +574,20 @@ def export_available() -> bool:
     return export is not None and hasattr(export, "export_all")
 
 
-def export(doc: Any, sim: Any, folder: Path):
+def export(doc: Any, folder: Path):
+    """Solve the document and write DXF, STL, placement and report into ``folder``.
+
+    Export reads the solve document (design plus assembled shape); if the
+    assembly fails the design document alone is exported.
+    """
+    from studio.assembly.report import solve_document
+    from studio.design.output import design_document
     from studio.export import export_all
 
-    return export_all(doc, Path(folder), None)
+    doc = _as_document(doc)
+    surface = surface_of(doc)
+    try:
+        data = solve_document(doc, simulate(doc), surface)
+    except Exception:  # export the flat design even when the assembly fails
+        data = design_document(doc, surface)
+    return export_all(data, Path(folder))

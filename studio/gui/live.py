@@ -9,6 +9,7 @@ a nearby design (same surface and settings), as the design asks.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -36,8 +37,9 @@ class LiveResult:
     precursor: list[np.ndarray] = field(default_factory=list)  # closed (M, 2) outlines
     wedges: list[WedgeDraw] = field(default_factory=list)
     ribbons: list[RibbonDraw] = field(default_factory=list)  # assembled, empty if failed
-    simulation: Any = None
-    errors: dict[str, float] = field(default_factory=dict)
+    errors: dict[str, float] = field(default_factory=dict)  # fractions (0.04 = 4 %)
+    max_strain: float | None = None
+    stable: bool | None = None
     solve_error: str = ""  # why the solve failed (geometry may still be drawn)
     warm: bool = False  # the solve started from the previous solution
     solve_seconds: float = 0.0
@@ -54,25 +56,28 @@ class LiveSolve:
         self._last: tuple[Any, Any] | None = None  # (warm-start key, solution)
 
     def __call__(self, request: LiveRequest) -> LiveResult:
-        import time
-
         doc = request.document
-        drawing = core.design_drawing(doc)  # raises core.DesignProblem on a bad design
         if not request.solve or not core.solver_available():
+            drawing = core.design_drawing(core.build(doc))
             return LiveResult(document=doc, **drawing, solve_error=core.missing_solver_message())
         key = core.warm_start_key(doc)
         start = self._last[1] if self._last is not None and self._last[0] == key else None
         t0 = time.perf_counter()
         try:
-            sim = core.simulate(doc, start)
-        except Exception as exc:  # shown in the status bar; the last good shape stays
+            sim = core.simulate(doc, start)  # DesignProblem: the design itself is bad
+        except core.DesignProblem:
+            raise
+        except Exception as exc:  # the solver failed: draw the target, keep the last shape
+            drawing = core.design_drawing(core.build(doc))
             return LiveResult(document=doc, **drawing, solve_error=str(exc) or type(exc).__name__,
                               solve_seconds=time.perf_counter() - t0)
-        self._last = (key, core.solution_of(sim))
+        self._last = (key, sim)
+        # the simulation's own build gives the drawings: no second design build
         return LiveResult(
-            document=doc, **drawing, ribbons=core.ribbons_to_draw(sim), simulation=sim,
-            errors=core.errors_of(sim), warm=start is not None,
-            solve_seconds=time.perf_counter() - t0,
+            document=doc, **core.design_drawing(core.build_of(sim)),
+            ribbons=core.ribbons_to_draw(sim), errors=core.errors_of(sim),
+            max_strain=core.max_strain_of(sim), stable=core.stable_of(sim),
+            warm=start is not None, solve_seconds=time.perf_counter() - t0,
         )
 
 

@@ -72,11 +72,11 @@ class ErrorReadout(QWidget):
     def show_result(self, result: LiveResult) -> None:
         for key, _ in self.ROWS:
             value = result.errors.get(key)
-            self.labels[key].setText("–" if value is None else f"{100 * value:.2f} %")
-        sim = result.simulation
-        strain = core.max_strain_of(sim)
+            ok = value is not None and value == value  # NaN: undefined (e.g. no Frenet frame)
+            self.labels[key].setText(f"{100 * value:.2f} %" if ok else "–")
+        strain = result.max_strain
         self.labels["max_strain"].setText("–" if strain is None else f"{100 * strain:.3f} %")
-        stable = core.stable_of(sim)
+        stable = result.stable
         self.labels["stable"].setText("–" if stable is None else ("yes" if stable else "NO"))
         warm = " (warm start)" if result.warm else ""
         self.labels["time"].setText(f"{1000 * result.solve_seconds:.0f} ms{warm}")
@@ -315,7 +315,7 @@ class MainWindow(QMainWindow):
         if result.solve_error:
             self.state.report_solve_failure(result.solve_error)
         else:
-            self.state.set_simulation(result.simulation, result.document)
+            self.state.set_simulation(result, result.document)
             self.statusBar().showMessage(
                 f"assembled: δ̄ = {100 * result.errors.get('delta', float('nan')):.2f} %", 3000
             )
@@ -511,12 +511,11 @@ class MainWindow(QMainWindow):
     def export_to(self, folder: Path) -> None:
         """Run export_all in a worker with a busy progress dialog."""
         doc = self.state.document
-        sim = self.state.simulation if self.state.simulated_document is doc else None
         progress = QProgressDialog("Exporting DXF, STL and report…", "", 0, 0, self)
         progress.setCancelButton(None)
         progress.setWindowModality(Qt.WindowModality.WindowModal)
         progress.setMinimumDuration(300)
-        self._export_thread = TaskThread(lambda: core.export(doc, sim, folder), "export", self)
+        self._export_thread = TaskThread(lambda: core.export(doc, folder), "export", self)
 
         def done(outcome: Outcome) -> None:
             progress.close()
