@@ -110,3 +110,24 @@ def test_cancel_before_the_first_evaluation(rastrigin):
     assert result.history == []
     assert not result.best_evaluation.ok
     assert result.evaluations == 0
+
+
+def test_submit_runs_in_the_background(rastrigin):
+    from studio.optimize.background import submit
+
+    straight = run(rastrigin, small(generations=3))
+    threads = []
+    given = RunState(on_report=lambda r: threads.append(threading.current_thread().name))
+    state, future = submit(rastrigin, small(generations=3), given)
+    assert state is given
+    result = future.result(timeout=60)
+    assert deterministic(result.history) == deterministic(straight.history)
+    assert threads == ["studio-optimize"] * 4
+
+
+def test_submit_hands_a_failed_run_to_the_future(tmp_path, rastrigin):
+    from studio.optimize.background import submit
+
+    _, future = submit(rastrigin, small(), resume=str(tmp_path / "missing.ckpt"))
+    with pytest.raises(FileNotFoundError):
+        future.result(timeout=60)
