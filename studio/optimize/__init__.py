@@ -8,6 +8,7 @@ Use::
 """
 
 from studio.optimize.aga import run
+from studio.optimize.background import submit
 from studio.optimize.checkpoint import Checkpoint, load_checkpoint
 from studio.optimize.problem import ERROR_KEYS, Evaluation, Problem, failed
 from studio.optimize.result import GenerationRecord, Refinement, RunResult
@@ -28,4 +29,5 @@ __all__ = [
     "failed",
     "load_checkpoint",
     "run",
+    "submit",
 ]
