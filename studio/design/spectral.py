@@ -31,10 +31,8 @@ from studio.design.centroid import (
     local_geometry,
 )
 
-#: Chebyshev degrees tried in turn
-DEGREES = (40, 56)
-#: largest system left to LAPACK (above it OpenBLAS threads, see _solve)
-_LAPACK_MAX = 90
+#: Chebyshev degrees tried in turn (LAPACK sees M x M systems: keep M < ~90)
+DEGREES = (40, 64, 80)
 #: Newton iterations at most
 MAX_NEWTON = 25
 
@@ -51,19 +49,15 @@ def _lobatto(M: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Gaussian elimination with partial pivoting, in numpy.
-
-    For the ~100-unknown Newton systems here OpenBLAS switches to threads, and
-    on a busy machine its threads wait for cores: LAPACK then takes ~100 ms
-    where this takes ~1 ms. Raises LinAlgError on a singular matrix.
-    """
+    """Gaussian elimination with partial pivoting, in numpy (a reference for
+    ``_newton_step``; LinAlgError on a singular matrix)."""
     A = np.array(A, dtype=float)
     b = np.array(b, dtype=float)
     n = len(b)
     for k in range(n - 1):
         p = k + int(np.argmax(np.abs(A[k:, k])))
         if A[p, k] == 0.0:
-            raise np.linalg.LinAlgError("singular Newton matrix")
+            raise np.linalg.LinAlgError("singular matrix")
         if p != k:
             A[[k, p]] = A[[p, k]]
             b[[k, p]] = b[[p, k]]
@@ -71,11 +65,34 @@ def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
         A[k + 1 :, k:] -= f[:, None] * A[k, k:]
         b[k + 1 :] -= f * b[k]
     if A[n - 1, n - 1] == 0.0:
-        raise np.linalg.LinAlgError("singular Newton matrix")
+        raise np.linalg.LinAlgError("singular matrix")
     x = np.empty(n)
     for k in range(n - 1, -1, -1):
         x[k] = (b[k] - A[k, k + 1 :] @ x[k + 1 :]) / A[k, k]
     return x
+
+
+def _newton_step(P, q, rr, T, g1, g2, b1, b2, end_in_u: bool, r3: float):
+    """Solve the bordered block system of one Newton step.
+
+        [ P        diag(q)  g1 ] [du]   [b1]
+        [ diag(rr) T        g2 ] [dX] = [b2]
+        [ e_end^T  0        0  ] [dL]   [-r3]
+
+    by block elimination, so that LAPACK only ever sees M x M matrices: on a
+    busy machine OpenBLAS threads the ~2M-unknown solve and its threads then
+    wait for cores (~100 ms instead of ~1 ms).
+    """
+    Z = np.linalg.solve(P, np.diag(q))  # P^-1 Q
+    S = T - rr[:, None] * Z
+    y = np.linalg.solve(P, np.column_stack([b1, g1]))
+    x2 = np.linalg.solve(S, np.column_stack([b2, g2]) - rr[:, None] * y)
+    x1 = y - Z @ x2
+    # x = x_b - dL x_g and the end row fixes dL
+    k = -1
+    eb, eg = (x1[k, 0], x1[k, 1]) if end_in_u else (x2[k, 0], x2[k, 1])
+    dL = (eb + r3) / eg
+    return x1[:, 0] - dL * x1[:, 1], x2[:, 0] - dL * x2[:, 1], dL
 
 
 def _coefficients(values: np.ndarray) -> np.ndarray:
@@ -159,19 +176,17 @@ def solve_half(
             r1 = (D @ u)[1:] - L * fu[1:]
             r2 = (D @ X)[1:] - L * fx[1:]
             r3 = (u[-1] - u_end) if horizontal else (X[-1] - x_end)
-            J = np.zeros((2 * n + 1, 2 * n + 1))
-            J[:n, :n] = Di - L * np.diag((fu_u - fu)[1:] / delta)
-            J[:n, n : 2 * n] = -L * np.diag((fu_x - fu)[1:] / delta)
-            J[:n, 2 * n] = -fu[1:]
-            J[n : 2 * n, :n] = -L * np.diag((fx_u - fx)[1:] / delta)
-            J[n : 2 * n, n : 2 * n] = Di - L * np.diag((fx_x - fx)[1:] / delta)
-            J[n : 2 * n, 2 * n] = -fx[1:]
-            J[2 * n, (n - 1) if horizontal else (2 * n - 1)] = 1.0
             try:
-                rhs = -np.concatenate([r1, r2, [r3]])
-                step = np.linalg.solve(J, rhs) if len(rhs) <= _LAPACK_MAX else _solve(J, rhs)
-            except np.linalg.LinAlgError:
+                du, dX, dL = _newton_step(
+                    Di - L * np.diag((fu_u - fu)[1:] / delta),
+                    -L * (fu_x - fu)[1:] / delta,
+                    -L * (fx_u - fx)[1:] / delta,
+                    Di - L * np.diag((fx_x - fx)[1:] / delta),
+                    -fu[1:], -fx[1:], -r1, -r2, horizontal, r3,
+                )
+            except (np.linalg.LinAlgError, ZeroDivisionError, FloatingPointError):
                 return None
+            step = np.concatenate([du, dX, [dL]])
             u[1:] += step[:n]
             X[1:] += step[n : 2 * n]
             L += step[2 * n]
@@ -188,7 +203,12 @@ def solve_half(
         if not converged:
             continue
         cu, cx = _coefficients(u), _coefficients(X)
-        if max(np.max(np.abs(cu[-4:])), np.max(np.abs(cx[-4:]))) > tol * scale:
+        tail = max(np.max(np.abs(cu[-4:])), np.max(np.abs(cx[-4:])))
+        if tail > 1e3 * tol * scale:
+            # decaying this slowly, the higher degrees fail too (seen on random
+            # designs with A far off the ribbon axis): integrate instead
+            return None
+        if tail > tol * scale:
             continue  # not resolved at this degree
         g = local_geometry(field, path, u, X)
         if not np.all(np.isfinite(g.kappa1)):
