@@ -66,17 +66,21 @@ def run_solve(args: argparse.Namespace) -> dict:
     warmup = time.perf_counter() - t0
     out = {"benchmark": "solve", "repeat": args.repeat, "warmup_s": warmup, "cases": {}}
     for key, (label, fn) in cases.items():
-        times = []
+        times, cpu = [], []
         sol = None
         for _ in range(args.repeat):
             t = time.perf_counter()
+            c = time.process_time()
             sol = fn()
             times.append(time.perf_counter() - t)
+            cpu.append(time.process_time() - c)
         med = 1000 * statistics.median(times)
         out["cases"][key] = {
             "description": label,
             "median_ms": med,
             "min_ms": 1000 * min(times),
+            # CPU time of this process: less sensitive to other load on the machine
+            "median_cpu_ms": 1000 * statistics.median(cpu),
             "target_ms": TARGETS[key],
             "steps": len(sol.path.load_factors),
             "newton_iterations": sol.path.total_iterations,
@@ -92,7 +96,8 @@ def _print(out: dict) -> None:
           f"(warm-up incl. compilation {out['warmup_s']:.1f} s)")
     for key, c in out["cases"].items():
         flag = "ok" if c["median_ms"] <= c["target_ms"] else "over target"
-        print(f"  {key:17s} {c['median_ms']:8.1f} ms  (min {c['min_ms']:.1f}, target "
+        print(f"  {key:17s} {c['median_ms']:8.1f} ms  (min {c['min_ms']:.1f}, cpu "
+              f"{c['median_cpu_ms']:.1f}, target "
               f"{c['target_ms']:.0f} ms, {flag})  {c['steps']} steps, "
               f"{c['newton_iterations']} Newton iterations")
         print(f"  {'':17s} {c['description']}")

@@ -70,6 +70,8 @@ class Options:
     require_stable: bool = True
     reject_reversal: bool = True
     perturbation: tuple[float, ...] = (1e-3, 1e-2, 5e-2)  # eigenmode amplitudes / length
+    imperfection: float = 1e-3  # upward load bias of flat, unrotated ribbons (deflection / L)
+    imperfection_end: float = 0.05  # load factor by which the bias is gone
     warm_start_max_iter: int = 12
     stops: tuple[float, ...] = ()  # load factors to land on and record as snapshots
     max_wall_time: float | None = None  # s
@@ -109,8 +111,37 @@ class PathSolver:
         self.sub_tol = 1e-3 * float(p.l0.mean()) if tol is None else float(tol)
         self.record = PathRecord()
         self.snapshots: list[Snapshot] = []
+        self.f_imp = self._imperfection()
 
     # ------------------------------------------------------------------ basics
+    def load(self, lam: float) -> np.ndarray:
+        """Dead loads at lam, plus the upward imperfection while lam < imperfection_end."""
+        fade = 1.0 - lam / self.opt.imperfection_end
+        if self.f_imp is None or fade <= 0.0:
+            return lam * self.p.f_ext
+        return lam * self.p.f_ext + fade * self.f_imp
+
+    def _imperfection(self) -> np.ndarray | None:
+        """Upward (+X) bias for a flat ribbon whose supports do not rotate:
+        nothing else chooses the buckling side. A uniform transverse load of
+        384 EI d / L^4 with d = imperfection * L (the clamped-clamped deflection
+        it would cause), removed linearly by lam = imperfection_end: once the
+        buckle has grown, the branch keeps it, and later states carry none of it."""
+        p = self.p
+        c = self.opt.imperfection
+        if c <= 0.0 or not self.substrate or p.has_rotation or p.free_nodes.size == 0:
+            return None
+        L = p.length
+        q = 384.0 * float(np.mean(p.EIz)) * c * L / L**4
+        trib = np.zeros(p.X.shape[0])
+        np.add.at(trib, p.elements[:, 0], 0.5 * p.l0)
+        np.add.at(trib, p.elements[:, 1], 0.5 * p.l0)
+        f = np.zeros((p.X.shape[0], 6))
+        f[:, 0] = q * trib
+        f = f.ravel()
+        f[p.pdofs] = 0.0
+        return f
+
     def gfun(self, lam: float) -> float:
         return lam if self.lead == 1.0 else lam**self.lead
 
@@ -125,7 +156,7 @@ class PathSolver:
         p = self.p
         rf = r[p.free]
         rp = r[p.pdofs]
-        fe = lam * p.f_ext
+        fe = self.load(lam)
         F = max(np.abs(rp[self.ptrans]).max(initial=0.0),
                 np.abs(fe.reshape(-1, 6)[:, :3]).max(initial=0.0))
         Mo = max(np.abs(rp[~self.ptrans]).max(initial=0.0),
@@ -200,11 +231,12 @@ class PathSolver:
         """
         p = self.p
         opt = self.opt
-        fe = lam * p.f_ext
+        fe = self.load(lam)
         last = math.inf
         res0 = None
         d = np.zeros(6 * p.X.shape[0])
         loose_ratio = opt.path_rtol / opt.rtol
+        mu = 0.0
         for it in range(max_iter + 1):
             self.assemble(want_k=True)
             r = self.fint - fe
@@ -217,8 +249,18 @@ class PathSolver:
                 return False, it
             shift = 0.0
             if shifted and not self.is_stable():
-                lmin, _ = self.lowest_mode()
-                shift = -2.0 * lmin if lmin < 0 else 0.0
+                # smallest tried shift making sym(K) + mu I definite; the
+                # eigenvalue is computed only the first time (it is costly)
+                if mu <= 0.0:
+                    lmin, _ = self.lowest_mode()
+                    mu = max(-2.0 * lmin, 1e-300)
+                for _ in range(30):
+                    self.abu[self.p.bw] += mu
+                    if cholesky(self.abu) is not None:
+                        break
+                    self.abu[self.p.bw] -= mu
+                    mu *= 4.0
+                shift = mu
             if (res <= 1.0 and (last <= opt.utol or res <= 1e-3)) or (loose and res <= loose_ratio):
                 if shifted and shift != 0.0:
                     return False, it  # back on the saddle
@@ -243,7 +285,7 @@ class PathSolver:
         change, carried into the free DOFs by the current tangent."""
         p = self.p
         self.assemble(want_k=True, use_dp=True)
-        r = self.fint - lam_new * p.f_ext
+        r = self.fint - self.load(lam_new)
         d_f = self._solve(-(r[p.free] + self.kdp[p.free]))
         d = self.dp.copy()
         d[p.free] = d_f * self._limit(d_f, 0.5)
@@ -326,7 +368,17 @@ class PathSolver:
         t0 = time.perf_counter() if t0 is None else t0
         if self.lead != 1.0:
             self._measure(f"rotation lead g = lam^{self.lead:g}")
-        stops = sorted({float(s) for s in opt.stops if self.lam < s < lam_end} | {lam_end})
+        if self.f_imp is not None:
+            self._measure(f"upward load imperfection {self.opt.imperfection:g} L, "
+                          f"removed by lam = {self.opt.imperfection_end:g}")
+            if self.lam == 0.0:  # the bias acts at lam = 0: start from its equilibrium
+                ok, _ = self.newton(0.0, opt.max_iter)
+                if not ok:
+                    raise SolverError("no equilibrium under the imperfection load", 0.0, self.res)
+        stops = {float(s) for s in opt.stops if self.lam < s < lam_end} | {lam_end}
+        if self.f_imp is not None and self.lam < opt.imperfection_end < lam_end:
+            stops.add(opt.imperfection_end)  # land exactly where the bias is gone
+        stops = sorted(stops)
         dlam = opt.dlam0
         prev_inc = None
         attempts = 0
@@ -364,7 +416,7 @@ class PathSolver:
             prev_inc = self.x - before[0]
             self.record.load_factors.append(self.lam)
             self.record.iterations.append(it)
-            if self.lam == stop and stop != lam_end:
+            if self.lam == stop and stop != lam_end and stop in opt.stops:
                 self._snapshot()
             step = target - lam
             if it <= opt.easy_iter:
@@ -412,7 +464,7 @@ class PathSolver:
         return np.einsum("nij,njk->nik", self.Rg, self.p.T0)
 
     def reactions(self) -> np.ndarray:
-        r = (self.fint - self.lam * self.p.f_ext).reshape(-1, 6)
+        r = (self.fint - self.load(self.lam)).reshape(-1, 6)
         return np.array([r[s.node] for s in self.model.supports]).reshape(-1, 6)
 
     def max_strain(self) -> np.ndarray:
