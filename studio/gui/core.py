@@ -442,8 +442,8 @@ def _wedge(ribbon, end) -> WedgeDraw:
     angle = float(np.linalg.norm(rot))
     if angle > 0.0:
         axes = axes @ _rotation_matrix(rot / angle, angle).T
-    w = float(np.max(t.width)) if len(t.width) else 1.0
-    size = (0.06 * t.Ls + 0.5, 1.5 * w, 0.03 * t.Ls + 0.3)
+    w = float(t.width[i]) if len(t.width) else 1.0
+    size = (0.03 * t.Ls + 0.3, w, 0.012 * t.Ls + 0.2)
     center = np.asarray(end.target_point, dtype=float) - 0.5 * size[2] * axes[2]
     return WedgeDraw(center=center, axes=axes, size=size)
 

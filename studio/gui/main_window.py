@@ -99,8 +99,10 @@ class MainWindow(QMainWindow):
         recovery_path: Path | None = None,
         autosave_ms: int | None = None,
         offer_recovery: bool = True,
+        solve: bool = True,
     ) -> None:
         super().__init__()
+        self._solve = solve  # False: draw target and precursor only (tests of files etc.)
         self.setWindowTitle(f"untitled[*] — {APP_NAME}")
         self.resize(1500, 920)
         self.settings = settings if settings is not None else QSettings()
@@ -294,7 +296,7 @@ class MainWindow(QMainWindow):
     def _post_pending(self) -> None:
         doc, self._pending_doc = self._pending_doc, None
         if doc is not None:
-            self.live.submit(LiveRequest(doc))
+            self.live.submit(LiveRequest(doc, solve=self._solve))
 
     def _surface_changed(self, doc: Any) -> None:
         surface = core.surface_of(doc)
@@ -564,7 +566,7 @@ class MainWindow(QMainWindow):
         self.statusBar().clearMessage()  # stops the status bar's message timer
         self.autosave.stop()
         self.autosave.discard()  # a clean exit leaves no recovery file
-        self.surface_panel.expression.timer.stop()
+        self.surface_panel.stop()
         self.optimize_panel.shutdown()
         self.live.shutdown()
         if isinstance(self._live_fn, ProcessLiveSolve):

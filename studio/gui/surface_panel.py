@@ -40,7 +40,8 @@ from studio.gui import core
 from studio.gui.profile_editor import ProfileEditor
 
 DEBOUNCE_MS = 300
-THUMB = 72
+THUMB = 64
+_THUMBNAILS: dict[str, QImage] = {}  # preset name -> height map, for the session
 
 
 def height_map(surface: Any, size: int = THUMB) -> QImage:
@@ -205,16 +206,41 @@ class SurfacePanel(QWidget):
         self._fill_gallery()
 
     def _fill_gallery(self) -> None:
+        """List the presets now; draw their thumbnails one per event-loop turn.
+
+        Lifting a parametric preset over a grid takes a while, so the window
+        opens first and the thumbnails appear one after the other (cached for
+        the session).
+        """
+        self._pending_thumbs: list[QListWidgetItem] = []
         for name in core.preset_names():
             item = QListWidgetItem(name)
             item.setData(Qt.ItemDataRole.UserRole, name)
-            try:
-                surface = core.preset_surface(name)
-                item.setIcon(QIcon(QPixmap.fromImage(height_map(surface))))
-                item.setToolTip(core.preset_description(name))
-            except Exception as exc:  # a broken preset must not break the panel
-                item.setToolTip(f"cannot load: {exc}")
             self.gallery.addItem(item)
+            self._pending_thumbs.append(item)
+        self.thumb_timer = QTimer(self, objectName="thumbnails", interval=0)
+        self.thumb_timer.timeout.connect(self._next_thumbnail)
+        self.thumb_timer.start()
+
+    def _next_thumbnail(self) -> None:
+        if not self._pending_thumbs:
+            self.thumb_timer.stop()
+            return
+        item = self._pending_thumbs.pop(0)
+        name = item.data(Qt.ItemDataRole.UserRole)
+        try:
+            image = _THUMBNAILS.get(name)
+            if image is None:
+                image = _THUMBNAILS[name] = height_map(core.preset_surface(name))
+            item.setIcon(QIcon(QPixmap.fromImage(image)))
+            item.setToolTip(core.preset_description(name))
+        except Exception as exc:  # a broken preset must not break the panel
+            item.setToolTip(f"cannot load: {exc}")
+
+    def stop(self) -> None:
+        """Stop background work (window closing)."""
+        self.thumb_timer.stop()
+        self.expression.timer.stop()
 
     def select_preset(self, name: str) -> None:
         """Mark ``name`` in the gallery (without loading it)."""

@@ -1,0 +1,116 @@
+"""Project files: save and reopen, corrupt and newer files, dirty state,
+recent files, autosave and recovery after a crash."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from PySide6.QtWidgets import QFileDialog, QMessageBox
+
+from studio.gui import core
+
+
+def _moved(w, dy=3.0):
+    """Move sample point A by dy mm through the same path a drag takes."""
+    y, z = core.sample_points(w.state.document).points[1]
+    w._drag_started(1)
+    w._point_moved(1, y + dy, z)
+    w._drag_finished(1)
+
+
+def test_save_reopen_compare(make_window, tmp_path, monkeypatch):
+    w = make_window("hemisphere", solve=False)
+    _moved(w)
+    assert w.isWindowModified() and "[*]" in w.windowTitle()
+    path = tmp_path / "design.json"
+    chosen = staticmethod(lambda *a, **k: (str(path), ""))
+    monkeypatch.setattr(QFileDialog, "getSaveFileName", chosen)
+    w.save_as_action.trigger()
+    assert path.exists() and not w.isWindowModified()
+    assert w.windowTitle().startswith("design.json")
+    saved = w.state.document
+
+    w2 = make_window(None, solve=False)
+    monkeypatch.setattr(QFileDialog, "getOpenFileName", chosen)
+    w2.open_action.trigger()
+    assert core.documents_equal(w2.state.document, saved)
+    assert w2.state.document == saved
+    assert w2.state.path == path
+    assert path.resolve() in w2.recent.paths()
+    w2._fill_recent()
+    assert str(path.resolve()) in [a.text() for a in w2.recent_menu.actions()]
+
+
+@pytest.mark.parametrize(
+    "content, expect",
+    [
+        ("{ not json", "JSON"),
+        (json.dumps({"format": "buckle-studio-project", "version": 99}), "version"),
+        (json.dumps({"format": "something else"}), "format"),
+    ],
+)
+def test_corrupt_or_newer_file_shows_message_and_changes_nothing(
+    make_window, tmp_path, monkeypatch, content, expect
+):
+    w = make_window("hemisphere", solve=False)
+    _moved(w)
+    before, depth = w.state.document, w.undo_stack.count()
+    bad = tmp_path / "bad.json"
+    bad.write_text(content)
+    shown = []
+    monkeypatch.setattr(QMessageBox, "critical",
+                        staticmethod(lambda parent, title, text, *a: shown.append(text)))
+    assert not w.open_path(bad)
+    assert len(shown) == 1 and "bad.json" in shown[0]
+    assert expect.lower() in shown[0].lower()
+    assert w.state.document is before
+    assert w.undo_stack.count() == depth and w.isWindowModified()
+    assert w.state.path is None
+
+
+def test_prompt_before_losing_changes(make_window, monkeypatch):
+    w = make_window("hemisphere", solve=False)
+    _moved(w)
+    asked = []
+
+    def answer(button):
+        def question(*args, **kwargs):
+            asked.append(args[2])
+            return button
+        return staticmethod(question)
+
+    monkeypatch.setattr(QMessageBox, "question", answer(QMessageBox.StandardButton.Cancel))
+    changed = w.state.document
+    w.new_action.trigger()
+    assert asked and w.state.document is changed  # cancelled: nothing lost
+    monkeypatch.setattr(QMessageBox, "question", answer(QMessageBox.StandardButton.Discard))
+    w.new_action.trigger()
+    assert w.state.document is not changed and not w.isWindowModified()
+    assert w.undo_stack.count() == 0
+
+
+def test_autosave_and_recovery_after_crash(make_window, tmp_path, monkeypatch):
+    recovery = tmp_path / "recovery.json"
+    w = make_window("hemisphere", recovery_path=recovery, solve=False)
+    _moved(w, dy=4.0)
+    w.autosave.save_now()  # what the autosave timer does every minute
+    assert recovery.exists()
+    edited = w.state.document
+    # a crash: the window goes away without its clean exit (which would remove the file)
+    text = recovery.read_text()
+    w.shutdown()
+    recovery.write_text(text)
+
+    monkeypatch.setattr(QMessageBox, "question",
+                        staticmethod(lambda *a, **k: QMessageBox.StandardButton.Yes))
+    w2 = make_window("hemisphere", recovery_path=recovery, offer_recovery=True, solve=False)
+    assert w2.state.document == edited
+    assert w2.isWindowModified()
+
+
+def test_autosave_skips_clean_document(make_window, tmp_path):
+    recovery = tmp_path / "recovery.json"
+    w = make_window("hemisphere", recovery_path=recovery, solve=False)
+    w.autosave.save_now()
+    assert not recovery.exists()
