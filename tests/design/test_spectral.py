@@ -49,3 +49,18 @@ def test_spectral_refuses_what_it_cannot_vouch_for(sphere):
     # "auto" then integrates
     line = integrate_centroid(sphere, path, 3, symmetric=True, method="auto")
     assert line.backward is None and hasattr(line.forward, "n_segments")
+
+
+def test_marched_pieces_match_integration():
+    """A far off-axis point: one Chebyshev piece cannot resolve the half, so
+    pieces are marched from O; they still match the integrator."""
+    surface = resolve_surface("hemisphere")
+    d = CentralDesign(surface="hemisphere", points=((16.0, -8.0),))
+    path = projection_path(sample_sequence(d, surface))
+    sp = integrate_centroid(surface, path, 2, symmetric=True, method="spectral")
+    assert sp.forward.n_pieces > 1
+    rk = integrate_centroid(surface, path, 2, symmetric=True, rtol=1e-12)
+    assert sp.length == pytest.approx(rk.length, rel=1e-10)
+    S = np.linspace(0.0, rk.length, 151)
+    assert np.max(np.abs(sp.state(S) - rk.state(S))) < 1e-8
+    assert np.max(np.abs(sp.geometry(S).kappa1 - rk.geometry(S).kappa1)) < 1e-9
