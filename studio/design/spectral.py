@@ -2,10 +2,12 @@
 
 On a half whose projection is one cubic piece (the paper's one-point designs,
 L, A, O, -A, R) the curve is analytic in its arc length, so a Chebyshev
-interpolant on M + 1 Lobatto points reaches rounding accuracy with M ~ 32.
-All points are solved at once by Newton's method, with the unknown half length
-as one more unknown; every step evaluates the surface normal at all points in
-one vectorised call, where a Runge-Kutta integrator makes hundreds of calls.
+interpolant on M + 1 Lobatto points reaches rounding accuracy with M ~ 40 for
+gentle ribbons; strongly curved ones (A far off the ribbon axis) are marched
+in shorter pieces. The points of a piece are solved at once by Newton's
+method, the last piece with its unknown length; every Newton step evaluates
+the surface normal at all points in one vectorised call, where a Runge-Kutta
+integrator makes hundreds of calls.
 The result answers like a scipy OdeSolution (``sol(s) -> (5, m)``), so the
 rest of the design code does not know which solver ran.
 
