@@ -51,30 +51,6 @@ def _lobatto(M: int) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (1.0 - x), -2.0 * D
 
 
-def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Gaussian elimination with partial pivoting, in numpy (a reference for
-    ``_newton_step``; LinAlgError on a singular matrix)."""
-    A = np.array(A, dtype=float)
-    b = np.array(b, dtype=float)
-    n = len(b)
-    for k in range(n - 1):
-        p = k + int(np.argmax(np.abs(A[k:, k])))
-        if A[p, k] == 0.0:
-            raise np.linalg.LinAlgError("singular matrix")
-        if p != k:
-            A[[k, p]] = A[[p, k]]
-            b[[k, p]] = b[[p, k]]
-        f = A[k + 1 :, k] / A[k, k]
-        A[k + 1 :, k:] -= f[:, None] * A[k, k:]
-        b[k + 1 :] -= f * b[k]
-    if A[n - 1, n - 1] == 0.0:
-        raise np.linalg.LinAlgError("singular matrix")
-    x = np.empty(n)
-    for k in range(n - 1, -1, -1):
-        x[k] = (b[k] - A[k, k + 1 :] @ x[k + 1 :]) / A[k, k]
-    return x
-
-
 def _block_solve(P, q, rr, T, B1, B2):
     """Solve [[P, diag(q)], [diag(rr), T]] [x1; x2] = [B1; B2] (columns of B are
     right-hand sides) by block elimination, so that LAPACK only ever sees

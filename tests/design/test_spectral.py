@@ -8,7 +8,7 @@ import pytest
 from studio.design.central import CentralDesign, sample_sequence
 from studio.design.centroid import integrate_centroid, projection_path
 from studio.design.errors import DesignError
-from studio.design.spectral import _lobatto, _solve
+from studio.design.spectral import _block_solve, _lobatto
 from studio.design.surfaces import resolve_surface
 
 
@@ -18,11 +18,15 @@ def test_lobatto_differentiation_is_exact_for_polynomials():
     assert np.allclose(D @ sigma**7, 7 * sigma**6, atol=1e-11)
 
 
-def test_own_elimination_solves():
+def test_block_elimination_solves_the_newton_system():
     rng = np.random.default_rng(3)
-    A = rng.normal(size=(40, 40))
-    b = rng.normal(size=40)
-    assert np.allclose(A @ _solve(A, b), b, atol=1e-10)
+    m = 7
+    P, T = rng.normal(size=(m, m)) + 5 * np.eye(m), rng.normal(size=(m, m)) + 5 * np.eye(m)
+    q, rr = rng.normal(size=m), rng.normal(size=m)
+    B1, B2 = rng.normal(size=(m, 2)), rng.normal(size=(m, 2))
+    x1, x2 = _block_solve(P, q, rr, T, B1, B2)
+    K = np.block([[P, np.diag(q)], [np.diag(rr), T]])
+    assert np.allclose(K @ np.vstack([x1, x2]), np.vstack([B1, B2]), atol=1e-12)
 
 
 @pytest.mark.parametrize("name, point", [("hemisphere", (5.0, -12.5)), ("drum", (4.0, -9.0)),
