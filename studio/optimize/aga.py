@@ -205,19 +205,30 @@ class _Search:
         z = np.clip(np.asarray(x, dtype=float), self.lower, self.upper)
         return [float(v) for v in self.problem.repair(z)]
 
-    def initial_population(self) -> list:
-        s = self.settings
-        return [
-            creator.Individual(
-                self.repaired(
-                    [
-                        self.rng.uniform(lo, up)
-                        for lo, up in zip(self.lower, self.upper, strict=True)
-                    ]
-                )
-            )
-            for _ in range(s.population)
-        ]
+    def random_individual(self):
+        box = zip(self.lower, self.upper, strict=True)
+        return creator.Individual(self.repaired([self.rng.uniform(lo, up) for lo, up in box]))
+
+    def initial_generation(self) -> bool:
+        """Draw and evaluate the initial population; False if stopped.
+
+        Draws whose evaluation failed are redrawn up to ``init_resample``
+        times: in the central problem about half of the box gives invalid
+        centroid lines, which fail in milliseconds, and a start from valid
+        designs only is worth far more than those evaluations cost.
+        """
+        self.population = [self.random_individual() for _ in range(self.settings.population)]
+        if not self.evaluate_invalid(self.population):
+            return False
+        for _ in range(self.settings.init_resample):
+            bad = [i for i, ind in enumerate(self.population) if not self.ok(ind)]
+            if not bad:
+                break
+            for i in bad:
+                self.population[i] = self.random_individual()
+            if not self.evaluate_invalid(self.population):
+                return False
+        return True
 
     def vary(self, population: list) -> tuple[list, float, float]:
         """Selection, adaptive crossover and mutation, repair: the next
@@ -382,8 +393,7 @@ def run(
     with Evaluator(problem, workers, map_fn, settings.mp_context) as evaluator:
         search = _Search(problem, settings, state, evaluator, checkpoint)
         if checkpoint is None:
-            search.population = search.initial_population()
-            if search.evaluate_invalid(search.population):
+            if search.initial_generation():
                 search.generation = 0
                 search.finish_generation(None, None)
             else:

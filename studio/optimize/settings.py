@@ -19,6 +19,7 @@ ALGORITHM_FIELDS = (
     "eta_crossover",
     "eta_mutation",
     "tournament",
+    "init_resample",
     "elite",
 )
 
@@ -43,6 +44,8 @@ class AGASettings:
     eta_crossover: float = 15.0
     eta_mutation: float = 20.0
     tournament: int = 3
+    # redraws of initial designs whose evaluation failed (invalid designs)
+    init_resample: int = 5
     elite: int = 1  # best individuals copied unchanged into the next generation
     checkpoint: str | None = None  # path written after every generation
     refine: bool = False  # local search from the GA's best, kept only if better
@@ -60,6 +63,8 @@ class AGASettings:
             raise ValueError("generations must be >= 0")
         if not 0 <= self.elite < self.population:
             raise ValueError("elite must be in [0, population)")
+        if self.init_resample < 0:
+            raise ValueError("init_resample must be >= 0")
         if self.tournament < 1:
             raise ValueError("tournament size must be >= 1")
         if self.workers is not None and self.workers < 1:

@@ -131,3 +131,15 @@ def test_workers_start_without_the_gui_parent_modules():
     extra = result.best_evaluation.extra
     assert extra["pid"] != os.getpid()  # evaluated in a worker
     assert extra["gui_modules"] == []
+
+
+def test_failed_initial_draws_are_redrawn():
+    # half of the box fails
+    problem = AnalyticProblem(n=2, kind="sphere", centre=(-0.5, 0.0), fail_above=0.0)
+    once = run(problem, small(population=16, generations=0, init_resample=0))
+    redrawn = run(problem, small(population=16, generations=0, init_resample=5))
+    assert once.history[0].n_ok < 16
+    assert redrawn.history[0].n_ok > once.history[0].n_ok
+    # the redraws are evaluations, and the failed ones count
+    assert redrawn.evaluations > 16
+    assert redrawn.failures == redrawn.evaluations - redrawn.history[0].n_ok
