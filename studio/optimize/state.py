@@ -7,12 +7,15 @@ requests cancel, pause and resume.
 
 from __future__ import annotations
 
+import logging
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
 from studio.optimize.problem import Evaluation
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -76,7 +79,10 @@ class RunState:
             self.last_report = progress
             callbacks = list(self._callbacks)
         for callback in callbacks:
-            callback(progress)
+            try:
+                callback(progress)
+            except Exception:  # a broken view must not end a long run
+                log.exception("progress callback %r failed", callback)
 
     def request_cancel(self) -> None:
         self._cancel.set()

@@ -131,3 +131,16 @@ def test_submit_hands_a_failed_run_to_the_future(tmp_path, rastrigin):
     _, future = submit(rastrigin, small(), resume=str(tmp_path / "missing.ckpt"))
     with pytest.raises(FileNotFoundError):
         future.result(timeout=60)
+
+
+def test_a_failing_callback_does_not_end_the_run(rastrigin, caplog):
+    def broken(report):
+        raise RuntimeError("view gone")
+
+    seen = []
+    state = RunState(on_report=broken)
+    state.add_callback(seen.append)
+    result = run(rastrigin, small(generations=2), state)
+    assert not result.cancelled and len(result.history) == 3
+    assert len(seen) == 3
+    assert "progress callback" in caplog.text
