@@ -32,18 +32,22 @@ def _lu_solve_nopivot(ab, bw, rhs, lu, x):
     for k in range(n):
         big = max(big, abs(lu[d, k]))
     tiny = 1e-13 * big
+    col = np.empty(bw)  # multipliers of column k, apart from lu (no aliasing)
     for k in range(n):
         piv = lu[d, k]
         if abs(piv) <= tiny:
             return False
-        iend = min(n - 1, k + bw)
-        for i in range(k + 1, iend + 1):
-            lu[d + i - k, k] /= piv
-        for j in range(k + 1, iend + 1):
+        m = min(n - 1, k + bw) - k
+        for t in range(m):
+            v = lu[d + 1 + t, k] / piv
+            lu[d + 1 + t, k] = v
+            col[t] = v
+        for j in range(k + 1, k + m + 1):
             ukj = lu[d + k - j, j]
             if ukj != 0.0:
-                for i in range(k + 1, iend + 1):
-                    lu[d + i - j, j] -= lu[d + i - k, k] * ukj
+                o = d + k + 1 - j
+                for t in range(m):
+                    lu[o + t, j] -= col[t] * ukj
     for i in range(n):
         x[i] = rhs[i]
     for k in range(n):  # L y = b (unit lower)

@@ -33,6 +33,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from studio.mechanics.assembly import prepare, support_step_limit
 from studio.mechanics.element import apply_increment, assemble
@@ -47,6 +48,31 @@ from studio.mechanics.linalg import (
 from studio.mechanics.model import FrameModel
 from studio.mechanics.results import PathRecord, Snapshot, Solution, SolverError
 from studio.mechanics.rotations import expm_so3, logm_so3
+
+
+@njit(cache=True)
+def _residual_maxima(r, fe, pdofs, free):
+    """max |free residual| (forces, moments) and max |reaction or load| (forces, moments)."""
+    a = b = F = Mo = 0.0
+    for g in free:
+        v = abs(r[g])
+        if g % 6 < 3:
+            a = max(a, v)
+        else:
+            b = max(b, v)
+    for g in pdofs:
+        v = abs(r[g])
+        if g % 6 < 3:
+            F = max(F, v)
+        else:
+            Mo = max(Mo, v)
+    for g in range(fe.shape[0]):
+        v = abs(fe[g])
+        if g % 6 < 3:
+            F = max(F, v)
+        else:
+            Mo = max(Mo, v)
+    return a, b, F, Mo
 
 
 @dataclass(frozen=True)
@@ -153,19 +179,10 @@ class PathSolver:
     def residual_norm(self, r: np.ndarray, lam: float) -> float:
         """Free residual over its tolerance: rtol times the reaction and load
         scale (forces and moments apart) plus the round-off floor; <= 1 passes."""
-        p = self.p
-        rf = r[p.free]
-        rp = r[p.pdofs]
-        fe = self.load(lam)
-        F = max(np.abs(rp[self.ptrans]).max(initial=0.0),
-                np.abs(fe.reshape(-1, 6)[:, :3]).max(initial=0.0))
-        Mo = max(np.abs(rp[~self.ptrans]).max(initial=0.0),
-                 np.abs(fe.reshape(-1, 6)[:, 3:]).max(initial=0.0))
-        L = p.length
+        a, b, F, Mo = _residual_maxima(r, self.load(lam), self.p.pdofs, self.p.free)
+        L = self.p.length
         tol = self.opt.rtol
         fl = self.noise
-        a = np.abs(rf[self.ftrans]).max(initial=0.0)
-        b = np.abs(rf[~self.ftrans]).max(initial=0.0)
         self.res = max(a, b)
         return max(a / (tol * max(F, Mo / L) + fl), b / (tol * max(Mo, F * L) + fl * L))
 
