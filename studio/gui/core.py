@@ -272,12 +272,17 @@ def surface_of(doc: Any):
 
 
 def with_surface(doc: Any, surface: Any) -> Any:
-    """The document on another surface, with the default sample points."""
-    spec = surface_spec(surface)
-    if spec is None:
-        raise DesignProblem("this surface cannot be stored in a project (no spec)")
-    with _cache_lock:
-        _surface_cache[_spec_key(spec)] = surface
+    """The document on another surface (a Surface or a preset name), with the
+    default sample points."""
+    if isinstance(surface, str):
+        resolve(surface)  # an unknown preset fails here
+        spec = surface
+    else:
+        spec = surface_spec(surface)
+        if spec is None:
+            raise DesignProblem("this surface cannot be stored in a project (no spec)")
+        with _cache_lock:  # the typed surface is already compiled: keep it
+            _surface_cache[_spec_key(spec)] = surface
     design = _design(doc)
     try:
         new = dataclasses.replace(design, surface=spec, points=None, widths=None)

@@ -176,7 +176,7 @@ class ExpressionEditor(QWidget):
 class SurfacePanel(QWidget):
     """Preset gallery, expression editor and draw mode."""
 
-    surfaceChosen = Signal(object, str)  # surface, label
+    surfaceChosen = Signal(object, str)  # surface (or a preset's name), label
 
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -256,8 +256,9 @@ class SurfacePanel(QWidget):
         return None
 
     def _preset_activated(self, item: QListWidgetItem) -> None:
+        # a preset goes into the document by name (the project file says "hemisphere")
         name = item.data(Qt.ItemDataRole.UserRole)
-        self.surfaceChosen.emit(core.preset_surface(name), f"preset {name}")
+        self.surfaceChosen.emit(name, f"preset {name}")
 
     def _profile_apply(self) -> None:
         try:

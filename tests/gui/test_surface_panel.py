@@ -1,0 +1,114 @@
+"""The Surface panel: typed expressions validated as you type, presets, draw mode."""
+
+from __future__ import annotations
+
+from gui_helpers import drag, save_shot
+from PySide6.QtCore import QPoint, Qt
+
+from studio.gui import core
+
+
+def _type(qtbot, edit, text):
+    """Replace the field's text by typing, as a user does."""
+    edit.setFocus()
+    qtbot.keyClick(edit, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)
+    qtbot.keyClick(edit, Qt.Key.Key_Delete)
+    qtbot.keyClicks(edit, text)
+
+
+def test_malformed_expression_shows_column_and_keeps_surface(make_window, qtbot):
+    w = make_window("hemisphere", solve=False)
+    panel = w.surface_panel
+    panel.tabs.setCurrentWidget(panel.expression)
+    editor = panel.expression
+    assert editor.kind == "implicit"
+    key_before, doc_before = core.surface_key(w.state.document), w.state.document
+    with qtbot.waitSignal(editor.validationChanged, timeout=5000) as blocker:
+        _type(qtbot, editor.fields["implicit"]["F"], "x^2 + y^2 + open(z)")
+    assert blocker.args[0] is False
+    message = editor.message.text()
+    assert "unknown name 'open'" in message and "(column 13)" in message
+    assert editor.fields["implicit"]["F"].cursorPosition() == 12  # at the bad token
+    assert core.surface_key(w.state.document) == key_before
+    assert w.state.document is doc_before
+    save_shot(panel, "05_expression_error")
+
+    # a valid surface (a smaller sphere) replaces the target
+    with qtbot.waitSignal(w.state.surfaceChanged, timeout=10_000):
+        _type(qtbot, editor.fields["implicit"]["F"], "x^2 + y^2 + z^2 - 20^2")
+    assert "valid" in editor.message.text()
+    spec = core._design(w.state.document).surface
+    assert isinstance(spec, dict) and spec["F"] == "x^2 + y^2 + z^2 - 20^2"
+    boundary, _ = core.domain_drawing(spec)
+    assert abs(abs(boundary).max() - 20.0) < 0.1
+    # one undo step brings the hemisphere back
+    w.undo_action.trigger()
+    assert core.surface_key(w.state.document) == key_before
+
+
+def test_bad_side_condition_names_its_field(make_window, qtbot):
+    w = make_window("hemisphere", solve=False)
+    editor = w.surface_panel.expression
+    with qtbot.waitSignal(editor.validationChanged, timeout=5000) as blocker:
+        _type(qtbot, editor.fields["implicit"]["side"], "x >")
+    assert blocker.args[0] is False
+    assert editor.message.text().startswith("<span") and "side" in editor.message.text()
+    assert core.surface_key(w.state.document) == "hemisphere"
+
+
+def test_explicit_form_and_range_message(make_window, qtbot):
+    w = make_window("hemisphere", solve=False)
+    editor = w.surface_panel.expression
+    editor.form.setCurrentIndex(list(editor.FORMS).index("explicit"))
+    with qtbot.waitSignal(editor.validationChanged, timeout=5000) as blocker:
+        _type(qtbot, editor.fields["explicit"]["y_range"], "-24")
+    assert blocker.args[0] is False and "two values" in editor.message.text()
+    with qtbot.waitSignal(w.state.surfaceChanged, timeout=10_000):
+        _type(qtbot, editor.fields["explicit"]["y_range"], "-24, 24")
+    assert core._design(w.state.document).surface["kind"] == "explicit"
+
+
+def test_preset_gallery_loads_preset_with_thumbnails(make_window, qtbot):
+    w = make_window("hemisphere", solve=False)
+    gallery = w.surface_panel.gallery
+    qtbot.waitUntil(lambda: not w.surface_panel.thumb_timer.isActive(), timeout=60_000)
+    item = w.surface_panel.preset_item("paraboloid")
+    assert item is not None and not item.icon().isNull()
+    gallery.doItemsLayout()  # icon mode lays out lazily; place items before aiming
+    rect = gallery.visualItemRect(item)
+    assert gallery.itemAt(rect.center()) is item
+    with qtbot.waitSignal(w.state.surfaceChanged, timeout=30_000):
+        # a real double-click: press/release, then the double-click event
+        qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+        qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+    assert core.surface_key(w.state.document) == "paraboloid"
+    save_shot(w, "06_paraboloid")
+
+
+def test_draw_mode_generatrix_edit_and_use(make_window, qtbot):
+    w = make_window("hemisphere", solve=False)
+    panel = w.surface_panel
+    panel.tabs.setCurrentIndex(2)
+    editor = panel.profile
+    qtbot.waitExposed(editor)
+    n0 = len(editor.profile())
+    # double-click in empty space adds a point
+    target = editor.mapFromScene(18.0, -20.0)
+    with qtbot.waitSignal(editor.profileChanged, timeout=2000):
+        qtbot.mouseDClick(editor.viewport(), Qt.MouseButton.LeftButton, pos=target)
+    assert len(editor.profile()) == n0 + 1
+    # right-click on it removes it again
+    with qtbot.waitSignal(editor.profileChanged, timeout=2000):
+        qtbot.mouseClick(editor.viewport(), Qt.MouseButton.RightButton, pos=target)
+    assert len(editor.profile()) == n0
+    # drag the second point up by some pixels: its x grows
+    before = editor.profile()[1].copy()
+    p = editor.point_view_pos(1)
+    with qtbot.waitSignal(editor.profileChanged, timeout=2000):
+        drag(editor.viewport(), p, p + QPoint(0, -8), steps=4)
+    assert editor.profile()[1][1] > before[1]
+    save_shot(panel, "07_draw_mode")
+    with qtbot.waitSignal(w.state.surfaceChanged, timeout=30_000):
+        qtbot.mouseClick(panel.apply_profile, Qt.MouseButton.LeftButton)
+    spec = core._design(w.state.document).surface
+    assert spec["kind"] == "revolution" and len(spec["control_points"]) == n0
