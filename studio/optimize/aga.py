@@ -390,7 +390,8 @@ def run(
         settings = settings.with_algorithm_of(stored)
     workers = 1 if map_fn is not None else settings.n_workers
     cancelled = False
-    with Evaluator(problem, workers, map_fn, settings.mp_context) as evaluator:
+    evaluator = Evaluator(problem, workers, map_fn, settings.mp_context, settings.in_process)
+    with evaluator:
         search = _Search(problem, settings, state, evaluator, checkpoint)
         if checkpoint is None:
             if search.initial_generation():

@@ -72,9 +72,10 @@ def _evaluate_in_worker(x: Sequence[float]) -> Evaluation:
 class Evaluator:
     """Order-preserving batch evaluation; a context manager that owns its pool.
 
-    ``workers == 1`` evaluates in this process; ``map_fn`` (any
-    ``map(fn, iterable)``) replaces the pool and is given an
-    :class:`EvaluateTask`.
+    ``workers == 1`` evaluates in this process unless ``in_process`` is
+    False (a GUI keeps its own thread free of Python-heavy solves: a
+    one-worker pool); ``map_fn`` (any ``map(fn, iterable)``) replaces the
+    pool and is given an :class:`EvaluateTask`.
     """
 
     def __init__(
@@ -83,15 +84,17 @@ class Evaluator:
         workers: int = 1,
         map_fn: MapFn | None = None,
         mp_context: str = "spawn",
+        in_process: bool | None = None,
     ):
         self.problem = problem
         self.workers = workers
+        self._in_process = workers == 1 if in_process is None else in_process
         self._map_fn = map_fn
         self._mp_context = mp_context
         self._pool: ProcessPoolExecutor | None = None
 
     def __enter__(self) -> Evaluator:
-        if self._map_fn is None and self.workers > 1:
+        if self._map_fn is None and not self._in_process:
             # pickle here, so an unpicklable problem fails loudly in the parent
             self._problem_bytes = pickle.dumps(self.problem)
             self._start_pool()

@@ -31,7 +31,10 @@ class AGASettings:
     population: int = 50
     generations: int = 50  # generations after the initial population
     seed: int = 1
-    workers: int | None = None  # None: os.cpu_count(); 1: evaluate in this process
+    workers: int | None = None  # None: os.cpu_count()
+    # None: evaluate in this process exactly when workers == 1; False: always
+    # in worker processes (a GUI keeps the solves off its own process)
+    in_process: bool | None = None
     # Srinivas & Patnaik's constants (see studio.optimize.adaptive)
     k1: float = 1.0
     k2: float = 0.5
@@ -69,6 +72,8 @@ class AGASettings:
             raise ValueError("tournament size must be >= 1")
         if self.workers is not None and self.workers < 1:
             raise ValueError("workers must be >= 1")
+        if self.in_process and self.n_workers > 1:
+            raise ValueError("in_process needs workers == 1")
         if self.refine_method not in ("Nelder-Mead", "Powell"):
             raise ValueError("refine_method must be 'Nelder-Mead' or 'Powell'")
         if self.mp_context not in ("spawn", "forkserver"):

@@ -143,3 +143,13 @@ def test_failed_initial_draws_are_redrawn():
     # the redraws are evaluations, and the failed ones count
     assert redrawn.evaluations > 16
     assert redrawn.failures == redrawn.evaluations - redrawn.history[0].n_ok
+
+
+@pytest.mark.parametrize(("in_process", "same_pid"), [(None, True), (False, False)])
+def test_one_worker_in_this_process_or_in_a_pool(in_process, same_pid):
+    import os
+
+    from aga_helpers import ModulesProblem
+
+    result = run(ModulesProblem(), small(population=6, generations=1, in_process=in_process))
+    assert (result.best_evaluation.extra["pid"] == os.getpid()) is same_pid
