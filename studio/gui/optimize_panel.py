@@ -44,6 +44,26 @@ class _Reporter(QObject):
     report = Signal(object)  # GenerationReport
 
 
+def run_in_processes(run, problem, settings: AGASettings, state: RunState):
+    """``run`` with every evaluation in worker processes, never in this process.
+
+    Runs on the optimize thread, which therefore owns the pool. With several
+    workers the optimiser's own pool is used (problem sent once, crash
+    isolation); with one, the optimiser would evaluate in-process, and a
+    Python-heavy thread starves the GUI thread of the GIL, so a one-process
+    spawned pool is given as its map instead. Workers are spawned: no Qt.
+    """
+    if settings.n_workers > 1:
+        return run(problem, settings, state)
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(
+        max_workers=1, mp_context=multiprocessing.get_context(settings.mp_context)
+    ) as pool:
+        return run(problem, settings, state, map_fn=pool.map)
+
+
 def format_eta(seconds: float) -> str:
     if not math.isfinite(seconds) or seconds < 0:
         return "ETA –"
@@ -68,6 +88,7 @@ class OptimizePanel(QWidget):
         self._reporter = _Reporter(self)
         self._reporter.report.connect(self._on_report)
         self._best_fitness = math.inf
+        self._planned_generations = 1
         self.best: Any = None  # latest GenerationReport or RunResult with the best
         self.result: Any = None
         self._build()
@@ -166,6 +187,7 @@ class OptimizePanel(QWidget):
         state = RunState(on_report=self._reporter.report.emit)
         self._state = state
         self._best_fitness = math.inf
+        self._planned_generations = settings.generations
         self.best = None
         self.result = None
         self.best_series.clear()
@@ -174,7 +196,8 @@ class OptimizePanel(QWidget):
         self.eta_label.setText("ETA –")
         self.best_label.setText("best δ̄ –")
         self._thread = TaskThread(
-            lambda: aga.run(problem, settings, state), name="optimize", parent=self
+            lambda: run_in_processes(aga.run, problem, settings, state), name="optimize",
+            parent=self,
         )
         self._thread.done.connect(self._on_done)
         self._thread.start()
@@ -230,7 +253,9 @@ class OptimizePanel(QWidget):
         xs = [p.x() for p in self.best_series.points()]
         if not ys:
             return
-        self.x_axis.setRange(0, max(1.0, max(xs)))
+        span = max(1, int(max(xs)), self._planned_generations)
+        self.x_axis.setRange(0, span)
+        self.x_axis.setTickCount(min(span, 10) + 1)
         top = max(ys)
         self.y_axis.setRange(0.0, top * 1.1 if top > 0 else 1.0)
 

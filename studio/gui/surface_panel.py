@@ -84,6 +84,9 @@ class _Gallery(QListWidget):
         self.setMovement(QListView.Movement.Static)
         self.setSpacing(4)
         self.setWordWrap(True)
+        # a fixed grid: thumbnails arrive after the items and must not re-flow them
+        self.setGridSize(QSize(THUMB + 28, THUMB + 36))
+        self.setUniformItemSizes(True)
 
 
 class ExpressionEditor(QWidget):

@@ -170,8 +170,8 @@ class View3D(QWidget):
             self._ribbon_mesh = new
             self._ribbon_actor = self.plotter.add_mesh(
                 new, scalars="U1 (mm)", cmap="coolwarm", name="ribbons", render=False,
-                scalar_bar_args={"title": "U1 (mm)", "vertical": True,
-                                 "position_x": 0.88, "position_y": 0.2},
+                scalar_bar_args={"title": "U1 (mm)", "vertical": True, "fmt": "%.1f",
+                                 "position_x": 0.86, "position_y": 0.2},
                 smooth_shading=True,
             )
         if self._ribbon_mesh is not None and new.n_points:

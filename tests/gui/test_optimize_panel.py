@@ -1,0 +1,62 @@
+"""A tiny optimisation run from the panel, in the background, and Apply best."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from gui_helpers import save_shot
+from PySide6.QtCore import Qt
+
+from studio.gui import core
+
+
+def test_tiny_run_from_panel_then_apply_best(make_window, qtbot):
+    w = make_window("hemisphere")
+    # a coarser mesh keeps the test's 18 solves cheap (an undoable settings change)
+    w.apply_settings(replace(core.settings_of(w.state.document), elements=24))
+    panel = w.optimize_panel
+    panel.population.setValue(6)
+    panel.generations.setValue(2)
+    panel.workers.setValue(1)
+    panel.seed.setValue(3)
+    reports = []
+    panel.generationReported.connect(reports.append)
+    with qtbot.waitSignal(panel.runFinished, timeout=240_000) as finished:
+        qtbot.mouseClick(panel.start_button, Qt.MouseButton.LeftButton)
+        assert panel.running and not panel.start_button.isEnabled()
+        # the designer keeps working while it runs: undo/redo and the views respond
+        assert w.layout_view.isEnabled()
+    outcome = finished.args[0]
+    assert outcome.ok, outcome.error
+    result = outcome.result
+    assert not result.cancelled and result.generations_done == 2
+    assert [r.generation for r in reports] == [0, 1, 2]
+    assert panel.best_series.count() == 3 and panel.mean_series.count() >= 1
+    assert panel.progress.value() == 100
+    assert not panel.running and panel.apply_button.isEnabled()
+    save_shot(w, "08_optimized")
+
+    before = w.state.document
+    qtbot.mouseClick(panel.apply_button, Qt.MouseButton.LeftButton)
+    best = core.sample_points(w.state.document).points[1]
+    assert tuple(best) == tuple(result.best_design["points"][0])
+    assert w.undo_stack.undoText() == "Apply best design"
+    w.undo_action.trigger()
+    assert w.state.document == before
+
+
+def test_stop_a_running_optimisation(make_window, qtbot):
+    w = make_window("hemisphere", solve=False)
+    panel = w.optimize_panel
+    panel.population.setValue(4)
+    panel.generations.setValue(50)
+    panel.workers.setValue(1)
+    with qtbot.waitSignal(panel.runFinished, timeout=240_000) as finished:
+        panel.start_button.click()
+        qtbot.waitUntil(lambda: panel.pause_button.isEnabled(), timeout=5000)
+        panel.pause_button.click()
+        assert panel.resume_button.isEnabled()
+        panel.resume_button.click()
+        panel.stop_button.click()
+    assert finished.args[0].ok and finished.args[0].result.cancelled
+    assert panel.start_button.isEnabled()
