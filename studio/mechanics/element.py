@@ -32,6 +32,8 @@ from numba import njit
 from studio.mechanics.rotations import dts_inv_t_into, expm_so3, logm_into, ts_inv_into
 
 # local elongation direction in the 12 local DOFs: du = r_hat . dp
+# the columns of G^T that can be nonzero (local DOFs uy1, uz1, wx1, wy1, uy2, uz2, wx2, wy2)
+_GTCOLS = np.array([1, 2, 3, 4, 7, 8, 9, 10])
 _RHAT = np.array([-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 
@@ -39,7 +41,7 @@ _RHAT = np.array([-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 def make_work():
     """Scratch arrays of one element evaluation (allocated once per assembly;
     integer-indexed sub-arrays are free in numba, reshaped views are not)."""
-    return (np.empty((10, 3, 3)), np.empty((8, 3)), np.empty((3, 7, 12)), np.empty((1, 7, 7)),
+    return (np.empty((10, 3, 3)), np.empty((8, 3)), np.empty((4, 7, 12)), np.empty((1, 7, 7)),
             np.empty((2, 6, 6)), np.empty((12, 12)), np.empty((2, 12)))
 
 
@@ -219,19 +221,80 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
         for j in range(3):
             Kl[1 + i, 1 + j] += H1[i, 0] * T1[0, j] + H1[i, 1] * T1[1, j] + H1[i, 2] * T1[2, j]
             Kl[4 + i, 4 + j] += H2[i, 0] * T2[0, j] + H2[i, 1] * T2[1, j] + H2[i, 2] * T2[2, j]
-    W = A7[2]  # Kl B
+    # B^T Kl B with B = S - H: S = [r_hat; I_sel] picks DOFs, H = [0; G^T; G^T].
+    # Expanded by hand so only G^T's eight nonzero columns cost flops.
+    Ka3 = A7[2]  # cols 0..2: Kl[:, 1:4] + Kl[:, 4:7], so that Kl H = Ka3 G^T
+    Kb3 = M3[9]  # the 3x3 core of H^T Kl H (the slot is reused as T below)
+    for i in range(7):
+        for c in range(3):
+            Ka3[i, c] = Kl[i, 1 + c] + Kl[i, 4 + c]
+    for c in range(3):
+        for e in range(3):
+            Kb3[c, e] = Ka3[1 + c, e] + Ka3[4 + c, e]
+    W = A7[3]  # Kl H
     for i in range(7):
         for j in range(12):
-            s = 0.0
-            for k in range(7):
-                s += Kl[i, k] * B[k, j]
-            W[i, j] = s
-    for i in range(12):
-        for j in range(12):
-            s = 0.0
-            for k in range(7):
-                s += B[k, i] * W[k, j]
-            Kloc[i, j] = s
+            W[i, j] = 0.0
+    for t in range(8):
+        j = _GTCOLS[t]
+        g0 = GT[0, j]
+        g1 = GT[1, j]
+        g2 = GT[2, j]
+        for i in range(7):
+            W[i, j] = Ka3[i, 0] * g0 + Ka3[i, 1] * g1 + Ka3[i, 2] * g2  # (Kl H)[i, j]
+    # Kloc = H^T Kl H
+    for a in range(12):
+        for b in range(12):
+            Kloc[a, b] = 0.0
+    for t in range(8):
+        b = _GTCOLS[t]
+        m0 = Kb3[0, 0] * GT[0, b] + Kb3[0, 1] * GT[1, b] + Kb3[0, 2] * GT[2, b]
+        m1 = Kb3[1, 0] * GT[0, b] + Kb3[1, 1] * GT[1, b] + Kb3[1, 2] * GT[2, b]
+        m2 = Kb3[2, 0] * GT[0, b] + Kb3[2, 1] * GT[1, b] + Kb3[2, 2] * GT[2, b]
+        for u in range(8):
+            a = _GTCOLS[u]
+            Kloc[a, b] = GT[0, a] * m0 + GT[1, a] * m1 + GT[2, a] * m2
+    # - S^T (Kl H) - (H^T Kl) S + S^T Kl S, S rows: 0 -> (-1 @ col 0, +1 @ col 6),
+    # 1..3 -> cols 3..5, 4..6 -> cols 9..11
+    for j in range(12):
+        Kloc[0, j] += W[0, j]
+        Kloc[6, j] -= W[0, j]
+        for c in range(3):
+            Kloc[3 + c, j] -= W[1 + c, j]
+            Kloc[9 + c, j] -= W[4 + c, j]
+    # (H^T Kl)[a, s] = sum_c GT[c, a] (Kl[1 + c, s] + Kl[4 + c, s])
+    for s_ in range(7):
+        k0 = Kl[1, s_] + Kl[4, s_]
+        k1 = Kl[2, s_] + Kl[5, s_]
+        k2 = Kl[3, s_] + Kl[6, s_]
+        for t in range(8):
+            a = _GTCOLS[t]
+            v = GT[0, a] * k0 + GT[1, a] * k1 + GT[2, a] * k2
+            if s_ == 0:
+                Kloc[a, 0] += v
+                Kloc[a, 6] -= v
+            elif s_ < 4:
+                Kloc[a, 2 + s_] -= v
+            else:
+                Kloc[a, 5 + s_] -= v
+    for r in range(7):
+        ca = 3 + r - 1 if r < 4 else 9 + r - 4
+        for s_ in range(7):
+            cb = 3 + s_ - 1 if s_ < 4 else 9 + s_ - 4
+            v = Kl[r, s_]
+            if r == 0 and s_ == 0:
+                Kloc[0, 0] += v
+                Kloc[0, 6] -= v
+                Kloc[6, 0] -= v
+                Kloc[6, 6] += v
+            elif r == 0:
+                Kloc[0, cb] -= v
+                Kloc[6, cb] += v
+            elif s_ == 0:
+                Kloc[ca, 0] -= v
+                Kloc[ca, 6] += v
+            else:
+                Kloc[ca, cb] += v
 
     # variation of the element frame acting on the local forces: -Q G^T,
     # Q = blocks skew(floc_b)
@@ -240,7 +303,8 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
         f0 = floc[o]
         f1 = floc[o + 1]
         f2 = floc[o + 2]
-        for j in range(12):
+        for t in range(8):
+            j = _GTCOLS[t]
             g0 = GT[0, j]
             g1 = GT[1, j]
             g2 = GT[2, j]
