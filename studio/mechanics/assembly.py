@@ -75,14 +75,12 @@ def _node_triads(n_nodes: int, elements: np.ndarray, R0e: np.ndarray) -> np.ndar
         first[elements[e, 1]] = e
     out = Te[np.maximum(first, 0)].copy()
     two = np.flatnonzero(count == 2)
-    for n in two:
-        A = T[n]
-        if np.dot(A[:, 2], A[:, 2]) < 1.0:  # chords turn by more than 90 degrees
-            continue
-        U, _, Vt = np.linalg.svd(A)  # nearest rotation to the mean frame
+    two = two[np.einsum("ni,ni->n", T[two, :, 2], T[two, :, 2]) >= 1.0]  # turn < 90 deg
+    if two.size:
+        U, _, Vt = np.linalg.svd(T[two])  # nearest rotations to the mean frames
         R = U @ Vt
-        if np.linalg.det(R) > 0:
-            out[n] = R
+        ok = np.linalg.det(R) > 0
+        out[two[ok]] = R[ok]
     return out
 
 
@@ -131,29 +129,24 @@ def prepare(model: FrameModel) -> Prepared:
         raise ValueError("a DOF is prescribed twice")
 
     # node ordering: reverse Cuthill-McKee keeps the reduced tangent banded
-    graph = coo_matrix((np.ones(M), (el[:, 0], el[:, 1])), shape=(N, N)).tocsr()
-    graph = graph + graph.T
-    order = reverse_cuthill_mckee(graph, symmetric_mode=True)
-    rmap = np.full(6 * N, -1, dtype=np.int64)
+    # (a chain numbered along itself is already optimal)
+    if np.abs(el[:, 0] - el[:, 1]).max() <= 1:
+        order = np.arange(N)
+    else:
+        graph = coo_matrix((np.ones(M), (el[:, 0], el[:, 1])), shape=(N, N)).tocsr()
+        order = reverse_cuthill_mckee(graph + graph.T, symmetric_mode=True)
     prescribed = np.zeros(6 * N, dtype=bool)
     prescribed[pdofs] = True
-    idx = 0
-    free = []
-    for n in order:
-        for k in range(6):
-            g = 6 * n + k
-            if not prescribed[g]:
-                rmap[g] = idx
-                free.append(g)
-                idx += 1
-    free = np.array(free, dtype=np.int64)
+    all_dofs = (6 * np.asarray(order, dtype=np.int64)[:, None] + np.arange(6)).ravel()
+    free = all_dofs[~prescribed[all_dofs]]
+    rmap = np.full(6 * N, -1, dtype=np.int64)
+    rmap[free] = np.arange(free.size)
     dofs = np.concatenate([6 * el[:, :1] + np.arange(6), 6 * el[:, 1:] + np.arange(6)], axis=1)
     rd = rmap[dofs]
-    bw = 0
-    for e in range(M):
-        r = rd[e][rd[e] >= 0]
-        if r.size:
-            bw = max(bw, int(r.max() - r.min()))
+    has = (rd >= 0).any(axis=1)
+    hi = np.where(rd >= 0, rd, -1).max(axis=1)
+    lo = np.where(rd >= 0, rd, np.iinfo(np.int64).max).min(axis=1)
+    bw = int((hi - lo)[has].max()) if has.any() else 1
 
     f_ext = np.zeros(6 * N)
     if model.loads is not None:

@@ -89,3 +89,22 @@ def test_bad_model_is_rejected():
                      J=m.J[:1])
     with pytest.raises(ValueError):
         solve(bad)
+
+
+def test_node_numbering_does_not_change_the_answer():
+    """Scrambled numbering (banded through reverse Cuthill-McKee) and reversed
+    element directions give the same assembled ribbon."""
+    m = hemisphere_ribbon(30)
+    ref = solve(m)
+    rng = np.random.default_rng(5)
+    perm = rng.permutation(m.n_nodes)  # new index of each old node
+    inv = np.argsort(perm)
+    el = perm[m.elements]
+    el[::2] = el[::2, ::-1]  # flip every other element
+    sup = tuple(Support(int(perm[s.node]), s.displacement, s.rotation) for s in m.supports)
+    scrambled = FrameModel(nodes=m.nodes[inv], elements=el, e1=m.e1, E=m.E, G=m.G, A=m.A,
+                           I_weak=m.I_weak, I_strong=m.I_strong, J=m.J, supports=sup,
+                           half_t=m.half_t, half_w=m.half_w)
+    s = solve(scrambled)
+    assert np.abs(s.positions[perm] - ref.positions).max() < 1e-7 * 25.0
+    assert np.allclose(s.reactions, ref.reactions, rtol=1e-6, atol=1e-12)
