@@ -41,6 +41,7 @@ class LiveResult:
     max_strain: float | None = None
     stable: bool | None = None
     solve_error: str = ""  # why the solve failed (geometry may still be drawn)
+    solved: bool = True  # False: geometry only was asked for (or no solver)
     warm: bool = False  # the solve started from the previous solution
     solve_seconds: float = 0.0
 
@@ -59,7 +60,8 @@ class LiveSolve:
         doc = request.document
         if not request.solve or not core.solver_available():
             drawing = core.design_drawing(core.build(doc))
-            return LiveResult(document=doc, **drawing, solve_error=core.missing_solver_message())
+            return LiveResult(document=doc, **drawing, solve_error=core.missing_solver_message(),
+                              solved=False)
         key = core.warm_start_key(doc)
         start = self._last[1] if self._last is not None and self._last[0] == key else None
         t0 = time.perf_counter()

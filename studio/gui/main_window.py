@@ -314,7 +314,9 @@ class MainWindow(QMainWindow):
         # results arrive in request order (one worker), so each is the newest computed
         result: LiveResult = outcome.result
         self._draw(result)
-        if result.solve_error:
+        if not result.solved and not result.solve_error:
+            self.statusBar().showMessage("design drawn (not assembled)", 3000)
+        elif result.solve_error:
             self.state.report_solve_failure(result.solve_error)
         else:
             self.state.set_simulation(result, result.document)
@@ -380,8 +382,11 @@ class MainWindow(QMainWindow):
 
     def edit_settings(self) -> None:
         dialog = SettingsDialog(core.settings_of(self.state.document), self)
-        if dialog.exec() == SettingsDialog.DialogCode.Accepted:
-            self.apply_settings(dialog.value())
+        try:
+            if dialog.exec() == SettingsDialog.DialogCode.Accepted:
+                self.apply_settings(dialog.value())
+        finally:
+            dialog.deleteLater()
 
     def apply_settings(self, settings) -> None:
         try:

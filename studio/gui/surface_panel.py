@@ -85,8 +85,7 @@ class _Gallery(QListWidget):
         self.setSpacing(4)
         self.setWordWrap(True)
         # a fixed grid: thumbnails arrive after the items and must not re-flow them
-        self.setGridSize(QSize(THUMB + 28, THUMB + 36))
-        self.setUniformItemSizes(True)
+        self.setGridSize(QSize(THUMB + 30, THUMB + 38))
 
 
 class ExpressionEditor(QWidget):
@@ -216,8 +215,10 @@ class SurfacePanel(QWidget):
         the session).
         """
         self._pending_thumbs: list[QListWidgetItem] = []
+        blank = QPixmap(THUMB, THUMB)  # full-size placeholder: items keep their size
+        blank.fill(QColor(0, 0, 0, 0))
         for name in core.preset_names():
-            item = QListWidgetItem(name)
+            item = QListWidgetItem(QIcon(blank), name)
             item.setData(Qt.ItemDataRole.UserRole, name)
             self.gallery.addItem(item)
             self._pending_thumbs.append(item)

@@ -131,3 +131,21 @@ def test_live_update_rate_during_scripted_drag(make_window, qtbot):
     assert applied, "the live worker applied no update"
     assert w.undo_stack.count() == 1
     save_shot(w, "04_live_drag")
+
+
+def test_invalid_design_shows_why_and_keeps_last_good_shape(make_window, qtbot):
+    w = make_window("hemisphere")
+    good = w._last_result
+    draws = w.view3d.draw_count
+    messages = []
+    w.statusBar().messageChanged.connect(messages.append)
+    # A near the rim off the ribbon's line: the centroid curve leaves D
+    w._drag_started(1)
+    w._point_moved(1, 24.0, -5.0)
+    w._drag_finished(1)
+    assert any("leaves D" in m for m in messages)
+    assert w._last_result is good  # the last good shape stays drawn
+    assert w.view3d.draw_count == draws
+    assert w.readout.labels["delta"].text() != "–"
+    w.undo_action.trigger()  # and undo brings back the good design
+    assert w.state.document == good.document
