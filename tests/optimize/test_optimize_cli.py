@@ -121,3 +121,15 @@ def test_bench_optimize_reports_rate(tmp_path, capsys):
     )
     assert figures["workers"] == 1 and figures["surface"] == "hemisphere"
     assert "evaluations/s" in capsys.readouterr().out
+
+
+def test_optimize_widths_to_stdout(capsys):
+    argv = ["optimize", "drum", "--widths", "--generations", "0", *TINY, "--json", "-"]
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    data = json.loads(captured.out)
+    assert data["names"] == ["y_A", "z_A", "w1", "w2"]
+    w1, w2 = data["best"]["x"][2:]
+    assert 0.05 <= w1 <= 1 and 0.05 <= w2 <= 1
+    assert data["best"]["design"]["widths"] == [w1, w2]
+    assert "best delta =" in captured.err  # the summary stays off stdout
