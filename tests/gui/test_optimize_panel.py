@@ -60,3 +60,28 @@ def test_stop_a_running_optimisation(make_window, qtbot):
         panel.stop_button.click()
     assert finished.args[0].ok and finished.args[0].result.cancelled
     assert panel.start_button.isEnabled()
+
+
+def test_closing_during_a_run_asks_first(make_window, qtbot, monkeypatch):
+    from PySide6.QtWidgets import QMessageBox
+
+    w = make_window("hemisphere", solve=False)
+    panel = w.optimize_panel
+    panel.population.setValue(4)
+    panel.generations.setValue(50)
+    panel.workers.setValue(1)
+    panel.start_button.click()
+    asked = []
+
+    def answer(button):
+        def question(*args, **kwargs):
+            asked.append(args[2])
+            return button
+        return staticmethod(question)
+
+    monkeypatch.setattr(QMessageBox, "question", answer(QMessageBox.StandardButton.No))
+    assert not w.close()  # refused: the run goes on
+    assert asked and "optimization is running" in asked[0] and panel.running
+    monkeypatch.setattr(QMessageBox, "question", answer(QMessageBox.StandardButton.Yes))
+    assert w.close()
+    assert not panel.running
