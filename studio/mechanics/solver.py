@@ -81,7 +81,7 @@ class Options:
 
     rtol: float = 1e-8  # residual / (reaction and load scale)
     utol: float = 1e-7  # last Newton increment / model length (and rad)
-    path_rtol: float = 1e-5  # looser residual test for intermediate steps of the path
+    path_rtol: float = 1e-3  # looser residual test for intermediate steps of the path
     max_iter: int = 20  # Newton iterations per step
     max_steps: int = 5000  # attempted steps, accepted or not
     dlam0: float = 3e-4  # first load-factor step

@@ -65,3 +65,13 @@ def test_B_error_falls_as_n_squared(run50):
             ec = abs(coarse[eps][i] / TABLE[eps][i] - 1)
             ef = abs(fine[eps][i] / TABLE[eps][i] - 1)
             assert 4.5 < ec / ef < 8.5, (eps, i, ec, ef)  # (50/20)^2 = 6.25
+
+
+def test_B_without_imperfection_the_eigenmode_recovery_buckles_upward():
+    """No upward bias: the flat compressed state becomes unstable, is perturbed
+    along its lowest eigenmode towards +X and re-converged upward."""
+    m = elastica(50, 0.5, L=L, w=W, t=T)
+    s = solve(m, Options(imperfection=0.0))
+    assert "eigenmode perturbation towards +X" in s.path.measures
+    assert s.positions[25, 0] / L == pytest.approx(TABLE[0.5][0], rel=2e-3)
+    assert s.positions[1:-1, 0].min() > 0 and s.stable

@@ -56,3 +56,16 @@ def test_tapered_ribbon_shape_converges_with_the_mesh(tapered):
     d = [np.abs(at_quarters(tapered[n], n) - ref).max() for n in (30, 60, 120)]
     assert d[0] > d[1] > d[2]
     assert d[1] / d[2] > 2.5  # roughly second order
+
+
+def test_G_without_rotation_lead_the_eigenmode_recovery_finds_the_semicircle():
+    """The safety net alone: rotations applied in proportion to the shortening
+    (no lead), so the path meets unstable states; they are perturbed along the
+    lowest eigenmode towards +X and re-converged to the stable branch."""
+    from studio.mechanics.solver import Options
+
+    n = 60
+    s = solve(hemisphere_ribbon(n, tapered=False, uniform_width=2.0), Options(rotation_lead=1.0))
+    Xe = _exact(n)
+    assert np.linalg.norm(s.positions - Xe) / np.linalg.norm(Xe) < 1e-3
+    assert s.stable and s.positions[1:-1, 0].min() > 0
