@@ -72,6 +72,50 @@ def check_design(design: CentralDesign, surface=None) -> list[str]:
     return problems
 
 
+def central_problem_points(points, center, radius: float) -> str | None:
+    """Why sample points lie inside the central joint, or None.
+
+    Within a Ls of O (eq. 8's uniform centre) the n ribbons overlap and are cut
+    as one united joint, so a sample point there would shape a wiggle of the
+    beam model that the cut part does not have.
+    """
+    d = np.hypot(*(np.asarray(points, float).reshape(-1, 2) - np.asarray(center, float)).T)
+    k = int(np.argmin(d))
+    if d[k] >= radius:
+        return None
+    return (
+        f"sample point {tuple(round(float(v), 4) for v in np.asarray(points)[k])} lies "
+        f"{d[k]:.3g} mm from O, inside the central joint (a Ls = {radius:.3g} mm), where "
+        "the ribbons are cut as one"
+    )
+
+
+#: largest |K1| w/2 a cut outline may have: at 1 the inner edge has a cusp
+FOLD_LIMIT = 0.9
+
+
+def outline_fold(S, psi, width) -> str | None:
+    """Why the flat ribbon's outline would fold over itself, or None.
+
+    The inner edge of a strip of width w whose centroid turns with in-plane
+    curvature K1 has curvature K1 / (1 - |K1| w/2): it cusps at |K1| w/2 = 1
+    and overlaps past it, so such a precursor cannot be cut. The full width
+    (the sandwich's thin layer) is checked, since it is cut too. S and the
+    flat tangent angle psi (rad) are sampled finely enough to see wiggles
+    shorter than an element.
+    """
+    K1 = np.abs(np.gradient(np.asarray(psi, float), np.asarray(S, float)))
+    ratio = K1 * 0.5 * np.asarray(width, float)
+    k = int(np.argmax(ratio))
+    if ratio[k] < FOLD_LIMIT:
+        return None
+    return (
+        f"the flat ribbon's inner edge folds over at S = {S[k]:.3g} mm: its in-plane radius of "
+        f"curvature {1.0 / K1[k]:.3g} mm is below half its width {0.5 * width[k]:.3g} mm "
+        "(move the sample points away from O and from each other)"
+    )
+
+
 def build_ribbon0(
     design: CentralDesign, surface, rtol: float = RTOL, check: bool = True, method: str = "auto"
 ) -> Ribbon:
@@ -92,6 +136,10 @@ def build_ribbon0(
     )
     n, a = design.n_ribbons, design.central_fraction
     Ls = line.length
+    if check:
+        inner = central_problem_points(half_points(design, surface), line.start_yz, a * Ls)
+        if inner:
+            raise DesignError(inner)
     # one dense evaluation on the outline's fine grid; nodes are every OUTLINE_PER_ELEMENT-th
     every = OUTLINE_PER_ELEMENT
     S_fine = np.linspace(0.0, Ls, every * design.elements + 1)
@@ -101,8 +149,12 @@ def build_ribbon0(
     thickness = thickness_of(design.thickness, Ls)
     flat_ref, psi_ref = flat_state(states[[0, -1]], line.start_yz, 0.0)
     beta, ends = end_loads(target, psi_ref, flat_ref, line.start_yz)
-    width_fine = state_width(line, S_fine, states, hold_radius(line, a), n, a)
-    width_fine = width_fine * normalised_width(S_fine, Ls, design.widths)
+    full_fine = state_width(line, S_fine, states, hold_radius(line, a), n, a)
+    if check:
+        fold = outline_fold(S_fine, states[:, 2], full_fine)
+        if fold:
+            raise DesignError(fold)
+    width_fine = full_fine * normalised_width(S_fine, Ls, design.widths)
     precursor = build_precursor(S_fine, states, line.start_yz, every, width_fine, thickness, beta)
     return Ribbon(index=0, angle=0.0, target=target, precursor=precursor, ends=ends)
 
