@@ -232,8 +232,13 @@ class LayoutView(QGraphicsView):
         return [line, text]
 
     def _fit(self) -> None:
-        rect = self.scene().itemsBoundingRect()
-        if self._boundary_item is not None and not self._show_precursor:
+        rect = QRectF()
+        if self._show_precursor and self._precursor:
+            pts = np.vstack(self._precursor)
+            (y0, z0), (y1, z1) = pts.min(axis=0), pts.max(axis=0)
+            pad = 0.15 * max(y1 - y0, z1 - z0)  # room for the dimension lines
+            rect = QRectF(to_scene(y0, z1), to_scene(y1 + pad, z0 - pad))
+        elif self._boundary_item is not None:
             rect = self._boundary_item.boundingRect()
         if rect.isEmpty():
             return

@@ -30,6 +30,7 @@ from PySide6.QtWidgets import (
     QListWidget,
     QListWidgetItem,
     QPushButton,
+    QSizePolicy,
     QStackedWidget,
     QTabWidget,
     QVBoxLayout,
@@ -119,6 +120,7 @@ class ExpressionEditor(QWidget):
                 f.addRow(label, edit)
                 self.fields[key][name] = edit
             self.stack.addWidget(page)
+        self.stack.setSizePolicy(QSizePolicy.Policy.Preferred, QSizePolicy.Policy.Maximum)
         self.form.currentIndexChanged.connect(self._form_changed)
         self.message = QLabel("")
         self.message.setWordWrap(True)

@@ -113,6 +113,7 @@ class View3D(QWidget):
         self.plotter.add_axes(xlabel="X", ylabel="Y", zlabel="Z")
         self._surface_actor = None
         self._target_actor = None
+        self._target_mesh: pv.PolyData | None = None
         self._ribbon_mesh: pv.PolyData | None = None
         self._ribbon_actor = None
         self._wedge_actor = None
@@ -137,12 +138,22 @@ class View3D(QWidget):
         self.plotter.render()
 
     def set_target_lines(self, lines: list[np.ndarray], render: bool = True) -> None:
-        """Draw the target centroid lines (dark dashes on the surface)."""
+        """Draw the target centroid lines (black, on the surface)."""
+        mesh = lines_mesh(lines)
+        old = self._target_mesh
+        if old is not None and mesh.n_points and old.n_points == mesh.n_points \
+                and old.n_cells == mesh.n_cells:
+            old.points[:] = mesh.points  # same topology: move the drawn lines in place
+            old.Modified()
+            if render:
+                self.plotter.render()
+            return
         if self._target_actor is not None:
             self.plotter.remove_actor(self._target_actor, render=False)
             self._target_actor = None
-        mesh = lines_mesh(lines)
+        self._target_mesh = None
         if mesh.n_points:
+            self._target_mesh = mesh
             self._target_actor = self.plotter.add_mesh(
                 mesh, color="black", line_width=2, name="target", render=False
             )

@@ -46,11 +46,12 @@ def test_precursor_toggle_shows_outlines_with_dimensions(make_window, qtbot):
 def test_screenshot_command_writes_png(tmp_path):
     from PySide6.QtGui import QImage
 
-    from studio.gui import app
+    from studio import launcher
     from studio.gui.workers import running_threads
 
     out = tmp_path / "shot.png"
-    assert app.main(["hemisphere", "--screenshot", str(out)]) == 0
+    # `studio gui hemisphere --screenshot PATH`, in-process through the launcher
+    assert launcher.main(["gui", "hemisphere", "--screenshot", str(out)]) == 0
     image = QImage(str(out))
     assert not image.isNull() and image.width() > 800
     assert not running_threads()
