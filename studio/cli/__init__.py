@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import json
+import os
 import sys
+from pathlib import Path
 
 from studio import __version__
 
@@ -27,6 +30,29 @@ COMMANDS = {
 
 class UserError(Exception):
     """A problem with the user's input: printed as one line, exit status 2."""
+
+
+def write_stdout(text: str) -> int:
+    """Write to stdout; a reader that leaves early (head, a pager) is not an error."""
+    try:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 0
+
+
+def write_json(target: str, data, command: str, indent: int | None = None) -> None:
+    """Write ``data`` as strict JSON (no NaN) to the path ``target``, or stdout for "-"."""
+    text = json.dumps(data, allow_nan=False, indent=indent) + "\n"
+    if target == "-":
+        write_stdout(text)
+        return
+    try:
+        Path(target).write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise UserError(f"cannot write {target}: {exc.strerror or exc}") from None
+    print(f"studio {command}: wrote {target}", file=sys.stderr)
 
 
 def _available() -> dict[str, object]:

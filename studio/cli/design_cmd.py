@@ -8,14 +8,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
-import os
 import re
-import sys
-from pathlib import Path
 
-from studio.cli import UserError
+from studio.cli import UserError, write_json, write_stdout
 
 
 def add_parser(subparsers) -> None:
@@ -61,21 +57,9 @@ def _pair(text: str, what: str) -> tuple[float, float]:
 
 
 def _document(args):
-    from studio.design.central import CentralDesign
-    from studio.design.document import DesignDocument
+    from studio.design.document import load_source
 
-    source = args.source
-    path = Path(source)
-    if path.suffix.lower() == ".json" or path.is_file():
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise UserError(f"cannot read {source}: {exc.strerror or exc}") from None
-        return DesignDocument.from_json(text)
-    from studio.design.surfaces import resolve_surface
-
-    resolve_surface(source)  # unknown presets fail here, with the known names
-    return DesignDocument(design=CentralDesign(surface=source))
+    return load_source(args.source)
 
 
 def _overrides(args) -> dict:
@@ -119,15 +103,6 @@ def _summary(out: dict) -> str:
     return "\n".join(lines)
 
 
-def _write_stdout(text: str) -> int:
-    try:
-        sys.stdout.write(text)
-        sys.stdout.flush()
-    except BrokenPipeError:  # the reader (head, a pager) left early: not an error
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-    return 0
-
-
 def run(args: argparse.Namespace) -> int:
     from studio.design.errors import DesignError
     from studio.design.output import design_document
@@ -141,14 +116,6 @@ def run(args: argparse.Namespace) -> int:
     except DesignError as exc:
         raise UserError(str(exc)) from None
     if args.json is None:
-        return _write_stdout(_summary(out) + "\n")
-    text = json.dumps(out, allow_nan=False)
-    if args.json == "-":
-        return _write_stdout(text + "\n")
-    else:
-        try:
-            Path(args.json).write_text(text + "\n", encoding="utf-8")
-        except OSError as exc:
-            raise UserError(f"cannot write {args.json}: {exc.strerror or exc}") from None
-        print(f"studio design: wrote {args.json}", file=sys.stderr)
+        return write_stdout(_summary(out) + "\n")
+    write_json(args.json, out, "design")
     return 0

@@ -11,7 +11,6 @@ A second Ctrl-C aborts at once.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import math
 import signal
@@ -19,7 +18,7 @@ import sys
 from pathlib import Path
 from typing import TextIO
 
-from studio.cli import UserError
+from studio.cli import UserError, write_json
 
 
 def add_parser(subparsers) -> None:
@@ -220,13 +219,5 @@ def run(args: argparse.Namespace) -> int:
 
     print(_summary(result), file=sys.stderr if args.json == "-" else sys.stdout)
     if args.json is not None:
-        text = json.dumps(result_document(result, args, solve, solve_error), allow_nan=False)
-        if args.json == "-":
-            sys.stdout.write(text + "\n")
-        else:
-            try:
-                Path(args.json).write_text(text + "\n", encoding="utf-8")
-            except OSError as exc:
-                raise UserError(f"cannot write {args.json}: {exc.strerror or exc}") from None
-            print(f"studio optimize: wrote {args.json}", file=sys.stderr)
+        write_json(args.json, result_document(result, args, solve, solve_error), "optimize")
     return 130 if result.cancelled else 0

@@ -8,11 +8,8 @@ the list as JSON (to FILE, or stdout without one or with ``-``).
 from __future__ import annotations
 
 import argparse
-import json
-import sys
-from pathlib import Path
 
-from studio.cli import UserError
+from studio.cli import UserError, write_json
 
 
 def add_parser(subparsers) -> None:
@@ -77,15 +74,7 @@ def run(args: argparse.Namespace) -> int:
             }
         )
     if args.json is not None:
-        text = json.dumps(rows, indent=2)
-        if args.json == "-":
-            print(text)
-        else:
-            try:
-                Path(args.json).write_text(text + "\n", encoding="utf-8")
-            except OSError as exc:
-                raise UserError(f"cannot write {args.json}: {exc.strerror}") from exc
-            print(f"wrote {len(rows)} presets to {args.json}", file=sys.stderr)
+        write_json(args.json, rows, "presets", indent=2)
         return 0
     size_head = "size y x z x height, mm"
     head = f"{'name':<18} {'eq.':>4}  {'kind':<10} {'strategy':<8}  {size_head:<26}  paper"

@@ -9,11 +9,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
-import sys
-from pathlib import Path
 
-from studio.cli import UserError
+from studio.cli import UserError, write_json, write_stdout
 from studio.cli.design_cmd import _document, _overrides, add_design_arguments
 
 
@@ -65,17 +62,8 @@ def run(args: argparse.Namespace) -> int:
     except (DesignError, SimulationError) as exc:
         raise UserError(str(exc)) from None
     if args.json is None:
-        print(_summary(out))
-        return 0
-    text = json.dumps(out, allow_nan=False)
-    if args.json == "-":
-        sys.stdout.write(text + "\n")
-    else:
-        try:
-            Path(args.json).write_text(text + "\n", encoding="utf-8")
-        except OSError as exc:
-            raise UserError(f"cannot write {args.json}: {exc.strerror or exc}") from None
-        print(f"studio solve: wrote {args.json}", file=sys.stderr)
+        return write_stdout(_summary(out) + "\n")
+    write_json(args.json, out, "solve")
     return 0
 
 

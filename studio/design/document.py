@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from studio.design.central import CentralDesign
@@ -211,3 +212,20 @@ def _weights(value, path: str) -> dict:
         if out[k] < 0.0:
             raise DesignError(f"project file: {path}.{k} must be >= 0, got {v!r}")
     return out
+
+
+def load_source(source: str) -> DesignDocument:
+    """The project file at ``source``, or the default design on the preset named so.
+
+    DesignError for an unreadable or malformed file and an unknown preset
+    (whose message lists the known names).
+    """
+    path = Path(source)
+    if path.suffix.lower() == ".json" or path.is_file():
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise DesignError(f"cannot read {source}: {exc.strerror or exc}") from None
+        return DesignDocument.from_json(text)
+    resolve_surface(source)  # unknown presets fail here, naming the known ones
+    return DesignDocument(design=CentralDesign(surface=source))

@@ -17,12 +17,11 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from studio.design.central import WIDTH_MAX, WIDTH_MIN, CentralDesign
-from studio.design.document import DesignDocument
+from studio.design.document import DesignDocument, load_source
 from studio.design.errors import DesignError
 from studio.design.surfaces import resolve_surface
 from studio.design.validity import repair_points
@@ -115,22 +114,9 @@ class CentralProblem:
         return out
 
 
-def load_document(source: str) -> DesignDocument:
-    """A project file's document, or the default design on a preset."""
-    path = Path(source)
-    if path.suffix.lower() == ".json" or path.is_file():
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise DesignError(f"cannot read {source}: {exc.strerror or exc}") from None
-        return DesignDocument.from_json(text)
-    resolve_surface(source)  # unknown presets fail here, naming the known ones
-    return DesignDocument(design=CentralDesign(surface=source))
-
-
 def build_problem(source: str, widths: bool = False, elements: int | None = None) -> CentralProblem:
     """The problem for a preset name or a project file (DesignError if bad)."""
-    doc = load_document(source)
+    doc = load_source(source)
     if elements is not None:
         doc = dataclasses.replace(doc, design=dataclasses.replace(doc.design, elements=elements))
     return CentralProblem(doc, widths=widths)
