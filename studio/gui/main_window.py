@@ -303,6 +303,7 @@ class MainWindow(QMainWindow):
         X, Y, Z = core.surface_grid(surface)
         self.view3d.set_surface(X, Y, Z)
         self.view3d.clear_ribbons()
+        self.view3d.set_best(None)  # an optimiser's best belongs to the old surface
         self.layout_view.set_domain(*core.domain_drawing(surface))
 
     def _live_finished(self, outcome: Outcome) -> None:

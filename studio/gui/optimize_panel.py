@@ -150,6 +150,8 @@ class OptimizePanel(QWidget):
             s.attachAxis(self.y_axis)
         chart.legend().setAlignment(Qt.AlignmentFlag.AlignBottom)
         chart.setMargins(chart.margins() * 0)
+        self.generations.valueChanged.connect(self._planned_axis)
+        self._planned_axis(self.generations.value())
         self.chart_view = QChartView(chart)
         self.chart_view.setRenderHint(QPainter.RenderHint.Antialiasing)
         self.chart_view.setMinimumHeight(180)
@@ -247,6 +249,14 @@ class OptimizePanel(QWidget):
             self.best = report
             self.bestImproved.emit(report)
         self._update_buttons()
+
+    def _planned_axis(self, generations: int) -> None:
+        """Before a run: the x axis spans the planned generations, integer ticks."""
+        if self.running:
+            return
+        span = max(1, int(generations))
+        self.x_axis.setRange(0, span)
+        self.x_axis.setTickCount(min(span, 10) + 1)
 
     def _rescale(self) -> None:
         ys = [p.y() for s in (self.best_series, self.mean_series) for p in s.points()]

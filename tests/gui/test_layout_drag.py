@@ -97,8 +97,9 @@ def test_live_update_rate_during_scripted_drag(make_window, qtbot):
     from PySide6.QtGui import QMouseEvent
 
     left = Qt.MouseButton.LeftButton
-    applied = []
+    applied, solve_s = [], []
     w.liveApplied.connect(lambda r: applied.append(time.perf_counter()))
+    w.liveApplied.connect(lambda r: solve_s.append(r.solve_seconds))
     _send(lv.viewport(), QMouseEvent.Type.MouseButtonPress, start, left, left)
     steps = 60
     state = {"k": 0}
@@ -127,7 +128,8 @@ def test_live_update_rate_during_scripted_drag(make_window, qtbot):
     solver = "with solver" if core.solver_available() else "geometry only (no solver yet)"
     print(f"\nlive update rate during a {drag_seconds:.2f} s drag at 60 Hz ({solver}): "
           f"{rate:.1f} updates/s; {w.live.computed_count} computed, {w.live.stale_count} "
-          f"stale requests dropped, {w.view3d.in_place_count} in-place 3D redraws")
+          f"stale requests dropped, {w.view3d.in_place_count} in-place 3D redraws, "
+          f"mean solve {1000 * np.mean(solve_s or [0]):.0f} ms in the live process")
     assert applied, "the live worker applied no update"
     assert w.undo_stack.count() == 1
     save_shot(w, "04_live_drag")
