@@ -114,3 +114,30 @@ def test_autosave_skips_clean_document(make_window, tmp_path):
     w = make_window("hemisphere", recovery_path=recovery, solve=False)
     w.autosave.save_now()
     assert not recovery.exists()
+
+
+def test_autosave_timer_writes_recovery_file(make_window, tmp_path, qtbot):
+    recovery = tmp_path / "recovery.json"
+    w = make_window("hemisphere", recovery_path=recovery, autosave_ms=50, solve=False)
+    _moved(w)
+    with qtbot.waitSignal(w.autosave.saved, timeout=5000):
+        pass
+    wrapper = json.loads(recovery.read_text())
+    assert core.document_from_json(wrapper["document"]) == w.state.document
+
+
+def test_keyboard_undo_redo(make_window, qtbot):
+    from PySide6.QtCore import Qt
+
+    w = make_window("hemisphere", solve=False)
+    before = w.state.document
+    _moved(w)
+    after = w.state.document
+    w.activateWindow()
+    qtbot.waitUntil(w.isActiveWindow, timeout=5000)  # shortcuts go to the active window
+    w.layout_view.setFocus()
+    qtbot.keyClick(w.layout_view, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert w.state.document == before
+    qtbot.keyClick(w.layout_view, Qt.Key.Key_Z,
+                   Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier)
+    assert w.state.document == after

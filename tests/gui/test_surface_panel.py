@@ -101,6 +101,14 @@ def test_draw_mode_generatrix_edit_and_use(make_window, qtbot):
     with qtbot.waitSignal(editor.profileChanged, timeout=2000):
         qtbot.mouseClick(editor.viewport(), Qt.MouseButton.RightButton, pos=target)
     assert len(editor.profile()) == n0
+    # or select it and press Delete
+    with qtbot.waitSignal(editor.profileChanged, timeout=2000):
+        qtbot.mouseDClick(editor.viewport(), Qt.MouseButton.LeftButton, pos=target)
+    qtbot.mouseClick(editor.viewport(), Qt.MouseButton.LeftButton, pos=target)
+    editor.setFocus()
+    with qtbot.waitSignal(editor.profileChanged, timeout=2000):
+        qtbot.keyClick(editor, Qt.Key.Key_Delete)
+    assert len(editor.profile()) == n0
     # drag the second point up by some pixels: its x grows
     before = editor.profile()[1].copy()
     p = editor.point_view_pos(1)
