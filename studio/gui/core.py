@@ -166,6 +166,19 @@ def revolution_surface(profile: np.ndarray):
     return _build_surface(spec, first_field="control_points")
 
 
+def generatrix_curve(surface, n: int = 80) -> np.ndarray:
+    """(ρ, x) samples of a surface of revolution's generatrix, from its lift
+    along the +Y ray from the centre (the core's spline, not the polygon)."""
+    c = np.asarray(surface.domain.center, dtype=float)
+    rim = np.asarray(surface.rim_point(0.0), dtype=float)
+    R = float(np.hypot(*(rim - c)))
+    rho = np.linspace(0.0, R, n)
+    with np.errstate(all="ignore"):
+        x = np.asarray(surface.lift(c[0] + rho, np.full(n, c[1])), dtype=float)
+    ok = np.isfinite(x)
+    return np.column_stack([rho[ok], x[ok]])
+
+
 def _build_surface(spec: dict, first_field: str):
     from studio.geometry.expr import ExpressionError
     from studio.geometry.spec import surface_from_spec

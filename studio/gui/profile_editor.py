@@ -70,6 +70,9 @@ class ProfileEditor(QGraphicsView):
         self._curve.setPen(QPen(QColor("#202020"), 0))
         self.scene().addItem(self._curve)
         self._axes = self.scene().addPath(QPainterPath(), QPen(QColor("#a0a0a0"), 0))
+        # the core's generatrix through the points (a spline), drawn under them
+        self._preview = self.scene().addPath(QPainterPath(), QPen(QColor("#d04020"), 0))
+        self._preview.setZValue(1)
         self.set_profile(np.array([[0.0, 25.0], [12.5, 21.65], [21.65, 12.5], [25.0, 0.0]]))
 
     # -- public --------------------------------------------------------------
@@ -100,6 +103,15 @@ class ProfileEditor(QGraphicsView):
         self._redraw_curve()
         self._emit_changed()
         return True
+
+    def set_preview(self, points: np.ndarray | None) -> None:
+        """Show the surface's generatrix x(ρ) (K, 2) as computed by the core."""
+        path = QPainterPath()
+        if points is not None and len(points) > 1:
+            path.moveTo(QPointF(points[0, 0], -points[0, 1]))
+            for rho, x in points[1:]:
+                path.lineTo(QPointF(rho, -x))
+        self._preview.setPath(path)
 
     def point_view_pos(self, index: int):
         """Viewport position of the index-th point in ρ order (tests)."""

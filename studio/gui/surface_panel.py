@@ -190,6 +190,7 @@ class SurfacePanel(QWidget):
         self.expression = ExpressionEditor()
         self.expression.surfaceValid.connect(self.surfaceChosen)
         self.profile = ProfileEditor()
+        self.profile.profileChanged.connect(self._profile_preview)
         self.apply_profile = QPushButton("Use this generatrix")
         self.apply_profile.clicked.connect(self._profile_apply)
         self.profile_message = QLabel("")
@@ -208,6 +209,7 @@ class SurfacePanel(QWidget):
         layout.setContentsMargins(2, 2, 2, 2)
         layout.addWidget(self.tabs)
         self._fill_gallery()
+        self._profile_preview(self.profile.profile())
 
     def _fill_gallery(self) -> None:
         """List the presets now; draw their thumbnails one per event-loop turn.
@@ -265,6 +267,19 @@ class SurfacePanel(QWidget):
         # a preset goes into the document by name (the project file says "hemisphere")
         name = item.data(Qt.ItemDataRole.UserRole)
         self.surfaceChosen.emit(name, f"preset {name}")
+
+    def _profile_preview(self, profile: np.ndarray) -> None:
+        """Check the generatrix as it is edited and draw the core's curve."""
+        try:
+            curve = core.generatrix_curve(core.revolution_surface(profile))
+        except core.SurfaceProblem as problem:
+            self.profile.set_preview(None)
+            self.profile_message.setText(f"<span style='color:#b00000'>{problem.message}</span>")
+            self.apply_profile.setEnabled(False)
+            return
+        self.profile.set_preview(curve)
+        self.profile_message.setText("")
+        self.apply_profile.setEnabled(True)
 
     def _profile_apply(self) -> None:
         try:
