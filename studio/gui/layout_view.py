@@ -190,6 +190,12 @@ class LayoutView(QGraphicsView):
     def showing_precursor(self) -> bool:
         return self._show_precursor
 
+    def set_selected(self, index: int) -> None:
+        """Ring the selected sample point (the state's selection)."""
+        for h in self.handles:
+            width = 3 if h.index == index else 1
+            h.setPen(QPen(Qt.GlobalColor.black, width))
+
     def handle_view_pos(self, index: int):
         """Where handle ``index`` is on the viewport (for tests and tooltips)."""
         return self.mapFromScene(self.handles[index].pos())

@@ -219,6 +219,7 @@ class MainWindow(QMainWindow):
         st.solveFailed.connect(lambda msg: self.statusBar().showMessage(f"solve failed: {msg}"))
         st.statusMessage.connect(self.statusBar().showMessage)
         st.pathChanged.connect(self._update_title)
+        st.selectionChanged.connect(self.layout_view.set_selected)
         self.undo_stack.cleanChanged.connect(lambda clean: self.setWindowModified(not clean))
         self.live.finished.connect(self._live_finished)
         self.layout_view.dragStarted.connect(self._drag_started)

@@ -19,8 +19,6 @@ pytest.importorskip("pyvistaqt")
 from PySide6.QtCore import QCoreApplication, QEvent, QSettings, QStandardPaths, QTimer  # noqa: E402
 from PySide6.QtWidgets import QApplication, QFileDialog, QMessageBox  # noqa: E402
 
-pytestmark = pytest.mark.gui
-
 
 def pytest_collection_modifyitems(items):
     for item in items:
