@@ -81,6 +81,7 @@ class Options:
 
     rtol: float = 1e-8  # residual / (reaction and load scale)
     utol: float = 1e-7  # last Newton increment / model length (and rad)
+    line_search: float = 100.0  # back off an increment that raises the residual this much
     path_rtol: float = 1e-3  # looser residual test for intermediate steps of the path
     max_iter: int = 20  # Newton iterations per step
     max_steps: int = 5000  # attempted steps, accepted or not
@@ -254,10 +255,23 @@ class PathSolver:
         d = np.zeros(6 * p.X.shape[0])
         loose_ratio = opt.path_rtol / opt.rtol
         mu = 0.0
+        res_prev = math.inf
+        back = 0  # halvings of the current increment (line search)
+        xs = Rs = None
+        s = 1.0
         for it in range(max_iter + 1):
             self.assemble(want_k=True)
             r = self.fint - fe
             res = self.residual_norm(r, lam)
+            if xs is not None and not shifted and back < 6 and (
+                    not math.isfinite(res) or res > opt.line_search * res_prev):
+                # the full increment blew the residual up: back off along it
+                self.x[:] = xs
+                self.Rg[:] = Rs
+                s *= 0.25
+                back += 1
+                apply_increment(self.x, self.Rg, d, s)
+                continue
             if not math.isfinite(res):
                 return False, it
             if res0 is None:
@@ -278,7 +292,8 @@ class PathSolver:
                     self.abu[self.p.bw] -= mu
                     mu *= 4.0
                 shift = mu
-            if (res <= 1.0 and (last <= opt.utol or res <= 1e-3)) or (loose and res <= loose_ratio):
+            if ((res <= 1.0 and (last <= opt.utol or res <= 1e-3)) or (loose and res <= loose_ratio)
+                    or (res <= 1e3 and last <= 1e-3 * opt.utol)):  # stalled on round-off
                 if shifted and shift != 0.0:
                     return False, it  # back on the saddle
                 return True, it
@@ -287,6 +302,11 @@ class PathSolver:
             d_f = self._solve(-r[p.free], shift)
             s = self._limit(d_f, 0.05 if shifted else 0.5)
             d[p.free] = d_f
+            if not shifted:
+                xs = self.x.copy()
+                Rs = self.Rg.copy()
+            res_prev = res
+            back = 0
             apply_increment(self.x, self.Rg, d, s)
             last = s * max(np.abs(d_f[self.ftrans]).max(initial=0.0) / p.length,
                            np.abs(d_f[~self.ftrans]).max(initial=0.0))

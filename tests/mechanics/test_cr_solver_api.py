@@ -108,3 +108,33 @@ def test_node_numbering_does_not_change_the_answer():
     s = solve(scrambled)
     assert np.abs(s.positions[perm] - ref.positions).max() < 1e-7 * 25.0
     assert np.allclose(s.reactions, ref.reactions, rtol=1e-6, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_asymmetric_twisted_end_rotations_assemble_above_the_plane(seed):
+    """Robustness beyond the benchmarks: unequal end pitches with a twist about
+    the ribbon's axis (the 'full rotation of the end frame' reading of the
+    wedges), other end distances and widths."""
+    from dataclasses import replace
+
+    rng = np.random.default_rng(seed)
+    m = hemisphere_ribbon(30, end_scale=float(rng.uniform(0.5, 1.2)),
+                          width_scale=float(rng.uniform(0.6, 1.4)))
+    s0, s1 = m.supports
+    a0, a1 = np.pi / 2 * rng.uniform(0.3, 1.2, size=2)
+    tw = rng.normal(scale=0.3, size=2)
+    m = replace(m, supports=(replace(s0, rotation=np.array([0.0, a0, tw[0]])),
+                             replace(s1, rotation=np.array([0.0, -a1, tw[1]]))))
+    s = solve(m)
+    assert s.stable and s.positions[1:-1, 0].min() > 0
+    # the clamped ends sit exactly where the supports put them
+    assert np.allclose(s.positions[0], m.nodes[0] + s0.displacement, atol=1e-12)
+    assert np.abs(s.reactions[0, :3] + s.reactions[1, :3]).max() < 1e-8
+
+
+def test_the_final_state_does_not_depend_on_the_path():
+    """With and without the rotation lead the tapered ribbon reaches the same
+    stable equilibrium."""
+    a = solve(hemisphere_ribbon(60))
+    b = solve(hemisphere_ribbon(60), Options(rotation_lead=1.0))
+    assert np.abs(a.positions - b.positions).max() < 1e-6 * 25.0
