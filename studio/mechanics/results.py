@@ -53,7 +53,9 @@ class Solution:
 
     positions: np.ndarray  # (N, 3) current node positions
     triads: np.ndarray  # (N, 3, 3) current section frames, columns e1, e2, e3 (e3 along the axis)
-    reactions: np.ndarray  # (n_supports, 6) force and moment on each support node, model order
+    #: (n_supports, 6) force (N) and moment (N mm) each support applies to the
+    #: structure at its node, global frame, in the order of model.supports
+    reactions: np.ndarray
     max_strain: np.ndarray  # (M,) |axial| + |k_weak| t/2 + |k_strong| w/2 per element
     lowest_eigenvalue: float  # of the symmetric part of the reduced tangent at the final state
     stable: bool
