@@ -75,6 +75,19 @@ def _residual_maxima(r, fe, pdofs, free):
     return a, b, F, Mo
 
 
+@njit(cache=True)
+def _increment_maxima(d_f, free):
+    """max |translation| and max |rotation| of a reduced increment."""
+    du = dw = 0.0
+    for i in range(free.shape[0]):
+        v = abs(d_f[i])
+        if free[i] % 6 < 3:
+            du = max(du, v)
+        else:
+            dw = max(dw, v)
+    return du, dw
+
+
 @dataclass(frozen=True)
 class Options:
     """Solver settings (defaults suit thin ribbons and the benchmarks)."""
@@ -177,10 +190,10 @@ class PathSolver:
         assemble(self.x, self.Rg, p.elements, p.R0e, p.l0, p.EA, p.GJ, p.EIy, p.EIz, p.rmap,
                  p.bw, self.ab, self.fint, want_k, self.dp, self.kdp, use_dp, self.plocal)
 
-    def residual_norm(self, r: np.ndarray, lam: float) -> float:
+    def residual_norm(self, r: np.ndarray, fe: np.ndarray) -> float:
         """Free residual over its tolerance: rtol times the reaction and load
-        scale (forces and moments apart) plus the round-off floor; <= 1 passes."""
-        a, b, F, Mo = _residual_maxima(r, self.load(lam), self.p.pdofs, self.p.free)
+        (fe) scale, forces and moments apart, plus the round-off floor; <= 1 passes."""
+        a, b, F, Mo = _residual_maxima(r, fe, self.p.pdofs, self.p.free)
         L = self.p.length
         tol = self.opt.rtol
         fl = self.noise
@@ -226,8 +239,7 @@ class PathSolver:
     def _limit(self, d_f: np.ndarray, frac: float) -> float:
         """Damping factor so one iteration moves no node by more than frac of
         the model length nor turns one by more than 1 rad."""
-        du = np.abs(d_f[self.ftrans]).max(initial=0.0)
-        dw = np.abs(d_f[~self.ftrans]).max(initial=0.0)
+        du, dw = _increment_maxima(d_f, self.p.free)
         s = 1.0
         if du > frac * self.p.length:
             s = frac * self.p.length / du
@@ -256,13 +268,13 @@ class PathSolver:
         loose_ratio = opt.path_rtol / opt.rtol
         mu = 0.0
         res_prev = math.inf
-        back = 0  # halvings of the current increment (line search)
+        back = 0  # back-offs of the current increment (line search)
         xs = Rs = None
         s = 1.0
         for it in range(max_iter + 1):
             self.assemble(want_k=True)
             r = self.fint - fe
-            res = self.residual_norm(r, lam)
+            res = self.residual_norm(r, fe)
             if xs is not None and not shifted and back < 6 and (
                     not math.isfinite(res) or res > opt.line_search * res_prev):
                 # the full increment blew the residual up: back off along it
@@ -308,8 +320,8 @@ class PathSolver:
             res_prev = res
             back = 0
             apply_increment(self.x, self.Rg, d, s)
-            last = s * max(np.abs(d_f[self.ftrans]).max(initial=0.0) / p.length,
-                           np.abs(d_f[~self.ftrans]).max(initial=0.0))
+            du, dw = _increment_maxima(d_f, p.free)
+            last = s * max(du / p.length, dw)
         return False, max_iter
 
     def _set_dp(self, dlam: float, dg: float) -> None:
