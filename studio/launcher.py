@@ -8,11 +8,15 @@ other subcommand is the headless CLI. The split lives here, outside both
 from __future__ import annotations
 
 import importlib
+import multiprocessing
 import sys
 
 
 def main(argv: list[str] | None = None) -> int:
     """Dispatch to the GUI or the headless CLI; returns the exit status."""
+    # in a frozen bundle a spawned GA/live-solve worker re-enters here: run it
+    # as a worker, not as a second window (a no-op outside a bundle)
+    multiprocessing.freeze_support()
     args = list(sys.argv[1:] if argv is None else argv)
     if not args or args[0] == "gui":
         try:
