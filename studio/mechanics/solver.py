@@ -101,6 +101,7 @@ class Options:
     dlam0: float = 3e-4  # first load-factor step
     dlam_max: float = 0.25
     dlam_min: float = 1e-9
+    cut_back: float = 0.25  # step factor after a failed or rejected step
     easy_iter: int = 7  # a step converging within this many iterations doubles the next
     support_step: float = 0.9  # max support translation per step / adjacent element length
     rot_step: float = 0.5  # max prescribed rotation per step, rad
@@ -458,7 +459,7 @@ class PathSolver:
             if not ok:
                 self.restore(before)
                 self.record.rejected_steps += 1
-                dlam = 0.25 * (target - lam)
+                dlam = opt.cut_back * (target - lam)
                 if dlam < opt.dlam_min:
                     raise SolverError(reason, self.lam, self.res)
                 continue
@@ -541,7 +542,8 @@ def solve(model: FrameModel, options: Options | None = None,
     """Equilibrium of the model at load factor 1 along a stable path.
 
     start: a Solution of a model with the same nodes/elements count (a nearby
-    design) to warm-start from; falls back to the full path if that fails.
+    design) to warm-start from; falls back to the full path if that fails
+    (ignored when options.stops asks for intermediate snapshots).
     Raises SolverError when no accepted state at lam = 1 is reached.
     """
     t0 = time.perf_counter()
