@@ -138,3 +138,37 @@ def test_the_final_state_does_not_depend_on_the_path():
     a = solve(hemisphere_ribbon(60))
     b = solve(hemisphere_ribbon(60), Options(rotation_lead=1.0))
     assert np.abs(a.positions - b.positions).max() < 1e-6 * 25.0
+
+
+def test_two_crossed_ribbons_joined_rigidly_at_the_centre():
+    """Two hemisphere ribbons crossing at 90 degrees and sharing their middle
+    node (a rigid joint, 4 supports, not a chain): by symmetry the joint
+    carries nothing, so each ribbon takes the single ribbon's shape."""
+    n = 30
+    one = hemisphere_ribbon(n)
+    ref = solve(one)
+    c = n // 2
+    # ribbon 2 along Y: new nodes for all but the shared centre
+    Y = one.nodes[:, [0, 2, 1]]  # Z -> Y
+    extra = np.delete(np.arange(n + 1), c)
+    nodes = np.vstack([one.nodes, Y[extra]])
+    idx2 = np.empty(n + 1, dtype=int)
+    idx2[extra] = n + 1 + np.arange(n)
+    idx2[c] = c
+    el2 = idx2[one.elements]
+    cat = lambda a: np.concatenate([a, a])  # noqa: E731
+    s0, s1 = one.supports
+    d = s0.displacement[2]
+    sup = one.supports + (
+        Support(int(idx2[0]), np.array([0.0, d, 0.0]), np.array([0.0, 0.0, -np.pi / 2])),
+        Support(int(idx2[n]), np.array([0.0, -d, 0.0]), np.array([0.0, 0.0, np.pi / 2])),
+    )
+    m = FrameModel(nodes=nodes, elements=np.vstack([one.elements, el2]), e1=cat(one.e1),
+                   E=cat(one.E), G=cat(one.G), A=cat(one.A), I_weak=cat(one.I_weak),
+                   I_strong=cat(one.I_strong), J=cat(one.J), supports=sup,
+                   half_t=cat(one.half_t), half_w=cat(one.half_w))
+    s = solve(m)
+    assert s.stable
+    assert np.abs(s.positions[: n + 1] - ref.positions).max() < 1e-6 * 25.0
+    assert np.abs(s.positions[idx2] - ref.positions[:, [0, 2, 1]]).max() < 1e-6 * 25.0
+    assert np.allclose(s.reactions[:2], ref.reactions, atol=1e-9)
