@@ -422,3 +422,18 @@ def apply_increment(x, Rg, d, scale):
         if w[0] != 0.0 or w[1] != 0.0 or w[2] != 0.0:
             Rg[n] = expm_so3(w) @ Rg[n]
 
+
+
+@njit(cache=True)
+def relative_spins(Ra, Rb, out):
+    """out (6N): zero translations and, per node, log(Ra Rb^T), the spatial spin
+    taking Rb to Ra."""
+    M = np.empty((3, 3))
+    th = np.empty(3)
+    for n in range(Ra.shape[0]):
+        for i in range(3):
+            for j in range(3):
+                M[i, j] = (Ra[n, i, 0] * Rb[n, j, 0] + Ra[n, i, 1] * Rb[n, j, 1]
+                           + Ra[n, i, 2] * Rb[n, j, 2])
+        logm_into(M, th)
+        out[6 * n + 3:6 * n + 6] = th

@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit
 
 from studio.mechanics.assembly import prepare, support_step_limit
-from studio.mechanics.element import apply_increment, assemble
+from studio.mechanics.element import apply_increment, assemble, relative_spins
 from studio.mechanics.linalg import (
     band_arrays,
     cholesky,
@@ -101,6 +101,7 @@ class Options:
     dlam0: float = 3e-4  # first load-factor step
     dlam_max: float = 0.25
     dlam_min: float = 1e-9
+    second_order: bool = True  # add the last step's h^2-scaled correction to the predictor
     cut_back: float = 0.25  # step factor after a failed or rejected step
     easy_iter: int = 7  # a step converging within this many iterations doubles the next
     support_step: float = 0.9  # max support translation per step / adjacent element length
@@ -153,6 +154,9 @@ class PathSolver:
         self.record = PathRecord()
         self.snapshots: list[Snapshot] = []
         self.f_imp = self._imperfection()
+        self.corr = None  # last accepted step's predictor error, for second_order
+        self.corr_h = 1.0
+        self._pending = (None, 1.0)
 
     # ------------------------------------------------------------------ basics
     def load(self, lam: float) -> np.ndarray:
@@ -344,10 +348,39 @@ class PathSolver:
     def step(self, lam_new: float, loose: bool = False) -> tuple[bool, int]:
         """Predictor and Newton from the current state to lam_new."""
         g_new = self.gfun(lam_new)
-        self._set_dp(lam_new - self.lam, g_new - self.g)
+        h = lam_new - self.lam
+        self._set_dp(h, g_new - self.g)
         self.predict(lam_new)
+        xp = self.x.copy()
+        Rp = self.Rg.copy()
+        applied = None
+        if self.opt.second_order and self.corr is not None:
+            # the last step's Newton correction, scaled as h^2: the predictor's
+            # second-order error if the path's curvature varies slowly. Kept
+            # only where it lowers the residual (two force-only assemblies).
+            fe = self.load(lam_new)
+            self.assemble(want_k=False)
+            r0 = self.residual_norm(self.fint - fe, fe)
+            c = self.corr * (h / self.corr_h) ** 2
+            c[self.p.pdofs] = 0.0
+            apply_increment(self.x, self.Rg, c, 1.0)
+            self.assemble(want_k=False)
+            if self.residual_norm(self.fint - fe, fe) < r0:
+                xp[:] = self.x
+                Rp[:] = self.Rg
+                applied = c
+            else:
+                self.x[:] = xp
+                self.Rg[:] = Rp
         self.lam, self.g = lam_new, g_new
         ok, it = self.newton(lam_new, self.opt.max_iter, loose=loose)
+        if ok:
+            corr = np.zeros(self.x.size * 2)
+            relative_spins(self.Rg, Rp, corr)
+            corr.reshape(-1, 6)[:, :3] = self.x - xp
+            if applied is not None:
+                corr += applied  # the whole second-order term of this step
+            self._pending = (corr, h)
         return ok, it + 1
 
     def save(self):
@@ -464,6 +497,7 @@ class PathSolver:
                     raise SolverError(reason, self.lam, self.res)
                 continue
             prev_inc = self.x - before[0]
+            self.corr, self.corr_h = (None, 1.0) if switched else self._pending
             self.record.load_factors.append(self.lam)
             self.record.iterations.append(it)
             if self.lam == stop and stop != lam_end and stop in opt.stops:
