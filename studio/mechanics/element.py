@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
-from studio.mechanics.rotations import dts_inv_t_into, expm_so3, logm_into, ts_inv_into
+from studio.mechanics.rotations import dts_inv_t_into, logm_into, ts_inv_into
 
 # local elongation direction in the 12 local DOFs: du = r_hat . dp
 # the columns of G^T that can be nonzero (local DOFs uy1, uz1, wx1, wy1, uy2, uz2, wx2, wy2)
@@ -414,14 +414,47 @@ def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, wan
 
 @njit(cache=True)
 def apply_increment(x, Rg, d, scale):
-    """x += scale d_u; Rg <- expm(scale d_w) Rg, node by node (d: 6N)."""
-    for n in range(x.shape[0]):
-        for k in range(3):
-            x[n, k] += scale * d[6 * n + k]
-        w = scale * d[6 * n + 3:6 * n + 6]
-        if w[0] != 0.0 or w[1] != 0.0 or w[2] != 0.0:
-            Rg[n] = expm_so3(w) @ Rg[n]
+    """x += scale d_u; Rg <- expm(scale d_w) Rg, node by node (d: 6N).
 
+    Rodrigues' formula and the 3x3 product written out: no allocation per node."""
+    Rn = np.empty((3, 3))
+    for n in range(x.shape[0]):
+        o = 6 * n
+        for k in range(3):
+            x[n, k] += scale * d[o + k]
+        w0 = scale * d[o + 3]
+        w1 = scale * d[o + 4]
+        w2 = scale * d[o + 5]
+        t2 = w0 * w0 + w1 * w1 + w2 * w2
+        if t2 == 0.0:
+            continue
+        if t2 < 1e-8:
+            a = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
+            b = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
+        else:
+            t = math.sqrt(t2)
+            a = math.sin(t) / t
+            b = (1.0 - math.cos(t)) / t2
+        # E = I + a skew(w) + b skew(w)^2, skew^2 = w w^T - |w|^2 I
+        e00 = 1.0 + b * (w0 * w0 - t2)
+        e11 = 1.0 + b * (w1 * w1 - t2)
+        e22 = 1.0 + b * (w2 * w2 - t2)
+        e01 = -a * w2 + b * w0 * w1
+        e10 = a * w2 + b * w0 * w1
+        e02 = a * w1 + b * w0 * w2
+        e20 = -a * w1 + b * w0 * w2
+        e12 = -a * w0 + b * w1 * w2
+        e21 = a * w0 + b * w1 * w2
+        for j in range(3):
+            r0 = Rg[n, 0, j]
+            r1 = Rg[n, 1, j]
+            r2 = Rg[n, 2, j]
+            Rn[0, j] = e00 * r0 + e01 * r1 + e02 * r2
+            Rn[1, j] = e10 * r0 + e11 * r1 + e12 * r2
+            Rn[2, j] = e20 * r0 + e21 * r1 + e22 * r2
+        for i in range(3):
+            for j in range(3):
+                Rg[n, i, j] = Rn[i, j]
 
 
 @njit(cache=True)
