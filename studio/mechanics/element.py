@@ -371,14 +371,15 @@ def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, wan
 
     ab uses LAPACK's dgbsv band storage with bw sub- and super-diagonals:
     ab[2 bw + i - j, j] = K[i, j] for reduced DOFs i, j (rmap >= 0). If use_dp,
-    kdp (6N) receives K dp (dp: full DOF vector of prescribed increments).
+    kdp (nv, 6N) receives K dp for each row of dp (nv, 6N: full DOF vectors of
+    prescribed increments; elements they do not touch are skipped).
     plocal (M, 7) receives the local deformations of every element.
     """
     fint[:] = 0.0
     if want_k:
         ab[:, :] = 0.0
     if use_dp:
-        kdp[:] = 0.0
+        kdp[:, :] = 0.0
     fg = np.empty(12)
     Kg = np.empty((12, 12))
     pl = np.empty(7)
@@ -405,11 +406,18 @@ def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, wan
                     if ib >= 0:
                         ab[2 * bw + ia - ib, ib] += Kg[a, b]
         if use_dp:
-            for a in range(12):
-                s = 0.0
+            for v in range(dp.shape[0]):
+                touched = False
                 for b in range(12):
-                    s += Kg[a, b] * dp[dofs[b]]
-                kdp[dofs[a]] += s
+                    if dp[v, dofs[b]] != 0.0:
+                        touched = True
+                if not touched:
+                    continue
+                for a in range(12):
+                    s = 0.0
+                    for b in range(12):
+                        s += Kg[a, b] * dp[v, dofs[b]]
+                    kdp[v, dofs[a]] += s
 
 
 @njit(cache=True)

@@ -136,8 +136,17 @@ class PathSolver:
         self.ab, self.abu = band_arrays(nf, p.bw)
         self.lu = np.empty_like(self.ab)
         self.fint = np.zeros(6 * N)
-        self.kdp = np.zeros(6 * N)
         self.dp = np.zeros(6 * N)
+        # the prescribed increments per unit lam (translations) and per unit g
+        # (rotations): every tangent assembly also forms K times these two, so
+        # the next step's predictor can reuse the converged state's tangent
+        self.dp2 = np.zeros((2, 6 * N))
+        self.dp2[0, p.pdofs] = np.where(p.protational, 0.0, p.pvals)
+        self.dp2[1, p.pdofs] = np.where(p.protational, p.pvals, 0.0)
+        self.kdp2 = np.zeros((2, 6 * N))
+        self.kdp1 = np.zeros((1, 6 * N))
+        self._kstate = (np.empty(0), np.empty(0))  # state of the last tangent assembly
+        self.dlam_step = self.dg_step = 0.0
         self.plocal = np.zeros((p.elements.shape[0], 7))
         self.ftrans = (p.free % 6) < 3
         self.ptrans = ~p.protational
@@ -191,9 +200,19 @@ class PathSolver:
         return lam if self.lead == 1.0 else lam**self.lead
 
     def assemble(self, want_k: bool = True, use_dp: bool = False) -> None:
+        """Internal forces (and the reduced tangent) at the current state.
+        use_dp: K self.dp into self.kdp1 (else K dp2 into kdp2 with the tangent)."""
         p = self.p
+        if use_dp:
+            assemble(self.x, self.Rg, p.elements, p.R0e, p.l0, p.EA, p.GJ, p.EIy, p.EIz,
+                     p.rmap, p.bw, self.ab, self.fint, want_k, self.dp[None, :], self.kdp1,
+                     True, self.plocal)
+            self._kstate = (np.empty(0), np.empty(0))
+            return
         assemble(self.x, self.Rg, p.elements, p.R0e, p.l0, p.EA, p.GJ, p.EIy, p.EIz, p.rmap,
-                 p.bw, self.ab, self.fint, want_k, self.dp, self.kdp, use_dp, self.plocal)
+                 p.bw, self.ab, self.fint, want_k, self.dp2, self.kdp2, want_k, self.plocal)
+        # fint and ab now belong to this state (forces alone: ab is stale)
+        self._kstate = (self.x.copy(), self.Rg.copy()) if want_k else (np.empty(0), np.empty(0))
 
     def residual_norm(self, r: np.ndarray, fe: np.ndarray) -> float:
         """Free residual over its tolerance: rtol times the reaction and load
@@ -333,14 +352,24 @@ class PathSolver:
         p = self.p
         self.dp[:] = 0.0
         self.dp[p.pdofs] = np.where(p.protational, dg, dlam) * p.pvals
+        self.dlam_step, self.dg_step = dlam, dg
 
-    def predict(self, lam_new: float) -> None:
+    def predict(self, lam_new: float, general: bool = False) -> None:
         """Tangent predictor: the prescribed increments in self.dp and the load
-        change, carried into the free DOFs by the current tangent."""
+        change, carried into the free DOFs by the current tangent (reused from
+        the last assembly when the state has not moved since). general: self.dp
+        is not a combination of the support motions (warm start)."""
         p = self.p
-        self.assemble(want_k=True, use_dp=True)
+        kx, kR = self._kstate
+        if (general or kx.shape != self.x.shape or not np.array_equal(kx, self.x)
+                or not np.array_equal(kR, self.Rg)):
+            self.assemble(want_k=True, use_dp=general)
+        if general:
+            kdp = self.kdp1[0]
+        else:  # dp = dlam dp2[0] + dg dp2[1]
+            kdp = self.dlam_step * self.kdp2[0] + self.dg_step * self.kdp2[1]
         r = self.fint - self.load(lam_new)
-        d_f = self._solve(-(r[p.free] + self.kdp[p.free]))
+        d_f = self._solve(-(r[p.free] + kdp[p.free]))
         d = self.dp.copy()
         d[p.free] = d_f * self._limit(d_f, 0.5)
         apply_increment(self.x, self.Rg, d, 1.0)
@@ -527,7 +556,7 @@ class PathSolver:
             if all(s.dofs[3:]):
                 target = expm_so3(np.asarray(s.rotation, dtype=float))
                 self.dp[6 * n + 3:6 * n + 6] = logm_so3(target @ self.Rg[n].T)
-        self.predict(1.0)
+        self.predict(1.0, general=True)
         self.lam = self.g = 1.0
         ok, it = self.newton(1.0, self.opt.warm_start_max_iter)
         if ok and (not self.opt.require_stable or self.is_stable()) and self.above_substrate():
