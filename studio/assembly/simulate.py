@@ -15,6 +15,7 @@ import numpy as np
 
 from studio.assembly.errors import PAPER_WEIGHTS, ShapeErrors, shape_errors
 from studio.assembly.frame import ribbon_model
+from studio.assembly.warm import transfer
 from studio.design.central import CentralDesign
 from studio.design.document import DesignDocument
 from studio.design.errors import DesignError
@@ -102,8 +103,10 @@ def simulate(
 
     ``design``: the strategy design, or a whole project document (whose error
     weights then apply unless ``weights`` is given; default the paper's).
-    ``start``: a previous Simulation or Solution of a nearby design with the
-    same mesh, to warm-start the solver (it falls back to the full path).
+    ``start``: a previous Simulation (best: its deformation is carried onto
+    the new precursor, see studio.assembly.warm) or Solution of a nearby
+    design with the same mesh, to warm-start the solver (it falls back to the
+    full path when the warm start does not converge to an accepted state).
     Raises SimulationError naming the stage that failed.
     """
     if isinstance(design, DesignDocument):
@@ -121,6 +124,9 @@ def simulate(
     rib0 = build.ribbons[0]
     model = ribbon_model(rib0, design.material)
     warm = start.solution if isinstance(start, Simulation) else start
+    if isinstance(start, Simulation):
+        # carry the last shape's local deformation onto the new precursor
+        warm = transfer(start.solution, start.model, model) or warm
     if warm is not None and warm.n_nodes != model.n_nodes:
         warm = None
     try:

@@ -111,3 +111,15 @@ def test_model_document_holds_what_an_independent_code_needs():
     assert np.allclose(doc["sections"]["G"], 2500 / (2 * 1.34))
     ends = [s["rotation"] for s in doc["supports"]]
     assert all(np.linalg.norm(r) == pytest.approx(np.pi / 2) for r in ends)
+
+
+def test_a_one_percent_move_warm_starts_in_a_few_newton_iterations():
+    # the drag case: A moved by 1 % of r changes the precursor itself
+    d0 = CentralDesign(surface="hemisphere", points=((5.0, -15.0),))
+    d1 = CentralDesign(surface="hemisphere", points=((5.25, -15.0),))
+    warm = simulate(d1, start=simulate(d0))
+    cold = simulate(d1)
+    assert warm.solution.path.warm_start
+    assert warm.solution.path.total_iterations <= 12
+    assert cold.solution.path.total_iterations > 5 * warm.solution.path.total_iterations
+    assert np.allclose(warm.solution.positions, cold.solution.positions, atol=1e-6)
