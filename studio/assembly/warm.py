@@ -53,6 +53,9 @@ def transfer(prev: Solution, prev_model: FrameModel, model: FrameModel) -> Solut
     c0_old, Q0_old = local(T0a, p0.X)
     c0_new, Q0_new = local(T0b, p1.X)
     chord = c_old - c0_old + c0_new
+    # keep each element's axial strain exactly: the membrane is the stiff part
+    stretch = np.linalg.norm(c_old, axis=1) / np.linalg.norm(c0_old, axis=1)
+    chord *= (stretch * np.linalg.norm(c0_new, axis=1) / np.linalg.norm(chord, axis=1))[:, None]
     rel = Q0_new @ np.transpose(Q0_old, (0, 2, 1)) @ Q_old
 
     n = model.n_nodes
