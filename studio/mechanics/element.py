@@ -17,9 +17,10 @@ effects in instability problems", CMAME 191:1755-1789, Sec. 3, without warping.
 - Consistent tangent: B^T K_l B with K_l = B_a^T K_a B_a + K_h (the T_s^{-1}
   transformation of the local rotations and its derivative), the variation of
   the element frame (-Q G^T) and the variation of G itself. The last term is
-  derived here exactly, including the variation of eta = q1/q2 (Battini keeps
-  only the length variation), so the tangent is the exact derivative of the
-  internal forces; tests check it against finite differences.
+  derived here from scratch, including the variations of eta = q1/q2 and of
+  the eta_ij through the nodal frames (written as d(q_i)/dp = -skew(q_i) P_i),
+  so the tangent is the exact derivative of the internal forces; tests check
+  it against finite differences.
 """
 
 from __future__ import annotations
