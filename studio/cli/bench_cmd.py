@@ -1,25 +1,27 @@
 """``studio bench solve|optimize``: timings a user or the GA waits for.
 
-``solve`` times the co-rotational solver on fixed analytic models (median
-wall time over repeats, after a warm-up that compiles the numba kernels):
-the tapered hemisphere ribbon (60 elements) from flat to assembled, a
-warm-started re-solve after a 1 % design change, and the 50-element
-clamped-clamped elastica to eps = 0.5. ``optimize`` is studio.cli.bench_optimize.
+``solve`` times the co-rotational solver (median wall time over repeats,
+after a warm-up that compiles the numba kernels): the hemisphere's default
+design (``studio design hemisphere``, 60 elements) from flat to assembled; a
+warm-started re-solve after moving its sample point by 1 % of r, the solver
+alone and the whole update a drag waits for (design build, transfer, solve,
+errors); the 50-element clamped-clamped elastica to eps = 0.5; and the
+analytic tapered ribbon of the mechanics tests, which is exactly symmetric
+(round-off asymmetry of a real design costs the path a few cut-back steps).
+``optimize`` is studio.cli.bench_optimize.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
-import sys
 import time
-from pathlib import Path
 
-from studio.cli import UserError
+from studio.cli import UserError, write_json
 
 #: target wall times (ms) from the solver's brief
-TARGETS = {"hemisphere_60": 50.0, "warm_start_1pct": 10.0, "elastica_50": 100.0}
+TARGETS = {"hemisphere_60": 50.0, "warm_start_1pct": 10.0, "drag_update_1pct": 100.0,
+           "elastica_50": 100.0, "hemisphere_60_analytic": 50.0}
 
 
 def add_parser(subparsers) -> None:
@@ -35,23 +37,38 @@ def add_parser(subparsers) -> None:
 
 
 def _cases():
+    import dataclasses
+
+    from studio.assembly.frame import ribbon_model
+    from studio.assembly.simulate import simulate
+    from studio.assembly.warm import transfer
+    from studio.design.central import CentralDesign, half_points
+    from studio.design.ribbons import build_central
+    from studio.design.surfaces import resolve_surface
     from studio.mechanics.benchmarks import elastica, hemisphere_ribbon
     from studio.mechanics.solver import solve
 
-    hemi = hemisphere_ribbon(60)
-    # a 1 % change of the analytic ribbon (widths and end positions), standing in
-    # for a dragged sample point until the design package provides that design
-    moved = hemisphere_ribbon(60, width_scale=1.01, end_scale=1.01)
-    base = solve(hemi)
+    surface = resolve_surface("hemisphere")
+    design = CentralDesign(surface="hemisphere")
+    base = simulate(design, surface=surface)
+    (y, z), = half_points(design, surface)
+    r = float(surface.rim_point(0.0)[0])
+    moved = dataclasses.replace(design, points=((y + 0.01 * r, z),))
+    moved_model = ribbon_model(build_central(moved, surface).ribbons[0], moved.material)
+    moved_start = transfer(base.solution, base.model, moved_model)
     ela = elastica(50, 0.5)
+    hemi = hemisphere_ribbon(60)
     return {
-        "hemisphere_60": ("tapered hemisphere ribbon, 60 elements, flat to assembled",
-                          lambda: solve(hemi)),
-        "warm_start_1pct": ("warm-started re-solve after a 1 % change (analytic ribbon: "
-                            "widths and end positions +1 %, not a moved-point design)",
-                            lambda: solve(moved, start=base)),
+        "hemisphere_60": ("hemisphere default design (studio design hemisphere), 60 elements, "
+                          "flat to assembled", lambda: solve(base.model)),
+        "warm_start_1pct": ("warm-started re-solve after moving A by 1 % of r (solver only)",
+                            lambda: solve(moved_model, start=moved_start)),
+        "drag_update_1pct": ("the same move as a drag update: design build, transfer, solve, "
+                             "errors", lambda: simulate(moved, surface=surface, start=base)),
         "elastica_50": ("clamped-clamped elastica, 50 elements, to eps = 0.5",
                         lambda: solve(ela)),
+        "hemisphere_60_analytic": ("analytic tapered ribbon of the tests (exactly symmetric)",
+                                   lambda: solve(hemi)),
     }
 
 
@@ -72,6 +89,7 @@ def run_solve(args: argparse.Namespace) -> dict:
             t = time.perf_counter()
             c = time.process_time()
             sol = fn()
+            sol = getattr(sol, "solution", sol)  # a Simulation carries its Solution
             times.append(time.perf_counter() - t)
             cpu.append(time.process_time() - c)
         med = 1000 * statistics.median(times)
@@ -112,13 +130,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json is None:
         _print(out)
         return 0
-    text = json.dumps(out, indent=1)
-    if args.json == "-":
-        sys.stdout.write(text + "\n")
-    else:
-        try:
-            Path(args.json).write_text(text + "\n", encoding="utf-8")
-        except OSError as exc:
-            raise UserError(f"cannot write {args.json}: {exc.strerror or exc}") from None
+    write_json(args.json, out, "bench", indent=1)
+    if args.json != "-":
         _print(out)
     return 0
