@@ -39,41 +39,22 @@ from PySide6.QtWidgets import (
 
 from studio.gui import core
 from studio.gui.profile_editor import ProfileEditor
+from studio.gui.thumbnails import THUMB, child_init, height_map_argb, preset_thumbnail
 
 DEBOUNCE_MS = 300
-THUMB = 64
-_THUMBNAILS: dict[str, QImage] = {}  # preset name -> height map, for the session
+THUMB_POLL_MS = 50  # how often finished thumbnails are collected
+_THUMBNAILS: dict[str, tuple[QImage, str]] = {}  # preset -> (height map, tooltip)
 
 
 def height_map(surface: Any, size: int = THUMB) -> QImage:
     """A small image of the lift over D (bright = high, transparent outside D)."""
-    b = np.asarray(surface.domain.boundary, dtype=float)
-    (y0, z0), (y1, z1) = b.min(axis=0), b.max(axis=0)
-    half = 0.5 * max(y1 - y0, z1 - z0) * 1.05
-    cy, cz = 0.5 * (y0 + y1), 0.5 * (z0 + z1)
-    ys = np.linspace(cy - half, cy + half, size)
-    zs = np.linspace(cz + half, cz - half, size)  # image rows go down: z up
-    Y, Z = np.meshgrid(ys, zs)
-    with np.errstate(all="ignore"):
-        try:
-            X = np.asarray(surface.lift(Y.ravel(), Z.ravel()), dtype=float).reshape(Y.shape)
-        except Exception:  # a surface that cannot lift everywhere: no thumbnail
-            X = np.full(Y.shape, np.nan)
-    ok = np.isfinite(X)
-    image = QImage(size, size, QImage.Format.Format_ARGB32)
-    image.fill(QColor(0, 0, 0, 0))
-    if not ok.any():
-        return image
-    lo, hi = float(np.nanmin(X)), float(np.nanmax(X))
-    t = np.where(ok, (X - lo) / (hi - lo if hi > lo else 1.0), 0.0)
-    # a two-colour ramp (dark blue -> yellow), cheap and readable at 72 px
-    r = (30 + 225 * t).astype(np.uint32)
-    g = (40 + 180 * t).astype(np.uint32)
-    bl = (120 - 80 * t).astype(np.uint32)
-    argb = np.where(ok, (255 << 24) | (r << 16) | (g << 8) | bl, 0).astype(np.uint32)
-    buf = np.ascontiguousarray(argb)
-    image = QImage(buf.data, size, size, 4 * size, QImage.Format.Format_ARGB32).copy()
-    return image
+    return _argb_image(height_map_argb(surface, size))
+
+
+def _argb_image(argb: np.ndarray) -> QImage:
+    argb = np.ascontiguousarray(argb, dtype=np.uint32)
+    h, w = argb.shape
+    return QImage(argb.data, w, h, 4 * w, QImage.Format.Format_ARGB32).copy()
 
 
 class _Gallery(QListWidget):
@@ -212,42 +193,76 @@ class SurfacePanel(QWidget):
         self._profile_preview(self.profile.profile())
 
     def _fill_gallery(self) -> None:
-        """List the presets now; draw their thumbnails one per event-loop turn.
+        """List the presets now; their thumbnails come from a child process.
 
-        Lifting a parametric preset over a grid takes a while, so the window
-        opens first and the thumbnails appear one after the other (cached for
-        the session).
+        Lifting a parametric preset over a grid takes about half a second in
+        Python, so the height maps are computed by one spawned, low-priority
+        process (``studio.gui.thumbnails``) and a timer on the GUI thread only
+        turns finished arrays into icons (cached for the session). The window,
+        and a drag in it, never waits for a thumbnail.
         """
-        self._pending_thumbs: list[QListWidgetItem] = []
+        self._pending_thumbs: list[tuple[QListWidgetItem, Any]] = []
+        self._thumb_pool = None
         blank = QPixmap(THUMB, THUMB)  # full-size placeholder: items keep their size
         blank.fill(QColor(0, 0, 0, 0))
+        missing = []
         for name in core.preset_names():
             item = QListWidgetItem(QIcon(blank), name)
             item.setData(Qt.ItemDataRole.UserRole, name)
             self.gallery.addItem(item)
-            self._pending_thumbs.append(item)
-        self.thumb_timer = QTimer(self, objectName="thumbnails", interval=0)
+            if name in _THUMBNAILS:
+                self._set_thumbnail(item, *_THUMBNAILS[name])
+            else:
+                missing.append(item)
+        self.thumb_timer = QTimer(self, objectName="thumbnails", interval=THUMB_POLL_MS)
         self.thumb_timer.timeout.connect(self._next_thumbnail)
-        self.thumb_timer.start()
+        if missing:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            self._thumb_pool = ProcessPoolExecutor(
+                max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                initializer=child_init,
+            )
+            for item in missing:
+                name = item.data(Qt.ItemDataRole.UserRole)
+                self._pending_thumbs.append(
+                    (item, self._thumb_pool.submit(preset_thumbnail, name, THUMB))
+                )
+            self.thumb_timer.start()
+
+    def _set_thumbnail(self, item: QListWidgetItem, image: QImage, tip: str) -> None:
+        item.setIcon(QIcon(QPixmap.fromImage(image)))
+        item.setToolTip(tip)
 
     def _next_thumbnail(self) -> None:
-        if not self._pending_thumbs:
-            self.thumb_timer.stop()
-            return
-        item = self._pending_thumbs.pop(0)
-        name = item.data(Qt.ItemDataRole.UserRole)
-        try:
-            image = _THUMBNAILS.get(name)
-            if image is None:
-                image = _THUMBNAILS[name] = height_map(core.preset_surface(name))
-            item.setIcon(QIcon(QPixmap.fromImage(image)))
-            item.setToolTip(core.preset_description(name))
-        except Exception as exc:  # a broken preset must not break the panel
-            item.setToolTip(f"cannot load: {exc}")
+        """Collect the thumbnails the child has finished (never waits for one)."""
+        still = []
+        for item, future in self._pending_thumbs:
+            if not future.done():
+                still.append((item, future))
+                continue
+            name = item.data(Qt.ItemDataRole.UserRole)
+            try:
+                argb, tip = future.result()
+                _THUMBNAILS[name] = (_argb_image(argb), tip)
+                self._set_thumbnail(item, *_THUMBNAILS[name])
+            except Exception as exc:  # a broken preset must not break the panel
+                item.setToolTip(f"cannot load: {exc}")
+        self._pending_thumbs = still
+        if not still:
+            self._stop_thumbnails()
+
+    def _stop_thumbnails(self) -> None:
+        self.thumb_timer.stop()
+        self._pending_thumbs = []
+        if self._thumb_pool is not None:
+            self._thumb_pool.shutdown(wait=True, cancel_futures=True)
+            self._thumb_pool = None
 
     def stop(self) -> None:
         """Stop background work (window closing)."""
-        self.thumb_timer.stop()
+        self._stop_thumbnails()
         self.expression.timer.stop()
 
     def select_preset(self, name: str) -> None:

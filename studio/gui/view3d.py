@@ -30,17 +30,29 @@ CAMERAS = {
 
 
 def strip_mesh(ribbons: list[RibbonDraw]) -> pv.PolyData:
-    """A quad strip per ribbon, its real width wide: points ± w/2·e2."""
-    pts, faces, u1 = [], [], []
+    """A quad strip per ribbon, its real width wide: points ± w/2·e2.
+
+    The point normals (e2 × tangent, on both edges of the strip) are computed
+    here, so the mesh is drawn smooth as it is: no normals filter copies it,
+    and coordinates copied into it later are what the view shows.
+    """
+    pts, faces, u1, normals = [], [], [], []
     offset = 0
     for r in ribbons:
-        n = len(r.points)
-        half = (0.5 * np.asarray(r.width, dtype=float))[:, None] * np.asarray(r.e2, dtype=float)
+        p = np.asarray(r.points, dtype=float)
+        n = len(p)
+        if n < 2:
+            continue
+        e2 = np.asarray(r.e2, dtype=float)
+        half = (0.5 * np.asarray(r.width, dtype=float))[:, None] * e2
         side = np.empty((2 * n, 3))
-        side[0::2] = r.points - half
-        side[1::2] = r.points + half
+        side[0::2] = p - half
+        side[1::2] = p + half
         pts.append(side)
         u1.append(np.repeat(np.asarray(r.u1, dtype=float), 2))
+        nrm = np.cross(e2, np.gradient(p, axis=0))
+        nrm /= np.maximum(np.linalg.norm(nrm, axis=1), 1e-12)[:, None]
+        normals.append(np.repeat(nrm, 2, axis=0))
         i = offset + 2 * np.arange(n - 1)
         faces.append(np.column_stack([np.full(n - 1, 4), i, i + 1, i + 3, i + 2]))
         offset += 2 * n
@@ -48,6 +60,9 @@ def strip_mesh(ribbons: list[RibbonDraw]) -> pv.PolyData:
         return pv.PolyData()
     mesh = pv.PolyData(np.vstack(pts), np.vstack(faces).ravel())
     mesh.point_data["U1 (mm)"] = np.concatenate(u1)
+    mesh.point_data["Normals"] = np.vstack(normals)
+    mesh.point_data.active_normals_name = "Normals"
+    mesh.point_data.active_scalars_name = "U1 (mm)"
     return mesh
 
 
@@ -65,24 +80,25 @@ def lines_mesh(lines: list[np.ndarray]) -> pv.PolyData:
     return pv.PolyData(pts, lines=np.concatenate(cells))
 
 
+#: corners of the unit box, x fastest; the six faces as quads of those corners
+_BOX_CORNERS = np.array(
+    [[sx, sy, sz] for sz in (-0.5, 0.5) for sy in (-0.5, 0.5) for sx in (-0.5, 0.5)]
+)
+_BOX_FACES = np.array(
+    [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]]
+)
+
+
 def wedges_mesh(wedges: list[WedgeDraw]) -> pv.PolyData:
-    """Oriented boxes, merged."""
-    meshes = []
-    corners = np.array(
-        [[sx, sy, sz] for sz in (-0.5, 0.5) for sy in (-0.5, 0.5) for sx in (-0.5, 0.5)]
-    )
-    for w in wedges:
-        local = corners * np.asarray(w.size, dtype=float)
-        world = w.center + local @ np.asarray(w.axes, dtype=float)
-        # hexahedron corner order: bottom square then top square, counter-clockwise
-        order = [0, 1, 3, 2, 4, 5, 7, 6]
-        grid = pv.UnstructuredGrid(
-            np.array([8, *range(8)]), np.array([pv.CellType.HEXAHEDRON]), world[order]
-        )
-        meshes.append(grid.extract_surface(algorithm="dataset_surface"))
-    if not meshes:
+    """Oriented boxes, one PolyData of 6 quads each (same topology for the same count)."""
+    if not wedges:
         return pv.PolyData()
-    return pv.merge(meshes) if len(meshes) > 1 else meshes[0]
+    pts, faces = [], []
+    for k, w in enumerate(wedges):
+        local = _BOX_CORNERS * np.asarray(w.size, dtype=float)
+        pts.append(np.asarray(w.center, dtype=float) + local @ np.asarray(w.axes, dtype=float))
+        faces.append(np.column_stack([np.full(6, 4), 8 * k + _BOX_FACES]))
+    return pv.PolyData(np.vstack(pts), np.vstack(faces).ravel())
 
 
 def surface_mesh(X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> pv.PolyData:
@@ -99,7 +115,18 @@ def surface_mesh(X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> pv.PolyData:
 
 
 class View3D(QWidget):
-    """pyvistaqt interactor showing the target and the assembled shape."""
+    """pyvistaqt interactor showing the target and the assembled shape.
+
+    Under software GL (Mesa llvmpipe on Xvfb) a render costs tens of ms and is
+    the dearest part of a live update, so the view is set up to render cheaply
+    and once: no multisampling, no order-independent translucency or depth
+    peeling (the one translucent actor, the target surface, is simply
+    blended), redraws copy coordinates into the drawn PolyData, and
+    :meth:`render` only schedules a repaint of the GL widget -- its paint
+    renders the scene exactly once, however many changes came before it.
+    (``plotter.render()`` would render now *and* again in the repaint its
+    finished frame schedules.)
+    """
 
     rendered = Signal()  # after each redraw of the assembled shape
 
@@ -107,8 +134,15 @@ class View3D(QWidget):
         super().__init__(parent)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
-        self.plotter = QtInteractor(self, auto_update=False)
+        self.plotter = QtInteractor(self, auto_update=False, multi_samples=0)
         layout.addWidget(self.plotter.interactor)
+        ren_win = self.plotter.ren_win
+        ren_win.SetMultiSamples(0)
+        ren_win.SetLineSmoothing(False)
+        ren_win.SetPolygonSmoothing(False)
+        renderer = self.plotter.renderer
+        renderer.SetUseDepthPeeling(False)
+        renderer.SetUseOIT(False)
         self.plotter.set_background("white")
         self.plotter.add_axes(xlabel="X", ylabel="Y", zlabel="Z")
         self._surface_actor = None
@@ -116,6 +150,7 @@ class View3D(QWidget):
         self._target_mesh: pv.PolyData | None = None
         self._ribbon_mesh: pv.PolyData | None = None
         self._ribbon_actor = None
+        self._wedge_mesh: pv.PolyData | None = None
         self._wedge_actor = None
         self._best_actor = None
         self._camera_set = False
@@ -135,7 +170,7 @@ class View3D(QWidget):
         if not self._camera_set:
             self.set_camera("iso")
             self._camera_set = True
-        self.plotter.render()
+        self.render()
 
     def set_target_lines(self, lines: list[np.ndarray], render: bool = True) -> None:
         """Draw the target centroid lines (black, on the surface)."""
@@ -146,7 +181,7 @@ class View3D(QWidget):
             old.points[:] = mesh.points  # same topology: move the drawn lines in place
             old.Modified()
             if render:
-                self.plotter.render()
+                self.render()
             return
         if self._target_actor is not None:
             self.plotter.remove_actor(self._target_actor, render=False)
@@ -158,7 +193,7 @@ class View3D(QWidget):
                 mesh, color="black", line_width=2, name="target", render=False
             )
         if render:
-            self.plotter.render()
+            self.render()
 
     def set_ribbons(self, ribbons: list[RibbonDraw], wedges: list[WedgeDraw] = (),
                     render: bool = True) -> None:
@@ -170,39 +205,56 @@ class View3D(QWidget):
             and self._ribbon_mesh.n_points == new.n_points
             and self._ribbon_mesh.n_cells == new.n_cells
         ):
-            # same topology: copy coordinates and colours into the drawn mesh
-            self._ribbon_mesh.points[:] = new.points
-            self._ribbon_mesh.point_data["U1 (mm)"][:] = new.point_data["U1 (mm)"]
-            self._ribbon_mesh.Modified()
+            # same topology: copy coordinates, normals and colours into the drawn mesh
+            drawn = self._ribbon_mesh
+            drawn.points[:] = new.points
+            drawn.point_data["U1 (mm)"][:] = new.point_data["U1 (mm)"]
+            drawn.point_data["Normals"][:] = new.point_data["Normals"]
+            drawn.Modified()
             self.in_place_count += 1
         elif new.n_points:
             if self._ribbon_actor is not None:
                 self.plotter.remove_actor(self._ribbon_actor, render=False)
             self._ribbon_mesh = new
+            # the mesh carries its own normals: smooth (Gouraud) shading without
+            # pyvista's smooth_shading, which would draw a copy of the mesh
             self._ribbon_actor = self.plotter.add_mesh(
                 new, scalars="U1 (mm)", cmap="coolwarm", name="ribbons", render=False,
                 scalar_bar_args={"title": "U1 (mm)", "vertical": True, "fmt": "%.1f",
                                  "position_x": 0.86, "position_y": 0.2},
-                smooth_shading=True,
             )
+            self._ribbon_actor.GetProperty().SetInterpolationToGouraud()
         if self._ribbon_mesh is not None and new.n_points:
             u = new.point_data["U1 (mm)"]
             lo, hi = float(np.min(u)), float(np.max(u))
             self.plotter.update_scalar_bar_range((lo, hi if hi > lo else lo + 1e-9))
         self._set_wedges(list(wedges))
         if render:
-            self.plotter.render()
+            self.render()
         self.draw_count += 1
         self.rendered.emit()
 
+    def drawn_ribbon_points(self) -> np.ndarray | None:
+        """The coordinates the ribbons actor draws (tests): its mapper's input."""
+        if self._ribbon_actor is None:
+            return None
+        return np.array(pv.wrap(self._ribbon_actor.GetMapper().GetInput()).points)
+
     def _set_wedges(self, wedges: list[WedgeDraw]) -> None:
+        mesh = wedges_mesh(wedges)
+        old = self._wedge_mesh
+        if old is not None and mesh.n_points and old.n_points == mesh.n_points:
+            old.points[:] = mesh.points  # same boxes: move them in place
+            old.Modified()
+            return
         if self._wedge_actor is not None:
             self.plotter.remove_actor(self._wedge_actor, render=False)
             self._wedge_actor = None
-        mesh = wedges_mesh(wedges)
+        self._wedge_mesh = None
         if mesh.n_points:
+            self._wedge_mesh = mesh
             self._wedge_actor = self.plotter.add_mesh(
-                mesh, color="#c8a060", name="wedges", render=False, opacity=0.9
+                mesh, color="#c8a060", name="wedges", render=False
             )
 
     def set_best(self, lines: list[np.ndarray] | None) -> None:
@@ -216,24 +268,25 @@ class View3D(QWidget):
                 self._best_actor = self.plotter.add_mesh(
                     mesh, color="#10a010", line_width=3, name="best", render=False
                 )
-        self.plotter.render()
+        self.render()
 
     def render(self) -> None:
-        self.plotter.render()
+        """Schedule one render: the GL widget's next paint draws the scene."""
+        self.plotter.interactor.update()
 
     def clear_ribbons(self) -> None:
         for actor in (self._ribbon_actor, self._wedge_actor):
             if actor is not None:
                 self.plotter.remove_actor(actor, render=False)
-        self._ribbon_actor = self._wedge_actor = self._ribbon_mesh = None
-        self.plotter.render()
+        self._ribbon_actor = self._wedge_actor = self._ribbon_mesh = self._wedge_mesh = None
+        self.render()
 
     # -- camera and output ---------------------------------------------------
     def set_camera(self, name: str) -> None:
         vector, up = CAMERAS[name]
         self.plotter.view_vector(vector, viewup=up)
-        self.plotter.reset_camera()
-        self.plotter.render()
+        self.plotter.reset_camera(render=False)
+        self.render()
 
     def screenshot(self, path: str | Path) -> None:
         """Save the 3D view alone as a PNG."""
