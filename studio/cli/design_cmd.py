@@ -37,6 +37,9 @@ def add_design_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--central-fraction", type=float, metavar="a",
                    help="half length of the uniform centre, fraction of Ls (default 0.05)")
     p.add_argument("--thickness", metavar="t", help="thickness in mm, or a rule like Ls/900")
+    p.add_argument("--release", choices=("radial", "frame"),
+                   help="bonding sites move radially (equal-biaxial release, default) or the "
+                   "precursor is turned so the wedges impose the whole end frame")
     # let "--point -5,-12" through: argparse would take "-5,-12" for an option
     # (its own test accepts only plain negative numbers)
     if hasattr(p, "_negative_number_matcher"):
@@ -74,6 +77,8 @@ def _overrides(args) -> dict:
         out["widths"] = _pair(args.widths, "--widths")
     if args.central_fraction is not None:
         out["central_fraction"] = args.central_fraction
+    if args.release is not None:
+        out["release"] = args.release
     if args.thickness is not None:
         try:
             out["thickness"] = float(args.thickness)

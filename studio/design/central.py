@@ -46,7 +46,10 @@ class CentralDesign:
     (w1, w2) in [0.05, 1] scale the width by a spline through
     (w1, w2, 1, w2, w1) at S = 0, Ls/4, Ls/2, 3Ls/4, Ls (eq. 16); None keeps
     the full width of eq. 8. ``elements`` is the mesh of one ribbon: every
-    array is sampled at its ``elements + 1`` nodes.
+    array is sampled at its ``elements + 1`` nodes. ``release`` is how the
+    bonding sites move when the substrate is released: "radial" (an
+    equal-biaxial prestrain, the default) or "frame" (the precursor turned so
+    the wedges impose the whole end frame; see studio.design.loads).
     """
 
     surface: str | dict = "hemisphere"
@@ -58,6 +61,7 @@ class CentralDesign:
     widths: tuple[float, float] | None = None
     material: Material = field(default_factory=Material)
     elements: int = 60
+    release: str = "radial"
 
     def __post_init__(self) -> None:
         if not isinstance(self.surface, (str, dict)) or not self.surface:
@@ -98,6 +102,8 @@ class CentralDesign:
             if len(w) != 2 or not all(WIDTH_MIN <= v <= WIDTH_MAX for v in w):
                 raise DesignError(f"widths must be (w1, w2) in [0.05, 1], got {self.widths!r}")
             object.__setattr__(self, "widths", w)
+        if self.release not in ("radial", "frame"):
+            raise DesignError(f"release must be 'radial' or 'frame', got {self.release!r}")
         if not isinstance(self.material, Material):
             raise DesignError(f"material must be a Material, got {self.material!r}")
 
@@ -106,7 +112,7 @@ class CentralDesign:
             self.surface, sort_keys=True
         )
         return hash((surface, self.n_ribbons, self.points, self.phi0, self.central_fraction,
-                     self.thickness, self.widths, self.material, self.elements))
+                     self.thickness, self.widths, self.material, self.elements, self.release))
 
     def variables(self) -> dict:
         """The strategy's variables as plain JSON data."""
@@ -118,6 +124,7 @@ class CentralDesign:
             "central_fraction": self.central_fraction,
             "thickness": self.thickness,
             "widths": None if self.widths is None else list(self.widths),
+            "release": self.release,
         }
 
 

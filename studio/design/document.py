@@ -4,7 +4,8 @@
      "surface": "<preset name>" | {surface spec},
      "strategy": {"name": "central", "n_ribbons": 8, "points": [[y, z], ...] | null,
                   "phi0": 1.5708, "central_fraction": 0.05,
-                  "thickness": "Ls/900" | <mm>, "widths": [w1, w2] | null},
+                  "thickness": "Ls/900" | <mm>, "widths": [w1, w2] | null,
+                  "release": "radial" | "frame"},
      "material": {"E": 2500.0, "nu": 0.34},
      "mesh": {"elements": 60},
      "weights": {"w_C": 0.5, "w_e3": 0.25, "w_e1": 0.25}}
@@ -119,6 +120,8 @@ class DesignDocument:
                 material=Material(E=_num(material, "E", "material.E"),
                                   nu=_num(material, "nu", "material.nu")),
                 elements=_int(mesh, "elements", "mesh.elements"),
+                release=_field(strategy, "release", str, "strategy.release")
+                if "release" in strategy else "radial",
             )
         except DesignError as exc:
             msg = str(exc)

@@ -1,16 +1,25 @@
 """End loads of a ribbon: where each clamped end goes and how its wedge turns it.
 
-Our reading of U_app1..4 (see DESIGN.md): the wedge is a rigid bonding face,
-so it imposes the end's whole section frame. What a wedge on the substrate
-can build is an incline about the horizontal axis V = unit(E1 x e1) by alpha =
-arccos(E1 . e1), which carries the flat section normal E1 = -X onto the target
-normal e1. That incline carries the flat end tangent E3 onto e3 only if E3
-already has the right in-plane direction; what is left is a twist tau about
-e1. Rotating the precursor about O by beta adds beta to every end's tau, so
-beta is chosen to cancel the twists (both at once for the centrosymmetric
-central ribbon; least squares otherwise). Where the rim is horizontal (alpha
-~ 0, the sinusoid) V is undefined: the pad is flat, the rotation is the
-identity and beta aligns the precursor's L->R chord with the target's.
+Our reading of U_app1..4 (see docs/architecture.md): the wedge is a rigid
+bonding face, so it imposes the end's whole section frame. What a wedge on
+the substrate can build is an incline about the horizontal axis V =
+unit(E1 x e1) by alpha = arccos(E1 . e1), which carries the flat section
+normal E1 = -X onto the target normal e1. That incline carries the flat end
+tangent E3 onto e3 only if E3 already has the right in-plane direction; what
+is left is a twist tau about e1, which a flat ribbon bonded onto the face
+cannot take (it would have to bend in its own plane).
+
+The precursor's in-plane orientation beta about O decides both the end
+tangents' directions and where the bonding sites sit. An equal-biaxial
+release of the pre-stretched substrate moves every site along its ray from
+O, so by default ("radial") beta puts each precursor end on the ray through
+its target end (for the centrosymmetric central ribbon: the L->R chords
+aligned) and tau is what it is: reported, not built. The alternative
+("frame") picks beta to cancel tau, so the wedge imposes the whole target end
+frame, but then the ends move off their rays, which that substrate does not
+do. Straight meridians have tau = 0 and beta = 0 either way. Where the rim
+is horizontal (alpha ~ 0, the sinusoid) V is undefined: the pad is flat,
+the rotation is the identity.
 
 ``rotation`` is the incline the wedge builds (a rotation vector, rad, global
 frame); it equals the full frame map Q = T_target T_flat^T when tau = 0.
@@ -71,10 +80,23 @@ def _chord_angle(a: np.ndarray, b: np.ndarray) -> float:
     return math.atan2(float(d[2]), float(d[1]))
 
 
+#: how the bonding sites move when the substrate is released (see module docstring)
+RELEASES = ("radial", "frame")
+
+
 def end_loads(
-    target: TargetRibbon, psi_ref: np.ndarray, flat_ref: np.ndarray, center: np.ndarray
+    target: TargetRibbon, psi_ref: np.ndarray, flat_ref: np.ndarray, center: np.ndarray,
+    release: str = "radial",
 ) -> tuple[float, tuple[EndLoad, EndLoad]]:
     """Choose beta and compute both end loads.
+
+    ``release`` "radial" (default): beta puts each precursor end on the ray
+    from O through its target end, as an equal-biaxial release of the
+    pre-stretched substrate moves every bonding site radially; the wedge then
+    builds its incline and the twist tau it cannot build is reported.
+    "frame": beta cancels tau, so the wedge imposes the whole target end
+    frame, at the price of ends that move off their rays (a release the
+    isotropic substrate does not make; kept for comparison).
 
     ``psi_ref`` (2,) are the flat tangent angles and ``flat_ref`` (2, 3) the
     flat points of the ends L and R in the reference orientation (beta = 0);
@@ -87,7 +109,9 @@ def end_loads(
     inclines = [_incline(E1[k], e1[k]) for k in range(2)]
     tau0 = np.array([_twist(v, a, E3[k], e1[k], e3[k]) for k, (v, a) in enumerate(inclines)])
     tilted = [a > 0.0 for _, a in inclines]
-    if any(tilted):
+    if release not in RELEASES:
+        raise ValueError(f"release must be one of {RELEASES}, got {release!r}")
+    if release == "frame" and any(tilted):
         t = tau0[tilted]
         # tau_k(beta) = tau0_k + s beta with s = +-1; pick the beta (and sign) that
         # leaves the least twist, checked on the frames themselves below

@@ -148,7 +148,7 @@ def build_ribbon0(
     target = target_ribbon(line, S_fine[nodes], states[nodes], n, a)
     thickness = thickness_of(design.thickness, Ls)
     flat_ref, psi_ref = flat_state(states[[0, -1]], line.start_yz, 0.0)
-    beta, ends = end_loads(target, psi_ref, flat_ref, line.start_yz)
+    beta, ends = end_loads(target, psi_ref, flat_ref, line.start_yz, design.release)
     full_fine = state_width(line, S_fine, states, hold_radius(line, a), n, a)
     if check:
         fold = outline_fold(S_fine, states[:, 2], full_fine)

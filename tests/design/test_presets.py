@@ -71,10 +71,11 @@ def test_paraboloid_normal_is_analytic():
     assert np.allclose(X, 12.5 * (1.0 - (Y / 25.0) ** 2 - (Z / 25.0) ** 2), atol=1e-9)
 
 
-def test_curved_design_on_every_preset(preset):
+@pytest.mark.parametrize("release", ["radial", "frame"])
+def test_curved_design_on_every_preset(preset, release):
     name, surface, _ = preset
     rim = float(np.hypot(*surface.rim_point(-math.pi / 2)))
-    d = CentralDesign(surface=name, points=((0.2 * rim, -0.5 * rim),))
+    d = CentralDesign(surface=name, points=((0.2 * rim, -0.5 * rim),), release=release)
     r = build_ribbon0(d, surface)
     t = r.target
     assert np.max(np.abs(t.kappa1)) > 1e-3 / rim
@@ -83,8 +84,12 @@ def test_curved_design_on_every_preset(preset):
     assert np.max(np.abs(np.einsum("kij,klj->kil", F, F) - np.eye(3))) < 1e-12
     for e in r.ends:
         assert np.allclose(e.displacement, e.target_point - e.precursor_point)
+        if release == "radial":  # each end on the ray from O through its target end
+            a, b = e.precursor_point[1:], e.target_point[1:]
+            assert abs(a[0] * b[1] - a[1] * b[0]) < 1e-9 * np.dot(a, a)
         if e.incline > 0:
-            assert e.twist == pytest.approx(0.0, abs=1e-9)
+            if release == "frame":
+                assert e.twist == pytest.approx(0.0, abs=1e-9)
         else:  # horizontal rim: a flat pad, identity rotation
             assert np.allclose(e.rotation, 0.0) and np.allclose(e.axis, 0.0)
 

@@ -147,8 +147,11 @@ def _frame_after(e, E1, E3):
     return rot.apply(E1), rot.apply(E3)
 
 
-def test_curved_end_rotation_builds_target_frame(curved):
-    """The wedge's rotation carries the flat end frame onto the target's."""
+def test_curved_end_rotation_builds_target_frame(sphere, curved_design):
+    """release="frame": the wedge's rotation carries the flat end frame onto the target's."""
+    import dataclasses
+
+    curved = build_ribbon0(dataclasses.replace(curved_design, release="frame"), sphere)
     p, t = curved.precursor, curved.target
     assert abs(p.beta) > 1e-3
     for e in curved.ends:
@@ -160,6 +163,26 @@ def test_curved_end_rotation_builds_target_frame(curved):
         assert np.dot(e.axis, [1.0, 0.0, 0.0]) == pytest.approx(0.0, abs=1e-12)  # horizontal
         assert np.allclose(e.displacement, e.target_point - e.precursor_point)
         assert np.allclose(e.precursor_point, p.points[k])
+
+
+def test_radial_release_moves_each_end_along_its_ray_and_reports_the_twist(curved):
+    """The default: ends on their rays from O; the wedge builds the incline
+    (E1 onto e1 exactly) and what is left about e1 is the reported twist."""
+    from scipy.spatial.transform import Rotation
+
+    p, t = curved.precursor, curved.target
+    for e in curved.ends:
+        k = e.node
+        a, b = e.precursor_point[1:], e.target_point[1:]
+        assert abs(a[0] * b[1] - a[1] * b[0]) < 1e-9 * np.dot(a, a) and np.dot(a, b) > 0
+        E1, E3 = _frame_after(e, p.E1[k], p.E3[k])
+        assert np.allclose(E1, t.e1[k], atol=1e-9)
+        tau = np.arctan2(np.dot(np.cross(E3, t.e3[k]), t.e1[k]), np.dot(E3, t.e3[k]))
+        assert e.twist == pytest.approx(tau, abs=1e-12)
+        assert abs(e.twist) > 1e-3  # a curved ribbon is left a twist the wedge cannot build
+        # rotating the flat end tangent about e1 by the twist lands on e3
+        assert np.allclose(Rotation.from_rotvec(t.e1[k] * e.twist).apply(E3), t.e3[k],
+                           atol=1e-9)
 
 
 def test_invalid_points(sphere):
