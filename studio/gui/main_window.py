@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from PySide6.QtCore import QSettings, Qt, QTimer, Signal
 from PySide6.QtGui import QAction, QCloseEvent, QKeySequence, QUndoStack
 from PySide6.QtWidgets import (
@@ -43,6 +44,16 @@ from studio.gui.workers import LatestRequestWorker, Outcome, TaskThread
 
 APP_NAME = "Buckle Studio"
 THROTTLE_MS = 30  # at most ~33 snapshots/s go to the solver while dragging
+#: while a handle is dragged, each solve request moves the point at most a
+#: step from the last requested design: the live process warm-starts from that
+#: design's solution, which succeeds (~30 ms) for a move of about 1-2 % of the
+#: domain's size and falls back to a full solve (150-400 ms) for several %. The
+#: step adapts: it grows after a quick solve and halves after a slow one
+#: (a fallback), between these fractions of the domain's size.
+DRAG_STEP_FRACTION = 0.015  # the first step of a drag
+DRAG_STEP_RANGE = (0.005, 0.04)
+DRAG_QUICK_SOLVE_S = 0.2  # quicker: the warm start worked (a fallback takes longer)
+DRAG_MAX_STEPS = 25  # further behind than this many steps: jump (one full solve)
 FILE_FILTER = "Buckle Studio project (*.json);;All files (*)"
 
 
@@ -115,6 +126,10 @@ class MainWindow(QMainWindow):
         self.live = LatestRequestWorker(self._live_fn, synchronous=synchronous, parent=self)
         self._drag_id = 0
         self._dragging = False
+        self._drag_index: int | None = None
+        self._drag_step_mm = 0.0
+        self._drag_size_mm = 0.0
+        self._posted_point: Any = None  # (y, z) of the dragged point last sent to solve
         self._pending_doc: Any = None
         self._last_result: LiveResult | None = None
         self._apply_times: list[float] = []
@@ -295,9 +310,45 @@ class MainWindow(QMainWindow):
             self.throttle.start()  # throttle, not debounce: a long drag still updates
 
     def _post_pending(self) -> None:
-        doc, self._pending_doc = self._pending_doc, None
-        if doc is not None:
-            self.live.submit(LiveRequest(doc, solve=self._solve))
+        doc = self._pending_doc
+        if doc is None:
+            return
+        stepping = self._dragging and not self.live.synchronous
+        if stepping and self.live.busy:
+            # post when the running solve is back, so each request warm-starts
+            # from the design solved just before it, a short move away
+            return
+        request_doc = self._drag_step(doc) if stepping else doc
+        if request_doc is doc:
+            self._pending_doc = None
+        self.live.submit(LiveRequest(request_doc, solve=self._solve))
+
+    def _adapt_drag_step(self, solve_seconds: float) -> None:
+        lo, hi = (f * self._drag_size_mm for f in DRAG_STEP_RANGE)
+        grow = 1.25 if solve_seconds < DRAG_QUICK_SOLVE_S else 0.5
+        self._drag_step_mm = min(hi, max(lo, grow * self._drag_step_mm))
+
+    def _drag_step(self, doc: Any) -> Any:
+        """``doc``, or a design on the way to it a short step from the last request."""
+        index = self._drag_index
+        try:
+            target = np.asarray(core.sample_points(doc).points[index], dtype=float)
+        except Exception:
+            return doc
+        last = self._posted_point
+        self._posted_point = target
+        if last is None or self._drag_step_mm <= 0.0:
+            return doc
+        gap = float(np.hypot(*(target - last)))
+        if gap <= self._drag_step_mm or gap > DRAG_MAX_STEPS * self._drag_step_mm:
+            return doc
+        y, z = last + (self._drag_step_mm / gap) * (target - last)
+        try:
+            stepped = core.with_point(doc, index, float(y), float(z))
+        except core.DesignProblem:
+            return doc
+        self._posted_point = np.array([y, z])
+        return stepped
 
     def _surface_changed(self, doc: Any) -> None:
         surface = core.surface_of(doc)
@@ -326,7 +377,11 @@ class MainWindow(QMainWindow):
                 f"assembled: δ̄ = {100 * result.errors.get('delta', float('nan')):.2f} %", 3000
             )
         self._last_result = result
+        if self._dragging and result.solved and not result.solve_error:
+            self._adapt_drag_step(result.solve_seconds)
         self.liveApplied.emit(result)
+        if self._pending_doc is not None and not self.live.busy:
+            self._post_pending()  # the next step of a drag, from this solution
 
     def _draw(self, result: LiveResult) -> None:
         doc = result.document
@@ -352,7 +407,16 @@ class MainWindow(QMainWindow):
     def _drag_started(self, index: int) -> None:
         self._drag_id += 1
         self._dragging = True
+        self._drag_index = index
         self._apply_times = []
+        boundary = np.asarray(self.layout_view._boundary, dtype=float)
+        size = 0.5 * float(np.ptp(boundary, axis=0).max()) if len(boundary) else 0.0
+        self._drag_size_mm = size
+        self._drag_step_mm = DRAG_STEP_FRACTION * size
+        doc = self.state.document
+        self._posted_point = None
+        if doc is not None:
+            self._posted_point = np.asarray(core.sample_points(doc).points[index], dtype=float)
         self.state.set_selection(index)
 
     def _point_moved(self, index: int, y: float, z: float) -> None:
@@ -369,6 +433,9 @@ class MainWindow(QMainWindow):
 
     def _drag_finished(self, index: int) -> None:
         self._dragging = False
+        self._drag_index = None
+        if self._pending_doc is not None and not self.throttle.isActive():
+            self.throttle.start()  # the released design is solved as it is
         self._drag_id += 1  # the next drag is a new undo step
         pts = core.sample_points(self.state.document)
         self.layout_view.set_points(pts.points, pts.names, pts.movable)

@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 import pyvista as pv
-from PySide6.QtCore import Signal
-from PySide6.QtWidgets import QVBoxLayout, QWidget
+from PySide6.QtCore import QTimer, Signal
+from PySide6.QtGui import QResizeEvent
+from PySide6.QtWidgets import QApplication, QVBoxLayout, QWidget
 
 from studio.gui.model import RibbonDraw, WedgeDraw
 
@@ -126,6 +127,14 @@ class View3D(QWidget):
     renders the scene exactly once, however many changes came before it.
     (``plotter.render()`` would render now *and* again in the repaint its
     finished frame schedules.)
+
+    The interactor (a QOpenGLWidget) lives in its own native top-level widget,
+    embedded with ``QWidget.createWindowContainer``. Left inside the main
+    window it made Qt composite the *whole* window through OpenGL on every
+    repaint of any widget -- a 1500 × 920 composite costs ~20 ms in llvmpipe,
+    so each mouse move in the layout view and each label change of a live
+    update paid it (measured: a label repaint 19 ms, 0.5 ms with the container).
+    Now only the 3D view's own window is composited, when it renders.
     """
 
     rendered = Signal()  # after each redraw of the assembled shape
@@ -134,8 +143,16 @@ class View3D(QWidget):
         super().__init__(parent)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
-        self.plotter = QtInteractor(self, auto_update=False, multi_samples=0)
-        layout.addWidget(self.plotter.interactor)
+        self._host = QWidget()  # top-level on purpose: see the class docstring
+        self._host.setObjectName("view3d-host")
+        host_layout = QVBoxLayout(self._host)
+        host_layout.setContentsMargins(0, 0, 0, 0)
+        self.plotter = QtInteractor(self._host, auto_update=False, multi_samples=0)
+        host_layout.addWidget(self.plotter.interactor)
+        self._host.winId()  # make it native, so it has a QWindow to embed
+        self._container = QWidget.createWindowContainer(self._host.windowHandle(), self)
+        self._container.setMinimumSize(200, 200)
+        layout.addWidget(self._container)
         ren_win = self.plotter.ren_win
         ren_win.SetMultiSamples(0)
         ren_win.SetLineSmoothing(False)
@@ -154,6 +171,8 @@ class View3D(QWidget):
         self._wedge_actor = None
         self._best_actor = None
         self._camera_set = False
+        self._closed = False
+        self._fbo_ready = False
         self.draw_count = 0  # redraws of the assembled shape (tests, rate measurement)
         self.in_place_count = 0  # of which updated existing PolyData in place
 
@@ -272,7 +291,34 @@ class View3D(QWidget):
 
     def render(self) -> None:
         """Schedule one render: the GL widget's next paint draws the scene."""
+        self._ensure_framebuffer()
         self.plotter.interactor.update()
+
+    def showEvent(self, event) -> None:  # noqa: N802 -- Qt's name
+        super().showEvent(event)
+        self._fbo_ready = False
+        QTimer.singleShot(0, self._ensure_framebuffer)
+
+    def _ensure_framebuffer(self) -> None:
+        """Have the embedded QOpenGLWidget (re)create its framebuffer once shown.
+
+        In its own top-level, the widget's first resize comes before that
+        window's compositor exists, so no framebuffer is made and every paint
+        says "No fbo, cannot render" until the next resize. One synthetic
+        resize event after the window is up makes it.
+        """
+        if getattr(self, "_fbo_ready", False) or self._closed:
+            return
+        widget = self.plotter.interactor
+        if not self._host.isVisible() or widget.size().isEmpty():
+            return
+        handle = self._host.windowHandle()
+        if handle is None or not handle.isExposed():
+            QTimer.singleShot(20, self._ensure_framebuffer)
+            return
+        self._fbo_ready = True
+        QApplication.sendEvent(widget, QResizeEvent(widget.size(), widget.size()))
+        widget.update()
 
     def clear_ribbons(self) -> None:
         for actor in (self._ribbon_actor, self._wedge_actor):
@@ -295,4 +341,7 @@ class View3D(QWidget):
 
     def close_view(self) -> None:
         """Finalize VTK before the widget goes (pyvistaqt's close order)."""
+        self._closed = True
         self.plotter.close()
+        self._host.hide()
+        self._host.deleteLater()
