@@ -27,6 +27,7 @@ Strategy (why: see docs/solver.md and beam-benchmarks.md case G):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -86,6 +87,10 @@ def _increment_maxima(d_f, free):
         else:
             dw = max(dw, v)
     return du, dw
+
+
+#: how many times a flat ribbon's path is restarted with a 3x stronger upward bias
+IMPERFECTION_RETRIES = 2
 
 
 @dataclass(frozen=True)
@@ -618,7 +623,24 @@ def solve(model: FrameModel, options: Options | None = None,
             ps.reset()
             ps.record = PathRecord(measures=["warm start failed: full path"])
     if not done:
-        ps.run_path(1.0, t0)
+        measures = list(ps.record.measures)
+        for attempt in range(IMPERFECTION_RETRIES + 1):
+            try:
+                ps.run_path(1.0, t0)
+                break
+            except SolverError as exc:
+                # a curved flat ribbon with unrotated ends can dip below the
+                # substrate before a small upward bias has chosen its side: try
+                # again from the flat state with a stronger bias, which is gone
+                # by lam = imperfection_end either way
+                if ps.f_imp is None or attempt == IMPERFECTION_RETRIES or (
+                        "substrate" not in exc.reason and "unstable" not in exc.reason):
+                    raise
+                opt = dataclasses.replace(ps.opt, imperfection=3.0 * ps.opt.imperfection)
+                ps = PathSolver(model, opt)
+                measures.append(f"retried with the upward bias at {opt.imperfection:g} L "
+                                f"({exc.reason} at lam = {exc.load_fraction:.3g})")
+                ps.record = PathRecord(measures=list(measures))
     sol = ps.solution()
     sol.path.wall_time = time.perf_counter() - t0
     return sol

@@ -123,3 +123,13 @@ def test_a_one_percent_move_warm_starts_in_a_few_newton_iterations():
     assert warm.solution.path.total_iterations <= 12
     assert cold.solution.path.total_iterations > 5 * warm.solution.path.total_iterations
     assert np.allclose(warm.solution.positions, cold.solution.positions, atol=1e-6)
+
+
+def test_a_curved_flat_ended_ribbon_rises_above_the_substrate():
+    # sinusoid rim: no end rotation chooses the side; with 16 ribbons this
+    # curved design dipped below the substrate under the default upward bias
+    d = CentralDesign(surface="sinusoid", points=((8.875, -20.463),), n_ribbons=16)
+    sim = simulate(d)
+    assert sim.stable
+    assert sim.solution.positions[1:-1, 0].min() > 0.0
+    assert 0.0 < sim.errors.delta < 1.0
