@@ -15,7 +15,10 @@ Readings we take (docs/errors.md says why):
   the Frenet frame rotated by theta, so matching e1 and e3 matches the twist.
 - delta_theta (eq. 11) divides by sum |theta_target| (theta is signed and odd
   about the midpoint of a central ribbon, so the plain sum is ~0), over the
-  nodes where the target's kappa* is well defined; NaN for an untwisted target.
+  nodes where the target's kappa* is well defined. Angles are compared modulo
+  pi: the Frenet normal flips through an inflection, so theta jumps by pi
+  where the section does not turn at all. NaN for an untwisted target (theta
+  = 0 mod pi everywhere, e.g. a meridian).
 """
 
 from __future__ import annotations
@@ -24,8 +27,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-#: mean |theta_target| (rad) below which delta_theta is undefined (NaN)
-UNTWISTED = 1e-6
+#: max |theta_target mod pi| (rad) below which delta_theta is undefined (NaN)
+UNTWISTED = 1e-3
 
 #: the paper's weights for delta_C, delta_e3, delta_e1 (eq. 12)
 PAPER_WEIGHTS = (0.5, 0.25, 0.25)
@@ -43,6 +46,11 @@ class ShapeErrors:
 
     def to_dict(self) -> dict[str, float]:
         return {k: float(v) for k, v in asdict(self).items()}
+
+
+def _mod_pi(a: np.ndarray) -> np.ndarray:
+    """Angles (rad) wrapped to [-pi/2, pi/2): theta up to the Frenet normal's sign."""
+    return (np.asarray(a) + 0.5 * np.pi) % np.pi - 0.5 * np.pi
 
 
 def _rel(diff: np.ndarray, ref: np.ndarray) -> float:
@@ -98,11 +106,12 @@ def shape_errors(
             ks = np.asarray(target_kappa_star, float)
             ok = ks > 1e-3 * np.nanmax(ks)
         ok &= np.isfinite(target_theta)
-        den = float(np.sum(np.abs(np.asarray(target_theta)[ok])))
-        # an untwisted target (a great circle: theta = 0 up to round-off) leaves
-        # eq. 11 undefined rather than a ratio of round-off noise
-        if den > UNTWISTED * max(int(np.count_nonzero(ok)), 1):
-            d_t = float(np.sum(np.abs(theta[ok] - np.asarray(target_theta)[ok]))) / den
+        th_t = _mod_pi(np.asarray(target_theta, float)[ok])
+        # an untwisted target (a meridian: theta = 0 or pi up to round-off)
+        # leaves eq. 11 undefined rather than a ratio of round-off noise
+        if th_t.size and np.max(np.abs(th_t)) > UNTWISTED:
+            d_t = float(np.sum(np.abs(_mod_pi(theta[ok] - np.asarray(target_theta)[ok]))))
+            d_t /= float(np.sum(np.abs(th_t)))
     wc, w3, w1 = weights
     return ShapeErrors(wc * d_c + w3 * d_3 + w1 * d_1, d_c, d_3, d_1, d_t)
 

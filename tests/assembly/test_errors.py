@@ -91,3 +91,14 @@ def test_delta_theta_is_undefined_for_an_untwisted_target_and_hand_computed_othe
     # target twisted by 0.2 rad everywhere, result untwisted: delta_theta = 1
     err = shape_errors(S, p, e1, e3, p, e1, e3, np.zeros(3), target_theta=theta0 + 0.2)
     assert err.delta_theta == pytest.approx(1.0, abs=1e-4)
+
+
+def test_delta_theta_ignores_the_frenet_flip_of_an_inflection():
+    # an untwisted meridian with an inflection: theta_target is 0 then pi
+    S, p, e1, e3 = semicircle(401)
+    flipped = np.where(S > S[-1] / 2, np.pi, 0.0)
+    err = shape_errors(S, p, e1, e3, p, e1, e3, np.zeros(3), target_theta=flipped)
+    assert np.isnan(err.delta_theta)
+    # twisted by 0.2 rad on top of the flip: still delta_theta = 1 against an untwisted result
+    err = shape_errors(S, p, e1, e3, p, e1, e3, np.zeros(3), target_theta=flipped + 0.2)
+    assert err.delta_theta == pytest.approx(1.0, abs=1e-4)
