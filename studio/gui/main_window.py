@@ -51,7 +51,7 @@ THROTTLE_MS = 30  # at most ~33 snapshots/s go to the solver while dragging
 #: step adapts: it grows after a quick solve and halves after a slow one
 #: (a fallback), between these fractions of the domain's size.
 DRAG_STEP_FRACTION = 0.015  # the first step of a drag
-DRAG_STEP_RANGE = (0.005, 0.04)
+DRAG_STEP_RANGE = (0.005, 0.02)
 DRAG_QUICK_SOLVE_S = 0.2  # quicker: the warm start worked (a fallback takes longer)
 DRAG_MAX_STEPS = 25  # further behind than this many steps: jump (one full solve)
 FILE_FILTER = "Buckle Studio project (*.json);;All files (*)"
@@ -314,9 +314,11 @@ class MainWindow(QMainWindow):
         if doc is None:
             return
         stepping = self._dragging and not self.live.synchronous
-        if stepping and self.live.busy:
-            # post when the running solve is back, so each request warm-starts
-            # from the design solved just before it, a short move away
+        if stepping and self.live.in_flight >= 2:
+            # one solve running and the next step queued behind it: post when
+            # one is back. Each step is a short move from the one before it,
+            # whose solution the live process warm-starts from, and the
+            # process never waits for the GUI to draw.
             return
         request_doc = self._drag_step(doc) if stepping else doc
         if request_doc is doc:
@@ -325,7 +327,7 @@ class MainWindow(QMainWindow):
 
     def _adapt_drag_step(self, solve_seconds: float) -> None:
         lo, hi = (f * self._drag_size_mm for f in DRAG_STEP_RANGE)
-        grow = 1.25 if solve_seconds < DRAG_QUICK_SOLVE_S else 0.5
+        grow = 1.15 if solve_seconds < DRAG_QUICK_SOLVE_S else 0.5
         self._drag_step_mm = min(hi, max(lo, grow * self._drag_step_mm))
 
     def _drag_step(self, doc: Any) -> Any:
@@ -380,8 +382,8 @@ class MainWindow(QMainWindow):
         if self._dragging and result.solved and not result.solve_error:
             self._adapt_drag_step(result.solve_seconds)
         self.liveApplied.emit(result)
-        if self._pending_doc is not None and not self.live.busy:
-            self._post_pending()  # the next step of a drag, from this solution
+        if self._pending_doc is not None and (self._dragging or not self.live.busy):
+            self._post_pending()  # the next step of a drag
 
     def _draw(self, result: LiveResult) -> None:
         doc = result.document

@@ -144,6 +144,11 @@ class LatestRequestWorker(QObject):
     def busy(self) -> bool:
         return self._in_flight > 0
 
+    @property
+    def in_flight(self) -> int:
+        """Requests submitted and not yet delivered: the running one and a pending one."""
+        return self._in_flight
+
     def shutdown(self) -> None:
         """Drop the pending request, let the running one end, stop the thread."""
         self._mailbox.take()
