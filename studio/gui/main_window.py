@@ -51,6 +51,7 @@ THROTTLE_MS = 30  # at most ~33 snapshots/s go to the solver while dragging
 #: step adapts: it grows after a quick solve and halves after a slow one
 #: (a fallback), between these fractions of the domain's size.
 DRAG_STEP_FRACTION = 0.015  # the first step of a drag
+SURFACE_GRID_N = 32  # the translucent target in 3D: enough to read its shape, cheap to fill
 DRAG_STEP_RANGE = (0.005, 0.02)
 DRAG_QUICK_SOLVE_S = 0.2  # quicker: the warm start worked (a fallback takes longer)
 DRAG_MAX_STEPS = 25  # further behind than this many steps: jump (one full solve)
@@ -354,7 +355,7 @@ class MainWindow(QMainWindow):
 
     def _surface_changed(self, doc: Any) -> None:
         surface = core.surface_of(doc)
-        X, Y, Z = core.surface_grid(surface)
+        X, Y, Z = core.surface_grid(surface, n=SURFACE_GRID_N)
         self.view3d.set_surface(X, Y, Z)
         self.view3d.clear_ribbons()
         self.view3d.set_best(None)  # an optimiser's best belongs to the old surface
@@ -411,6 +412,7 @@ class MainWindow(QMainWindow):
         self._dragging = True
         self._drag_index = index
         self._apply_times = []
+        self.view3d.set_fast(True)
         boundary = np.asarray(self.layout_view._boundary, dtype=float)
         size = 0.5 * float(np.ptp(boundary, axis=0).max()) if len(boundary) else 0.0
         self._drag_size_mm = size
@@ -436,6 +438,7 @@ class MainWindow(QMainWindow):
     def _drag_finished(self, index: int) -> None:
         self._dragging = False
         self._drag_index = None
+        self.view3d.set_fast(False)
         if self._pending_doc is not None and not self.throttle.isActive():
             self.throttle.start()  # the released design is solved as it is
         self._drag_id += 1  # the next drag is a new undo step

@@ -22,6 +22,8 @@ from studio.gui.model import RibbonDraw, WedgeDraw
 __all__ = ["RibbonDraw", "View3D", "WedgeDraw"]
 from pyvistaqt import QtInteractor
 
+FAST_SCALE = 0.6  # resolution of the 3D render while a handle is dragged
+
 CAMERAS = {
     # the platform is the YZ plane, X out of plane: "top" looks down -X
     "top": ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
@@ -173,6 +175,7 @@ class View3D(QWidget):
         self._camera_set = False
         self._closed = False
         self._fbo_ready = False
+        self._fast = False
         self.draw_count = 0  # redraws of the assembled shape (tests, rate measurement)
         self.in_place_count = 0  # of which updated existing PolyData in place
 
@@ -254,10 +257,10 @@ class View3D(QWidget):
         self.rendered.emit()
 
     def drawn_ribbon_points(self) -> np.ndarray | None:
-        """The coordinates the ribbons actor draws (tests): its mapper's input."""
+        """The coordinates the ribbons actor draws (tests): its mapper's dataset."""
         if self._ribbon_actor is None:
             return None
-        return np.array(pv.wrap(self._ribbon_actor.GetMapper().GetInput()).points)
+        return np.array(self._ribbon_actor.mapper.dataset.points)
 
     def _set_wedges(self, wedges: list[WedgeDraw]) -> None:
         mesh = wedges_mesh(wedges)
@@ -287,6 +290,28 @@ class View3D(QWidget):
                 self._best_actor = self.plotter.add_mesh(
                     mesh, color="#10a010", line_width=3, name="best", render=False
                 )
+        self.render()
+
+    def set_fast(self, on: bool) -> None:
+        """Level of detail while a handle is dragged: render fewer pixels.
+
+        Software GL pays per pixel, so during a drag the scene is rendered at
+        FAST_SCALE of the widget's resolution and the widget's blit stretches
+        it to full size (a little soft); the release renders full size again.
+        """
+        if on == self._fast or self._closed:
+            return
+        self._fast = on
+        widget = self.plotter.interactor
+        scale = FAST_SCALE if on else 1.0
+        dpr = widget.devicePixelRatioF()
+        w = max(1, round(widget.width() * dpr * scale))
+        h = max(1, round(widget.height() * dpr * scale))
+        iren = self.plotter.ren_win.GetInteractor()
+        if iren is not None:
+            iren.UpdateSize(w, h)
+        else:
+            self.plotter.ren_win.SetSize(w, h)
         self.render()
 
     def render(self) -> None:

@@ -37,6 +37,10 @@ def test_drag_moves_point_updates_shape_and_undo_restores(make_window, qtbot):
     if core.solver_available():
         assert w.view3d.draw_count > draws_before
         assert w.readout.labels["delta"].text().endswith("%")
+        # the actor draws the mesh the in-place update wrote to: the new shape
+        from studio.gui.view3d import strip_mesh
+        np.testing.assert_allclose(w.view3d.drawn_ribbon_points(),
+                                   strip_mesh(w._last_result.ribbons).points)
     assert w.isWindowModified()
     save_shot(w, "03_after_drag")
 
@@ -133,6 +137,32 @@ def test_live_update_rate_during_scripted_drag(make_window, qtbot):
     assert applied, "the live worker applied no update"
     assert w.undo_stack.count() == 1
     save_shot(w, "04_live_drag")
+
+
+def test_drag_requests_walk_to_the_mouse_in_short_steps(make_window):
+    """Each drag request moves the point one short step from the last request."""
+    w = make_window("hemisphere", solve=False)
+    i = _index(w, "A")
+    p0 = core.sample_points(w.state.document).points[i].copy()
+    ren_win = w.view3d.plotter.ren_win
+    full = tuple(ren_win.GetSize())
+    w._drag_started(i)
+    step = w._drag_step_mm
+    assert step > 0.0
+    # while dragging, the 3D view renders fewer pixels (level of detail)
+    assert ren_win.GetSize()[0] < full[0]
+    far = core.with_point(w.state.document, i, p0[0] + 5 * step, p0[1])
+    first = core.sample_points(w._drag_step(far)).points[i]
+    np.testing.assert_allclose(first, p0 + [step, 0.0], atol=1e-9)
+    second = core.sample_points(w._drag_step(far)).points[i]
+    np.testing.assert_allclose(second, p0 + [2 * step, 0.0], atol=1e-9)
+    near = core.with_point(w.state.document, i, second[0] + 0.5 * step, second[1])
+    assert w._drag_step(near) is near  # within a step: the design itself
+    # much further than the walk is worth: jump there (one full solve)
+    jump = core.with_point(w.state.document, i, p0[0], p0[1] + 40 * step)
+    assert w._drag_step(jump) is jump
+    w._drag_finished(i)
+    assert tuple(ren_win.GetSize()) == full
 
 
 def test_invalid_design_shows_why_and_keeps_last_good_shape(make_window, qtbot):
