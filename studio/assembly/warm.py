@@ -56,7 +56,7 @@ def transfer(prev: Solution, prev_model: FrameModel, model: FrameModel) -> Solut
     # keep each element's axial strain exactly: the membrane is the stiff part
     stretch = np.linalg.norm(c_old, axis=1) / np.linalg.norm(c0_old, axis=1)
     chord *= (stretch * np.linalg.norm(c0_new, axis=1) / np.linalg.norm(chord, axis=1))[:, None]
-    rel = Q0_new @ np.transpose(Q0_old, (0, 2, 1)) @ Q_old
+    rel = Q_old @ np.transpose(Q0_old, (0, 2, 1)) @ Q0_new
 
     n = model.n_nodes
     Tn = np.empty((n, 3, 3))
