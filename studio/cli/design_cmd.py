@@ -59,10 +59,16 @@ def _pair(text: str, what: str) -> tuple[float, float]:
     return a, b
 
 
-def _document(args):
+def document_from_args(args):
+    """The project or preset named by ``args.source`` with the command-line
+    overrides of add_design_arguments applied (DesignError if bad)."""
     from studio.design.document import load_source
 
-    return load_source(args.source)
+    doc = load_source(args.source)
+    over = _overrides(args)
+    if over:
+        doc = dataclasses.replace(doc, design=dataclasses.replace(doc.design, **over))
+    return doc
 
 
 def _overrides(args) -> dict:
@@ -113,10 +119,7 @@ def run(args: argparse.Namespace) -> int:
     from studio.design.output import design_document
 
     try:
-        doc = _document(args)
-        over = _overrides(args)
-        if over:
-            doc = dataclasses.replace(doc, design=dataclasses.replace(doc.design, **over))
+        doc = document_from_args(args)
         out = design_document(doc)
     except DesignError as exc:
         raise UserError(str(exc)) from None

@@ -8,10 +8,9 @@ the frame model (docs/solve-json.md); without ``--json`` prints a summary.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 from studio.cli import UserError, write_json, write_stdout
-from studio.cli.design_cmd import _document, _overrides, add_design_arguments
+from studio.cli.design_cmd import add_design_arguments, document_from_args
 
 
 def add_parser(subparsers) -> None:
@@ -52,10 +51,7 @@ def run(args: argparse.Namespace) -> int:
     from studio.design.surfaces import resolve_surface
 
     try:
-        doc = _document(args)
-        over = _overrides(args)
-        if over:
-            doc = dataclasses.replace(doc, design=dataclasses.replace(doc.design, **over))
+        doc = document_from_args(args)
         surface = resolve_surface(doc.design.surface)
         sim = simulate(doc, surface=surface)
         out = solve_document(doc, sim, surface)
