@@ -3,8 +3,7 @@
 Every call the GUI makes into studio.geometry, studio.design, studio.assembly,
 studio.optimize and studio.export goes through here, and comes back as plain
 arrays and small dataclasses the views draw. The GUI adds no physics or
-geometry of its own: where a core API is missing the functions here say so
-(``solver_available``, ``export_available``) instead of imitating it.
+geometry of its own.
 
 The document the window edits is the design package's document. Errors of
 the core are translated into three GUI-side exceptions with a message fit
@@ -16,7 +15,6 @@ for a status bar or a dialog: :class:`SurfaceProblem` (typed surfaces),
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import json
 import math
 import threading
@@ -50,13 +48,6 @@ class DocumentProblem(Exception):
     """A project file that cannot be read (malformed, newer format...)."""
 
 
-def _module(name: str):
-    try:
-        return importlib.import_module(name)
-    except ModuleNotFoundError:
-        return None
-
-
 # ---------------------------------------------------------------------------
 # surfaces
 
@@ -87,8 +78,9 @@ def resolve(spec: Any):
 
 
 def preset_names() -> list[str]:
-    presets = _module("studio.geometry.presets")
-    return [] if presets is None else list(presets.preset_names())
+    from studio.geometry.presets import preset_names as names
+
+    return list(names())
 
 
 def preset_surface(name: str):
@@ -265,10 +257,9 @@ def new_document(surface_spec_value: Any) -> Any:
         design = CentralDesign(surface=surface_spec_value)
     except _design_error() as exc:
         raise DesignProblem(str(exc)) from exc
-    docmod = _module("studio.design.document")
-    if docmod is not None and hasattr(docmod, "DesignDocument"):
-        return docmod.DesignDocument(design=design)
-    return design
+    from studio.design.document import DesignDocument
+
+    return DesignDocument(design=design)
 
 
 def preset_document(name: str) -> Any:
@@ -389,18 +380,14 @@ def with_settings(doc: Any, s: DesignSettings) -> Any:
 
 
 def document_to_json(doc: Any) -> str:
-    to_json = getattr(doc, "to_json", None)
-    if callable(to_json):
-        return to_json()
-    raise DocumentProblem("saving projects needs studio.design.document (not available yet)")
+    return doc.to_json()
 
 
 def document_from_json(text: str) -> Any:
-    docmod = _module("studio.design.document")
-    if docmod is None:
-        raise DocumentProblem("opening projects needs studio.design.document (not available yet)")
+    from studio.design.document import DesignDocument
+
     try:
-        return docmod.DesignDocument.from_json(text)
+        return DesignDocument.from_json(text)
     except (_design_error(), ValueError, KeyError, TypeError) as exc:
         raise DocumentProblem(str(exc)) from exc
 
@@ -474,15 +461,6 @@ def _rotation_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
 
 # ---------------------------------------------------------------------------
 # assembly (the live solve)
-
-
-def solver_available() -> bool:
-    simulate_mod = _module("studio.assembly.simulate")
-    return simulate_mod is not None and hasattr(simulate_mod, "simulate")
-
-
-def missing_solver_message() -> str:
-    return "" if solver_available() else "the assembly solver is not available yet"
 
 
 def warm_start_key(doc: Any) -> Any:
@@ -585,11 +563,6 @@ def best_lines(doc: Any, best_design: dict, best_x: Any) -> list[np.ndarray]:
 
 # ---------------------------------------------------------------------------
 # export
-
-
-def export_available() -> bool:
-    export = _module("studio.export")
-    return export is not None and hasattr(export, "export_all")
 
 
 def export(doc: Any, folder: Path):

@@ -58,10 +58,9 @@ class LiveSolve:
 
     def __call__(self, request: LiveRequest) -> LiveResult:
         doc = request.document
-        if not request.solve or not core.solver_available():
+        if not request.solve:
             drawing = core.design_drawing(core.build(doc))
-            return LiveResult(document=doc, **drawing, solve_error=core.missing_solver_message(),
-                              solved=False)
+            return LiveResult(document=doc, **drawing, solved=False)
         key = core.warm_start_key(doc)
         start = self._last[1] if self._last is not None and self._last[0] == key else None
         t0 = time.perf_counter()

@@ -582,9 +582,6 @@ class MainWindow(QMainWindow):
         return core.document_to_json(self.state.document), self.state.path
 
     def file_export(self) -> None:
-        if not core.export_available():
-            QMessageBox.information(self, APP_NAME, "Export is not available yet.")
-            return
         folder = QFileDialog.getExistingDirectory(self, "Export into folder")
         if folder:
             self.export_to(Path(folder))

@@ -367,6 +367,10 @@ class View3D(QWidget):
     def close_view(self) -> None:
         """Finalize VTK before the widget goes (pyvistaqt's close order)."""
         self._closed = True
-        self.plotter.close()
+        # a paint still queued by render() must not reach a finalized render
+        # window (an intermittent abort in teardown): stop updates and hide
+        # the view's window before VTK lets go of its context
+        self.plotter.interactor.setUpdatesEnabled(False)
         self._host.hide()
+        self.plotter.close()
         self._host.deleteLater()

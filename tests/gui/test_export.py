@@ -2,13 +2,9 @@
 
 from __future__ import annotations
 
-import pytest
 from PySide6.QtWidgets import QFileDialog
 
-from studio.gui import core
 
-
-@pytest.mark.skipif(not core.export_available(), reason="studio.export.export_all missing")
 def test_export_writes_files_in_background(make_window, qtbot, tmp_path, monkeypatch):
     w = make_window("hemisphere", solve=False)
     out = tmp_path / "fab"

@@ -34,13 +34,12 @@ def test_drag_moves_point_updates_shape_and_undo_restores(make_window, qtbot):
     np.testing.assert_allclose(after[[0, 2, 4]], before[[0, 2, 4]])
     np.testing.assert_allclose(after[_index(w, "B")], -after[i], atol=1e-9)
     assert [p.path().boundingRect() for p in lv._line_items] != lines_before
-    if core.solver_available():
-        assert w.view3d.draw_count > draws_before
-        assert w.readout.labels["delta"].text().endswith("%")
-        # the actor draws the mesh the in-place update wrote to: the new shape
-        from studio.gui.view3d import strip_mesh
-        np.testing.assert_allclose(w.view3d.drawn_ribbon_points(),
-                                   strip_mesh(w._last_result.ribbons).points)
+    assert w.view3d.draw_count > draws_before
+    assert w.readout.labels["delta"].text().endswith("%")
+    # the actor draws the mesh the in-place update wrote to: the new shape
+    from studio.gui.view3d import strip_mesh
+    np.testing.assert_allclose(w.view3d.drawn_ribbon_points(),
+                               strip_mesh(w._last_result.ribbons).points)
     assert w.isWindowModified()
     save_shot(w, "03_after_drag")
 
@@ -129,8 +128,7 @@ def test_live_update_rate_during_scripted_drag(make_window, qtbot):
     qtbot.waitUntil(lambda: not w.live.busy, timeout=60_000)
     during = [t for t in applied if t <= t0 + drag_seconds]
     rate = len(during) / drag_seconds
-    solver = "with solver" if core.solver_available() else "geometry only (no solver yet)"
-    print(f"\nlive update rate during a {drag_seconds:.2f} s drag at 60 Hz ({solver}): "
+    print(f"\nlive update rate during a {drag_seconds:.2f} s drag at 60 Hz: "
           f"{rate:.1f} updates/s; {w.live.computed_count} computed, {w.live.stale_count} "
           f"stale requests dropped, {w.view3d.in_place_count} in-place 3D redraws, "
           f"mean solve {1000 * np.mean(solve_s or [0]):.0f} ms in the live process")

@@ -21,9 +21,8 @@ def test_opens_with_hemisphere_and_draws_it(make_window):
     assert [h.movable for h in w.layout_view.handles] == [False, True, False, True, False]
     assert len(w.layout_view._line_items) == core.settings_of(w.state.document).n_ribbons
     assert w._last_result is not None
-    if core.solver_available():
-        assert w.view3d.draw_count >= 1
-        assert w.readout.labels["delta"].text().endswith("%")
+    assert w.view3d.draw_count >= 1
+    assert w.readout.labels["delta"].text().endswith("%")
     for name in ("iso", "top", "side"):
         w.view3d.set_camera(name)
     w.view3d.set_camera("iso")
