@@ -52,7 +52,7 @@ def wait_until_drawn(window, timeout_ms: int = SCREENSHOT_TIMEOUT_MS) -> bool:
     window.liveApplied.connect(loop.quit)
     window.state.solveFailed.connect(loop.quit)
     timer.start(timeout_ms)
-    loop.exec()
+    loop.exec()  # safe: Qt event loop
     ok = timer.isActive()
     timer.stop()
     window.liveApplied.disconnect(loop.quit)
@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
         if not drawn:
             print("studio: the design was not assembled in time", file=sys.stderr)
         return 0 if ok else 1
-    return int(app.exec())
+    return int(app.exec())  # safe: Qt event loop
 
 
 if __name__ == "__main__":

@@ -457,7 +457,7 @@ class MainWindow(QMainWindow):
     def edit_settings(self) -> None:
         dialog = SettingsDialog(core.settings_of(self.state.document), self)
         try:
-            if dialog.exec() == SettingsDialog.DialogCode.Accepted:
+            if dialog.exec() == SettingsDialog.DialogCode.Accepted:  # safe: Qt dialog loop
                 self.apply_settings(dialog.value())
         finally:
             dialog.deleteLater()
