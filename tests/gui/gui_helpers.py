@@ -6,7 +6,7 @@ from pathlib import Path
 
 from PySide6.QtCore import QPoint, QPointF, Qt
 from PySide6.QtGui import QMouseEvent
-from PySide6.QtWidgets import QApplication, QWidget
+from PySide6.QtWidgets import QApplication, QMessageBox, QWidget
 
 ARTIFACTS = Path(__file__).resolve().parents[2] / "artifacts" / "gui"
 
@@ -42,3 +42,13 @@ def save_shot(widget: QWidget, name: str) -> Path:
     path = ARTIFACTS / f"{name}.png"
     widget.grab().save(str(path))
     return path
+
+
+def answer_questions(monkeypatch, button, asked: list[str]) -> None:
+    """Make QMessageBox.question answer ``button``, recording each question's text."""
+
+    def question(*args, **kwargs):
+        asked.append(args[2])
+        return button
+
+    monkeypatch.setattr(QMessageBox, "question", staticmethod(question))

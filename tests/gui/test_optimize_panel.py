@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from gui_helpers import save_shot
+from gui_helpers import answer_questions, save_shot
 from PySide6.QtCore import Qt
 
 from studio.gui import core
@@ -73,15 +73,9 @@ def test_closing_during_a_run_asks_first(make_window, qtbot, monkeypatch):
     panel.start_button.click()
     asked = []
 
-    def answer(button):
-        def question(*args, **kwargs):
-            asked.append(args[2])
-            return button
-        return staticmethod(question)
-
-    monkeypatch.setattr(QMessageBox, "question", answer(QMessageBox.StandardButton.No))
+    answer_questions(monkeypatch, QMessageBox.StandardButton.No, asked)
     assert not w.close()  # refused: the run goes on
     assert asked and "optimization is running" in asked[0] and panel.running
-    monkeypatch.setattr(QMessageBox, "question", answer(QMessageBox.StandardButton.Yes))
+    answer_questions(monkeypatch, QMessageBox.StandardButton.Yes, asked)
     assert w.close()
     assert not panel.running

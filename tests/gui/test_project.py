@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
+from gui_helpers import answer_questions
 from PySide6.QtWidgets import QFileDialog, QMessageBox
 
 from studio.gui import core
@@ -74,17 +75,11 @@ def test_prompt_before_losing_changes(make_window, monkeypatch):
     _moved(w)
     asked = []
 
-    def answer(button):
-        def question(*args, **kwargs):
-            asked.append(args[2])
-            return button
-        return staticmethod(question)
-
-    monkeypatch.setattr(QMessageBox, "question", answer(QMessageBox.StandardButton.Cancel))
+    answer_questions(monkeypatch, QMessageBox.StandardButton.Cancel, asked)
     changed = w.state.document
     w.new_action.trigger()
     assert asked and w.state.document is changed  # cancelled: nothing lost
-    monkeypatch.setattr(QMessageBox, "question", answer(QMessageBox.StandardButton.Discard))
+    answer_questions(monkeypatch, QMessageBox.StandardButton.Discard, asked)
     w.new_action.trigger()
     assert w.state.document is not changed and not w.isWindowModified()
     assert w.undo_stack.count() == 0
