@@ -21,12 +21,13 @@ from studio.design.document import DesignDocument
 from studio.design.errors import DesignError
 from studio.design.ribbons import DesignBuild, build_central
 from studio.design.surfaces import resolve_surface
+from studio.geometry.errors import StudioInputError
 from studio.mechanics.model import FrameModel
 from studio.mechanics.results import Solution, SolverError
 from studio.mechanics.solver import Options, solve
 
 
-class SimulationError(RuntimeError):
+class SimulationError(StudioInputError, RuntimeError):
     """A design that cannot be built or assembled; ``stage`` is "design" or "solver"."""
 
     def __init__(self, message: str, stage: str, load_fraction: float | None = None):

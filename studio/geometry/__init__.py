@@ -6,6 +6,7 @@ Everything works in mm (physical = scale * equation coordinates). Start with
 ``load_preset('hemisphere')`` or ``surface_from_spec({...})``.
 """
 
+from studio.geometry.errors import StudioInputError
 from studio.geometry.explicit import ExplicitSurface
 from studio.geometry.expr import Expression, ExpressionError, compile_expression
 from studio.geometry.implicit import ImplicitSurface
@@ -34,6 +35,7 @@ __all__ = [
     "PresetError",
     "PresetInfo",
     "RevolutionSurface",
+    "StudioInputError",
     "Surface",
     "SurfaceError",
     "compile_expression",

@@ -20,8 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from studio.geometry.errors import StudioInputError
 
-class SurfaceError(ValueError):
+
+class SurfaceError(StudioInputError, ValueError):
     """The surface cannot answer a query (outside D, not a graph, no rim...)."""
 
 

@@ -6,8 +6,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from studio.geometry.errors import StudioInputError
 
-class SolverError(RuntimeError):
+
+class SolverError(StudioInputError, RuntimeError):
     """The solver could not reach the full load with an accepted state.
 
     ``load_fraction`` is the last accepted load factor, ``residual`` the last
