@@ -9,11 +9,9 @@ the paper's, 50 generations of 50 on 2 workers. ``bench_cmd`` wires it in:
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from pathlib import Path
 
-from studio.cli import UserError
+from studio.cli import UserError, write_json
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -81,12 +79,5 @@ def run_bench(args: argparse.Namespace) -> int:
     json_out = get("json", None)
     print(summary, file=sys.stderr if json_out == "-" else sys.stdout)
     if json_out is not None:
-        text = json.dumps(figures, allow_nan=False)
-        if json_out == "-":
-            sys.stdout.write(text + "\n")
-        else:
-            try:
-                Path(json_out).write_text(text + "\n", encoding="utf-8")
-            except OSError as exc:
-                raise UserError(f"cannot write {json_out}: {exc.strerror or exc}") from None
+        write_json(json_out, figures, "bench")
     return 130 if result.cancelled else 0

@@ -24,7 +24,7 @@ def add_parser(subparsers) -> None:
         "(see docs/export.md).",
     )
     p.add_argument("document", help="design, solve or optimize-result JSON file, or - for stdin")
-    p.add_argument("--out", required=True, type=Path, help="output folder (created if missing)")
+    p.add_argument("--out", required=True, help="output folder (created if missing)")
     p.add_argument("--kerf", type=float, default=0.0, help="laser kerf in mm (default 0)")
     p.add_argument("--lines-arcs", action="store_true",
                    help="DXF with LINE and ARC entities only (no polylines, no text)")
@@ -40,14 +40,18 @@ def add_parser(subparsers) -> None:
 
 
 def _read(source: str) -> dict:
+    from studio.design.fileio import MAX_BYTES, FileError, decode_text, parse_json, read_bytes
+
     try:
-        text = sys.stdin.read() if source == "-" else Path(source).read_text()
-    except OSError as exc:
-        raise UserError(f"cannot read {source}: {exc.strerror}") from exc
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise UserError(f"{source} is not JSON: {exc.msg} at line {exc.lineno}") from exc
+        if source == "-":
+            data = sys.stdin.buffer.read(MAX_BYTES + 1)
+            if len(data) > MAX_BYTES:
+                raise FileError(f"stdin holds more than the {MAX_BYTES / 2**20:.0f} MiB limit")
+        else:
+            data = read_bytes(source, "document", MAX_BYTES)
+        doc = parse_json(decode_text(data, source), source)
+    except FileError as exc:
+        raise UserError(str(exc)) from None
     if not isinstance(doc, dict):
         raise UserError(f"{source} is not a JSON object")
     return doc
@@ -75,15 +79,18 @@ def run(args: argparse.Namespace) -> int:
         max_wedge_angle=math.radians(args.max_wedge_angle),
         figure=not args.no_figure,
     )
+    if not args.out.strip():
+        raise UserError("--out is empty: name the output folder (. for this one)")
     doc = _read(args.document)
     try:
-        summary = export_all(doc, args.out, opts)
+        summary = export_all(doc, Path(args.out), opts)
     except DocumentError as exc:
         raise UserError(f"{args.document}: {exc}") from exc
     except ValueError as exc:  # geometry export cannot draw, e.g. an outline crossing itself
         raise UserError(f"{args.document}: {exc}") from exc
-    except OSError as exc:
-        raise UserError(f"cannot write to {args.out}: {exc.strerror}") from exc
+    except OSError as exc:  # export_all removed what it had written
+        raise UserError(f"cannot write to {args.out}: {exc.strerror or exc}; "
+                        "nothing was written") from None
     for flag in summary.flags:
         print(f"studio export: flag: {flag}", file=sys.stderr)
     json.dump(summary.to_json(), sys.stdout, indent=2)

@@ -18,12 +18,14 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from studio.design.central import CentralDesign
 from studio.design.errors import DesignError
+from studio.design.fileio import FileError, decode_text, parse_json, read_json
 from studio.design.material import Material
 from studio.design.surfaces import resolve_surface
 
@@ -131,12 +133,17 @@ class DesignDocument:
         return cls(design=design, weights=_weights(data.get("weights", DEFAULT_WEIGHTS), "weights"))
 
     @classmethod
-    def from_json(cls, text: str) -> DesignDocument:
-        """Parse a project file's text; DesignError on bad JSON or bad fields."""
+    def from_json(cls, text: str | bytes) -> DesignDocument:
+        """Parse a project file's text (bytes: strict UTF-8); DesignError on bad
+        JSON, nesting deeper than fileio.MAX_DEPTH or bad fields."""
         try:
-            data = json.loads(text)
-        except (json.JSONDecodeError, TypeError) as exc:
-            raise DesignError(f"project file: not valid JSON ({exc})") from None
+            if isinstance(text, (bytes, bytearray)):
+                text = decode_text(bytes(text), "project file")
+            if not isinstance(text, str):
+                raise DesignError(f"project file: expected text, got {type(text).__name__}")
+            data = parse_json(text, "project file")
+        except FileError as exc:
+            raise DesignError(str(exc)) from None
         return cls.from_dict(data)
 
 
@@ -217,6 +224,24 @@ def _weights(value, path: str) -> dict:
     return out
 
 
+def read_project(path: str | os.PathLike) -> DesignDocument:
+    """The project file at ``path``: a regular file of at most fileio.MAX_BYTES,
+    strict UTF-8, nested at most fileio.MAX_DEPTH. DesignError (one line naming
+    the file and the problem) otherwise; the CLI and the GUI both read so."""
+    name = os.fspath(path)
+    try:
+        data = read_json(name, "project file")
+    except FileError as exc:
+        raise DesignError(str(exc)) from None
+    try:
+        return DesignDocument.from_dict(data)
+    except DesignError as exc:
+        msg = str(exc)
+        if msg.startswith("project file:"):
+            msg = f"project file {name}:" + msg[len("project file:"):]
+        raise DesignError(msg) from None
+
+
 def load_source(source: str) -> DesignDocument:
     """The project file at ``source``, or the default design on the preset named so.
 
@@ -224,11 +249,11 @@ def load_source(source: str) -> DesignDocument:
     (whose message lists the known names).
     """
     path = Path(source)
-    if path.suffix.lower() == ".json" or path.is_file():
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise DesignError(f"cannot read {source}: {exc.strerror or exc}") from None
-        return DesignDocument.from_json(text)
+    # anything that exists (a FIFO and /dev/zero included) is read as a file, so
+    # that read_project refuses it by name instead of "unknown preset"
+    looks_like_file = (path.suffix.lower() == ".json" or os.sep in source
+                       or (os.path.lexists(source) and not path.is_dir()))
+    if looks_like_file:
+        return read_project(path)
     resolve_surface(source)  # unknown presets fail here, naming the known ones
     return DesignDocument(design=CentralDesign(surface=source))
