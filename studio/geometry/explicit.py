@@ -10,11 +10,18 @@ to -X at a summit, as for the implicit surfaces. The lift is f itself.
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 
-from studio.geometry.expr import compile_expression
-from studio.geometry.graph import GraphSurface, as_pair, nan_safe, split_points
+from studio.geometry.graph import (
+    GraphSurface,
+    as_pair,
+    field_expression,
+    nan_safe,
+    nonfinite_reason,
+    split_points,
+)
 
 _YZ = ("y", "z")
 
@@ -43,7 +50,7 @@ class ExplicitSurface(GraphSurface):
         super().__init__(scale=scale, center=center, name=name, region=region, extent=extent)
         self.f_text = f_text
         self.clip_to_platform = bool(clip_to_platform)
-        self._f = compile_expression(f_text, _YZ)
+        self._f = field_expression(f_text, _YZ, "f", order=2)
         self._df = tuple(self._f.diff(v) for v in _YZ)
         self._center_eq  # noqa: B018 - validates the centre now
 
@@ -59,6 +66,13 @@ class ExplicitSurface(GraphSurface):
         if self.clip_to_platform:
             ok &= self._f(y=y, z=z) >= 0.0
         return ok & self._region_ok(y, z)
+
+    def _centre_problem(self, y: float, z: float) -> str | None:
+        f0 = float(self._f(y=y, z=z))
+        if not math.isfinite(f0):
+            where = f"(y, z) = ({y:g}, {z:g}), the centre of D"
+            return f"f = {self.f_text!r} {nonfinite_reason(f0, where)}"
+        return super()._centre_problem(y, z)
 
     def _outside_hint(self) -> str:
         return " (outside the ranges, below the platform, or outside the region)"

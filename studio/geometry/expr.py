@@ -29,6 +29,7 @@ from __future__ import annotations
 import ast
 import functools
 import math
+import threading
 
 import numpy as np
 
@@ -36,6 +37,12 @@ from studio.geometry.surface import SurfaceError
 
 MAX_LENGTH = 2000  #: characters
 MAX_DEPTH = 50  #: nested parentheses, and nested operations after flattening + - and * / chains
+#: operations (tree nodes) one evaluation of a derivative may take: the Hessian
+#: is evaluated at every step of the centroid integration, so its cost bounds
+#: the design time (the presets need at most ~310 for all nine entries)
+MAX_DERIVATIVE_OPS = 5000
+#: nodes one differentiation may build (work and memory, ~100 bytes a node)
+MAX_DIFF_WORK = 50_000
 
 CONSTANTS = {"pi": math.pi, "e": math.e}
 
@@ -78,32 +85,63 @@ class ExpressionError(SurfaceError):
 
     ``message`` names the offending token, ``column`` is 1-based in the text
     the user typed (None when the whole text is at fault), ``token`` is the
-    offending piece of that text.
+    offending piece of that text, ``field`` the spec key the text came from
+    ("F", "region"...; None when not known), which prefixes ``str(err)``.
     """
 
-    def __init__(self, message: str, column: int | None = None, token: str | None = None):
+    def __init__(
+        self,
+        message: str,
+        column: int | None = None,
+        token: str | None = None,
+        field: str | None = None,
+    ):
         super().__init__(message)
         self.message = message
         self.column = column
         self.token = token
+        self.field = field
 
     def __str__(self) -> str:
+        where = f"{self.field}: " if self.field else ""
         if self.column is None:
-            return self.message
-        return f"{self.message} at column {self.column}"
+            return where + self.message
+        return f"{where}{self.message} at column {self.column}"
+
+    def in_field(self, field: str) -> ExpressionError:
+        """The same refusal, said of the spec key ``field`` (kept if already set)."""
+        return type(self)(self.message, self.column, self.token, self.field or field)
 
     def __reduce__(self):
-        return (type(self), (self.message, self.column, self.token))
+        return (type(self), (self.message, self.column, self.token, self.field))
 
 
 # ---------------------------------------------------------------------------
 # the evaluation tree
 
 
-class Node:
-    """A node of a validated expression tree."""
+class _TooComplex(Exception):
+    """Internal: a differentiation ran past its budget of nodes."""
 
-    __slots__ = ("free",)
+
+# per thread, because the GUI may compile on a worker while the main thread draws
+_BUDGET = threading.local()
+
+
+def _spend(nodes: int) -> None:
+    left = getattr(_BUDGET, "left", None)
+    if left is not None:
+        left -= nodes
+        _BUDGET.left = left
+        if left < 0:
+            raise _TooComplex
+
+
+class Node:
+    """A node of a validated expression tree; ``size`` counts the operations
+    of one evaluation (the tree's nodes, shared subtrees counted each time)."""
+
+    __slots__ = ("free", "size")
     prec = 9  # printing precedence
 
     def ev(self, env):  # pragma: no cover - abstract
@@ -128,6 +166,7 @@ class Const(Node):
     def __init__(self, value: float):
         self.value = np.float64(value)
         self.free = frozenset()
+        self.size = 1
 
     def ev(self, env):
         return self.value
@@ -159,6 +198,7 @@ class Var(Node):
     def __init__(self, name: str):
         self.name = name
         self.free = frozenset((name,))
+        self.size = 1
 
     def ev(self, env):
         return env[self.name]
@@ -177,6 +217,8 @@ class Neg(Node):
     def __init__(self, arg: Node):
         self.arg = arg
         self.free = arg.free
+        self.size = 1 + arg.size
+        _spend(1)
 
     def children(self):
         return (self.arg,)
@@ -201,6 +243,8 @@ class Sum(Node):
     def __init__(self, items):
         self.items = tuple(items)
         self.free = frozenset().union(*(t.free for _, t in self.items))
+        self.size = 1 + sum(t.size for _, t in self.items)
+        _spend(1 + len(self.items))
 
     def children(self):
         return tuple(t for _, t in self.items)
@@ -240,6 +284,8 @@ class Product(Node):
     def __init__(self, items):
         self.items = tuple(items)
         self.free = frozenset().union(*(f.free for _, f in self.items))
+        self.size = 1 + sum(f.size for _, f in self.items)
+        _spend(1 + len(self.items))
 
     def children(self):
         return tuple(f for _, f in self.items)
@@ -286,6 +332,8 @@ class Pow(Node):
     def __init__(self, base: Node, exp: Node):
         self.base, self.exp = base, exp
         self.free = base.free | exp.free
+        self.size = 1 + base.size + exp.size
+        _spend(1)
 
     def children(self):
         return (self.base, self.exp)
@@ -331,6 +379,8 @@ class Func(Node):
         self.name = name
         self.args = tuple(args)
         self.free = frozenset().union(*(a.free for a in self.args))
+        self.size = 1 + sum(a.size for a in self.args)
+        _spend(1 + len(self.args))
 
     def children(self):
         return self.args
@@ -493,15 +543,22 @@ def func(name: str, *args: Node) -> Node:
 
 
 class Expression:
-    """A compiled, vectorized expression in named variables."""
+    """A compiled, vectorized expression in named variables; ``order`` is 0
+    for the user's text, 1 for a first derivative, 2 for a second..."""
 
-    __slots__ = ("text", "variables", "_root", "_diffs")
+    __slots__ = ("text", "variables", "_root", "_diffs", "order")
 
-    def __init__(self, text: str, variables: tuple[str, ...], root: Node):
+    def __init__(self, text: str, variables: tuple[str, ...], root: Node, order: int = 0):
         self.text = text
         self.variables = tuple(variables)
         self._root = root
         self._diffs: dict[str, Expression] = {}
+        self.order = order
+
+    @property
+    def operations(self) -> int:
+        """Operations of one evaluation (nodes of the tree)."""
+        return self._root.size
 
     @property
     def names(self) -> frozenset[str]:
@@ -534,19 +591,36 @@ class Expression:
         if var not in self.variables:
             raise ValueError(f"{var!r} is not a variable of {self.text!r} ({list(self.variables)})")
         if var not in self._diffs:
-            root = self._root.d(var)
-            self._diffs[var] = Expression(root.show(), self.variables, root)
+            order = self.order + 1
+            _BUDGET.left = MAX_DIFF_WORK
+            try:
+                root = self._root.d(var)
+            except _TooComplex:
+                raise self._too_complex(order, var) from None
+            finally:
+                _BUDGET.left = None
+            if root.size > MAX_DERIVATIVE_OPS:
+                raise self._too_complex(order, var)
+            self._diffs[var] = Expression(root.show(), self.variables, root, order)
         return self._diffs[var]
+
+    def _too_complex(self, order: int, var: str) -> ExpressionError:
+        what = {1: "first derivatives", 2: "second derivatives"}.get(order, "derivatives")
+        return ExpressionError(
+            f"expression too complex: its {what} (d/d{var}) need more than "
+            f"{MAX_DERIVATIVE_OPS} operations; simplify it (x^3 rather than x*x*x, "
+            "fewer factors of sums)"
+        )
 
     def __repr__(self) -> str:
         return f"Expression({self.text!r}, variables={self.variables!r})"
 
     def __reduce__(self):
-        return (_rebuild, (self.text, self.variables, self._root))
+        return (_rebuild, (self.text, self.variables, self._root, self.order))
 
 
-def _rebuild(text, variables, root):
-    return Expression(text, variables, root)
+def _rebuild(text, variables, root, order=0):
+    return Expression(text, variables, root, order)
 
 
 # ---------------------------------------------------------------------------
@@ -841,11 +915,42 @@ class _Converter:
             items.append((first, node))
             items.reverse()
             converted = [(o, self.conv(n, depth + 1)) for o, n in items]
-            return Sum(converted) if first == "+" else Product(converted)
+            if first == "+":
+                return Sum(converted)
+            return Product(_merge_equal_factors(converted))
         if isinstance(node, ast.Call):
             name = ALIASES.get(node.func.id, node.func.id)
             return Func(name, [self.conv(a, depth + 1) for a in node.args])
         raise AssertionError(type(node))  # pragma: no cover - the validator refused it
+
+
+def _merge_equal_factors(items: list[tuple[str, Node]]) -> list[tuple[str, Node]]:
+    """Equal factors of a product as one power: x*x*x -> x**3.
+
+    The product rule makes a product of n factors cost n^2 operations in its
+    first derivatives and n^3 in its second; a power costs a constant. Only
+    multiplied factors are merged, so x/x keeps its 0/0 at x = 0."""
+    counts: dict[str, list] = {}
+    order = []
+    for op, f in items:
+        if op != "*" or isinstance(f, Const):
+            order.append((op, f))
+            continue
+        key = f.show()
+        if key not in counts:
+            counts[key] = [f, 0]
+            order.append(key)
+        counts[key][1] += 1
+    if len(counts) == sum(c for _, c in counts.values()):
+        return items
+    out = []
+    for entry in order:
+        if isinstance(entry, str):
+            f, k = counts[entry]
+            out.append(("*", f if k == 1 else Pow(f, Const(float(k)))))
+        else:
+            out.append(entry)
+    return out
 
 
 @functools.lru_cache(maxsize=1024)

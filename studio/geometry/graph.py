@@ -18,6 +18,11 @@ from studio.geometry.expr import Expression, ExpressionError, compile_expression
 from studio.geometry.surface import Domain, Surface, SurfaceError
 
 BOUNDARY_POINTS = 400  #: rim points of the first pass of the boundary polyline
+#: mm per equation unit; beyond these the mm coordinates under- or overflow
+#: long before a ribbon could be cut
+SCALE_RANGE = (1e-6, 1e6)
+#: D's area below this fraction of its circumscribed disc's is a line or a point
+MIN_AREA_FRACTION = 1e-6
 _MARCH = 256  # samples along a ray when bracketing the rim
 
 
@@ -85,6 +90,23 @@ def ray_exit(inside, center, angles, start: float, what: str = "surface"):
     return lo, star
 
 
+def field_expression(text, variables: tuple[str, ...], field: str, order: int = 2) -> Expression:
+    """``text`` compiled, with its derivatives up to ``order`` built now.
+
+    Built here rather than on first use so that an expression whose
+    derivatives are too complex is refused when the surface is made, naming
+    the spec key ``field``, instead of in the middle of a design or a solve.
+    """
+    try:
+        expr = compile_expression(text, variables)
+        layer = [expr]
+        for _ in range(order):
+            layer = [d.diff(v) for d in layer for v in variables]
+    except ExpressionError as exc:
+        raise exc.in_field(field) from None
+    return expr
+
+
 def refine_boundary(rim_distance, center, n: int = BOUNDARY_POINTS, rel_tol: float = 2e-4):
     """Closed CCW polyline of rim points at angles from ``center``, refined
     where the chord strays from the rim by more than rel_tol times the size."""
@@ -130,6 +152,14 @@ def positive(value, what: str) -> float:
     return v
 
 
+def nonfinite_reason(value: float, where: str) -> str:
+    """Why a value of an expression at ``where`` is unusable, in words (NaN or infinite)."""
+    if math.isnan(value):
+        return f"is not a real number at {where} (NaN: 0/0, sqrt or log of a negative, inf - inf)"
+    sign = "+" if value > 0 else "-"
+    return f"is {sign}infinite at {where} (an overflow, log(0) or a division by zero)"
+
+
 _CMP = ("<=", ">=", "<", ">")
 
 
@@ -167,15 +197,18 @@ def compile_inequalities(text: str, variables: tuple[str, ...]) -> list[Expressi
     meaning 'expr <= 0') into expressions G with G <= 0 where it holds."""
     if not isinstance(text, str):
         raise SurfaceError(f"a region must be text like 'y^2 + z^2 <= 1', got {text!r}")
-    parts, ops = _split_comparisons(text)
-    exprs = [compile_expression(_padded(text, s, p), variables) for s, p in parts]
-    if not ops:
-        return exprs
-    out = []
-    for op, lhs, rhs in zip(ops, exprs, exprs[1:], strict=False):
-        a, b = (lhs, rhs) if op in ("<", "<=") else (rhs, lhs)
-        g = f"({a.text}) - ({b.text})"
-        out.append(compile_expression(g, variables))
+    try:
+        parts, ops = _split_comparisons(text)
+        exprs = [compile_expression(_padded(text, s, p), variables) for s, p in parts]
+        if not ops:
+            return exprs
+        out = []
+        for op, lhs, rhs in zip(ops, exprs, exprs[1:], strict=False):
+            a, b = (lhs, rhs) if op in ("<", "<=") else (rhs, lhs)
+            g = f"({a.text}) - ({b.text})"
+            out.append(compile_expression(g, variables))
+    except ExpressionError as exc:
+        raise exc.in_field("region") from None
     return out
 
 
@@ -222,6 +255,11 @@ class GraphSurface(Surface):
         extent: float | None = None,
     ):
         self.scale = positive(scale, "scale")
+        if not SCALE_RANGE[0] <= self.scale <= SCALE_RANGE[1]:
+            raise SurfaceError(
+                f"scale must lie in [{SCALE_RANGE[0]:g}, {SCALE_RANGE[1]:g}] mm per unit, "
+                f"got {scale!r}"
+            )
         if name is not None:
             self.name = str(name)
         self._region_text = region
@@ -236,7 +274,8 @@ class GraphSurface(Surface):
                 f"region must be an inequality like 'y^2 + z^2 <= 1' or a list of them, "
                 f"got {region!r}"
             )
-        self._region = [g for t in texts for g in compile_inequalities(t, ("y", "z"))]
+        self._region_named = [(t, g) for t in texts for g in compile_inequalities(t, ("y", "z"))]
+        self._region = [g for _, g in self._region_named]
         self._center_given = None if center is None else as_point(center, "center")
         self._extent_given = extent
         self._extent = self._default_extent() if extent is None else positive(extent, "extent")
@@ -263,6 +302,9 @@ class GraphSurface(Surface):
     def _center_eq(self) -> np.ndarray:
         c = self._center_given if self._center_given is not None else self._default_center()
         c = np.asarray(c, dtype=float)
+        problem = self._centre_problem(c[0], c[1])
+        if problem:
+            raise SurfaceError(f"{self.name}: {problem}")
         if not bool(self._inside_eq(c[0], c[1])):
             raise SurfaceError(
                 f"{self.name}: the centre ({c[0]:g}, {c[1]:g}) is not in the domain D"
@@ -272,6 +314,14 @@ class GraphSurface(Surface):
 
     def _outside_hint(self) -> str:
         return ""
+
+    def _centre_problem(self, y: float, z: float) -> str | None:
+        """Why the expressions cannot be evaluated at the centre (y, z), equation units."""
+        for text, g in self._region_named:
+            v = float(g(y=y, z=z))
+            if not math.isfinite(v):
+                return f"region {text!r} {nonfinite_reason(v, f'(y, z) = ({y:g}, {z:g})')}"
+        return None
 
     def inside(self, y, z) -> np.ndarray:
         """Exact membership of (y, z) in D (mm), closed."""
@@ -305,6 +355,14 @@ class GraphSurface(Surface):
                 "or restrict D with a region"
             )
         boundary = refine_boundary(self.rim_distances, c)
+        reach = float(np.max(np.hypot(boundary[:, 0] - c[0], boundary[:, 1] - c[1])))
+        y, z = boundary[:, 0], boundary[:, 1]
+        area = 0.5 * abs(float(np.dot(y, np.roll(z, -1)) - np.dot(z, np.roll(y, -1))))
+        if not area > MIN_AREA_FRACTION * math.pi * reach**2:
+            raise SurfaceError(
+                f"{self.name}: D has no area (it is a point or a line: largest radius "
+                f"{reach:.3g} mm, area {area:.3g} mm^2); check F and the region"
+            )
         return Domain(boundary=boundary, center=c.copy())
 
     @property

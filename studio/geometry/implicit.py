@@ -22,15 +22,26 @@ hessian_mm = hess F / scale^2.
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 
-from studio.geometry.expr import compile_expression
-from studio.geometry.graph import GraphSurface, nan_safe, parse_side, split_points
+from studio.geometry.graph import (
+    GraphSurface,
+    field_expression,
+    nan_safe,
+    nonfinite_reason,
+    parse_side,
+    positive,
+    split_points,
+)
 from studio.geometry.surface import SurfaceError
 
 _XYZ = ("x", "y", "z")
 _CELLS = 32
+#: a given height above this multiple of D's radius leaves the 32 bracketing
+#: cells too coarse to find the first root
+MAX_HEIGHT_RATIO = 1e6
 
 
 class ImplicitSurface(GraphSurface):
@@ -53,11 +64,11 @@ class ImplicitSurface(GraphSurface):
         super().__init__(scale=scale, center=center, name=name, region=region, extent=extent)
         self.F_text = F_text
         self.side = side
-        self._F = compile_expression(F_text, _XYZ)
+        self._F = field_expression(F_text, _XYZ, "F", order=2)
         _, op, self._x0 = parse_side(side)
         self._dir = 1.0 if op in (">", ">=") else -1.0
         self._dF = tuple(self._F.diff(v) for v in _XYZ)
-        self._height_given = None if height is None else float(height)
+        self._height_given = None if height is None else positive(height, "height")
         if not self._F.names & {"x"}:
             raise SurfaceError(f"{self.name}: F = {F_text!r} does not depend on x")
         self._center_eq  # noqa: B018 - validates the centre (and the sign of F) now
@@ -110,6 +121,13 @@ class ImplicitSurface(GraphSurface):
         f0 = self._F(x=self._x0, y=y, z=z)
         return (f0 <= 0.0) & self._region_ok(y, z)
 
+    def _centre_problem(self, y: float, z: float) -> str | None:
+        f0 = float(self._F(x=self._x0, y=y, z=z))
+        if not math.isfinite(f0):
+            where = f"(x, y, z) = ({self._x0:g}, {y:g}, {z:g}), the centre of D on the platform"
+            return f"F = {self.F_text!r} {nonfinite_reason(f0, where)}"
+        return super()._centre_problem(y, z)
+
     def _outside_hint(self) -> str:
         c = self._center_given if self._center_given is not None else (0.0, 0.0)
         f0 = float(self._F(x=self._x0, y=c[0], z=c[1]))
@@ -125,14 +143,28 @@ class ImplicitSurface(GraphSurface):
     @functools.cached_property
     def _height(self) -> float:
         """A height (equation units) above which F > 0 over all of D."""
-        if self._height_given is not None:
-            return self._height_given
         b = self.domain.boundary / self.scale
         c = self._center_eq
         reach = float(np.max(np.hypot(b[:, 0] - c[0], b[:, 1] - c[1])))
         s = np.array([0.0, 0.25, 0.5, 0.75, 0.9, 0.97])[:, None]
         ys = (c[0] + s * (b[None, :, 0] - c[0])).ravel()
         zs = (c[1] + s * (b[None, :, 1] - c[1])).ravel()
+        if self._height_given is not None:
+            h = self._height_given
+            if h > MAX_HEIGHT_RATIO * reach:
+                raise SurfaceError(
+                    f"{self.name}: height {h:g} is more than {MAX_HEIGHT_RATIO:g} times the "
+                    f"radius of D ({reach:.4g}); the lift could not resolve the surface"
+                )
+            top = self._F(x=self._x0 + self._dir * h, y=ys, z=zs)
+            if not np.all(top > 0):
+                k = int(np.argmin(np.where(top > 0, np.inf, 0.0)))
+                raise SurfaceError(
+                    f"{self.name}: height {h:g} is too low: F at x = "
+                    f"{self._x0 + self._dir * h:g} above (y, z) = ({ys[k]:.4g}, {zs[k]:.4g}) "
+                    f"is {float(top[k]):g}, not > 0 (give a larger height or none)"
+                )
+            return h
         h = 2.0 * reach
         for _ in range(40):
             top = self._F(x=self._x0 + self._dir * h, y=ys, z=zs)

@@ -23,8 +23,8 @@ import functools
 
 import numpy as np
 
-from studio.geometry.expr import compile_expression
-from studio.geometry.graph import as_pair, as_point, positive, split_points
+from studio.geometry.expr import ExpressionError
+from studio.geometry.graph import as_pair, as_point, field_expression, positive, split_points
 from studio.geometry.surface import Domain, Surface, SurfaceError
 
 _SAMPLES = 129  # per parameter, for initial guesses and the graph check
@@ -65,7 +65,12 @@ class ParametricSurface(Surface):
         self.beta_range = as_pair(beta_range, "beta_range")
         self._center_given = None if center is None else as_point(center, "center")
         try:
-            self._P = tuple(compile_expression(t, self.parameters) for t in self.texts)
+            self._P = tuple(
+                field_expression(t, self.parameters, key, order=1)
+                for t, key in zip(self.texts, "xyz", strict=True)
+            )
+        except ExpressionError:
+            raise
         except ValueError as exc:
             raise SurfaceError(str(exc)) from None
         self._dPa = tuple(e.diff(pa) for e in self._P)
