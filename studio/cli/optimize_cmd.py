@@ -13,9 +13,9 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import os
 import signal
 import sys
-from pathlib import Path
 from typing import TextIO
 
 from studio.cli import UserError, write_json
@@ -128,7 +128,7 @@ class _CancelOnInterrupt:
 def _settings(args: argparse.Namespace):
     from studio.optimize import AGASettings
 
-    if args.resume is not None and not Path(args.resume).is_file():
+    if args.resume is not None and not os.path.lexists(args.resume):
         raise UserError(f"no checkpoint at {args.resume}")
     try:
         return AGASettings(
@@ -204,7 +204,10 @@ def run(args: argparse.Namespace) -> int:
         with _CancelOnInterrupt(state, sys.stderr):
             result = optimize(problem, settings, state, resume=args.resume)
     except ValueError as exc:  # a checkpoint of another problem, or not a checkpoint
-        raise UserError(str(exc)) from None
+        msg = str(exc)
+        if args.resume is not None and args.resume not in msg:
+            msg = f"--resume {args.resume}: {msg}"
+        raise UserError(msg) from None
     finally:
         progress.close()
 

@@ -33,7 +33,13 @@ from studio.optimize.adaptive import (
     mutation_probability,
     population_stats,
 )
-from studio.optimize.checkpoint import Checkpoint, load_checkpoint, save_checkpoint
+from studio.optimize.checkpoint import (
+    Checkpoint,
+    check_problem,
+    load_checkpoint,
+    problem_identity,
+    save_checkpoint,
+)
 from studio.optimize.evaluation_map import Evaluator, MapFn
 from studio.optimize.problem import Evaluation, Problem, failed
 from studio.optimize.refine import refine as local_refine
@@ -43,7 +49,8 @@ from studio.optimize.state import GenerationReport, RunState, State
 
 log = logging.getLogger(__name__)
 
-# at module level so that pickled individuals (checkpoints) load anywhere
+# at module level so that individuals (pickled to workers, rebuilt from
+# checkpoints) have their classes in every process
 if not hasattr(creator, "FitnessMin"):
     creator.create("FitnessMin", base.Fitness, weights=(-1.0,))
 if not hasattr(creator, "Individual"):
@@ -112,6 +119,7 @@ class _Search:
         self.hof = tools.HallOfFame(max(1, settings.elite))
         self.wall_offset = 0.0
         self.generation = -1
+        self.identity = problem_identity(problem)  # what a resume must match
         if checkpoint is not None:
             self._restore(checkpoint)
         self.t_start = time.perf_counter()
@@ -150,6 +158,7 @@ class _Search:
                 names=tuple(self.problem.names),
                 lower=tuple(float(v) for v in self.lower),
                 upper=tuple(float(v) for v in self.upper),
+                problem=self.identity,
             ),
         )
 
@@ -348,19 +357,6 @@ class _Search:
         return x, failed(self.problem, "cancelled before any evaluation")
 
 
-def _check_resume(problem: Problem, ck: Checkpoint) -> None:
-    same = (
-        tuple(problem.names) == tuple(ck.names)
-        and np.allclose(problem.lower, ck.lower, rtol=0, atol=0)
-        and np.allclose(problem.upper, ck.upper, rtol=0, atol=0)
-    )
-    if not same:
-        raise ValueError(
-            f"checkpoint is for variables {ck.names} in [{ck.lower}, {ck.upper}], "
-            f"not this problem's {tuple(problem.names)}"
-        )
-
-
 def run(
     problem: Problem,
     settings: AGASettings | None = None,
@@ -383,7 +379,7 @@ def run(
     checkpoint = None
     if resume is not None:
         checkpoint = load_checkpoint(resume)
-        _check_resume(problem, checkpoint)
+        check_problem(checkpoint, problem)
         stored = AGASettings.from_dict(checkpoint.settings)
         if any(getattr(stored, f) != getattr(settings, f) for f in ("population", "seed")):
             log.warning("resuming with the checkpoint's population and seed")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -101,6 +101,10 @@ class AnalyticProblem:
             "delta_theta": float(np.max(np.abs(d))),
         }
         return Evaluation(fitness=f, errors=errors, extra={"sum": float(x.sum())})
+
+    def identity(self) -> dict:
+        """The parameters that set the fitness (checkpoints compare them)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.init}
 
     def describe(self, x: np.ndarray) -> dict:
         return {name: float(v) for name, v in zip(self.names, np.asarray(x), strict=True)}

@@ -23,7 +23,7 @@ import numpy as np
 from studio.design.central import WIDTH_MAX, WIDTH_MIN, CentralDesign
 from studio.design.document import DesignDocument, load_source
 from studio.design.errors import DesignError
-from studio.design.surfaces import resolve_surface
+from studio.design.surfaces import resolve_surface, surface_spec
 from studio.design.validity import repair_points
 from studio.optimize.problem import Evaluation, failed
 
@@ -104,6 +104,27 @@ class CentralProblem:
                 "wall_time": time.perf_counter() - t0,
             },
         )
+
+    def identity(self) -> dict:
+        """Everything besides the variables that sets a fitness, as JSON data:
+        the surface (as named and as resolved), strategy settings, material,
+        mesh, error weights and which widths are variables. A checkpoint is
+        resumed only on a problem of the same identity."""
+        d = self.document.to_dict()
+        strategy = dict(d["strategy"])
+        # the variables are replaced in every evaluation: their start values
+        # in the document do not change a fitness
+        strategy["points"] = "variables"
+        if self.widths:
+            strategy["widths"] = "variables"
+        return {
+            "surface": d["surface"],
+            "surface_spec": surface_spec(self.surface, d["surface"]),
+            "strategy": strategy,
+            "material": d["material"],
+            "mesh": d["mesh"],
+            "weights": d["weights"],
+        }
 
     def describe(self, x: np.ndarray) -> dict:
         """The design variables as JSON data."""

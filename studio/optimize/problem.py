@@ -53,7 +53,9 @@ class Problem(Protocol):
     ``evaluate`` must never raise: a failure returns an :class:`Evaluation`
     with ``ok=False`` and ``fitness == penalty``. ``repair`` maps any point of
     the box to a valid design (e.g. sample points outside the region D pulled
-    inside); the optimiser applies it after every variation.
+    inside); the optimiser applies it after every variation. An optional
+    ``identity() -> dict`` (JSON data) names everything besides the variables
+    that sets the fitness; checkpoints store it and resume refuses another.
     """
 
     names: tuple[str, ...]  # variable names, e.g. ("y_A", "z_A") or (..., "w1", "w2")
