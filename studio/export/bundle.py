@@ -5,15 +5,20 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import shutil
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from studio.design.fileio import atomic_write, fsync_dir
 from studio.export.curves import CHORD_TOL
-from studio.export.document import Design, load_design
+from studio.export.document import Design, DocumentError, load_design
 from studio.export.outline import BONDING_LENGTH, contours
 from studio.export.placement import placement, site_records, write_placement
 from studio.export.precursor import build_precursor, write_precursor
@@ -85,12 +90,66 @@ def export_all(
 
     ``document`` is a design, solve or optimize-result dict (as their ``--json``
     output). Raises :class:`studio.export.document.DocumentError` on a document
-    export cannot read.
+    export cannot read. All or nothing: every file is first written (fsynced)
+    into a hidden staging folder inside ``out_dir`` and only moved in (renames,
+    which need no space) when all of them are complete; on any failure (a full
+    disk: OSError) the staging folder and any folder this call created are
+    removed and the files of an earlier export stay as they were.
     """
     opt = options or ExportOptions()
+    if not str(out_dir).strip():  # Path("") would be the current folder
+        raise DocumentError("the output folder path is empty")
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    design: Design = load_design(document)
+    design: Design = load_design(document)  # refuse a bad document before touching the disk
+    created = _make_folders(out_dir)
+    staging = Path(tempfile.mkdtemp(prefix=".studio-export-", dir=out_dir))
+    try:
+        summary = _export_into(design, staging, opt)
+        moved = _move_in(staging, out_dir, created)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        for folder in reversed(created):
+            with contextlib.suppress(OSError):
+                folder.rmdir()  # only if empty: never a file that was there before
+        raise
+    shutil.rmtree(staging, ignore_errors=True)
+    summary.out_dir = out_dir
+    summary.files = {k: moved[Path(p)] for k, p in summary.files.items()}
+    return summary
+
+
+def _make_folders(folder: Path) -> list[Path]:
+    """mkdir -p, returning the folders it created (outermost first)."""
+    missing = []
+    p = folder
+    while not p.exists():
+        missing.append(p)
+        if p.parent == p:
+            break
+        p = p.parent
+    folder.mkdir(parents=True, exist_ok=True)
+    return list(reversed(missing))
+
+
+def _move_in(staging: Path, out_dir: Path, created: list[Path]) -> dict[Path, Path]:
+    """Rename every staged file to its place under ``out_dir`` (report.json last,
+    so its presence means a complete export); returns staged -> final path."""
+    staged = sorted((p for p in staging.rglob("*") if p.is_file()),
+                    key=lambda p: (p.name == "report.json", str(p)))
+    moved = {}
+    for src in staged:
+        dst = out_dir / src.relative_to(staging)
+        if not dst.parent.exists():
+            created.extend(_make_folders(dst.parent))
+        os.replace(src, dst)
+        moved[src] = dst
+    for folder in {out_dir, *(moved[p].parent for p in moved)}:
+        fsync_dir(folder)
+    return moved
+
+
+def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSummary:
+    """Every file of the export of ``design``, written into ``out_dir``."""
     flags: list[str] = []
 
     pre = build_precursor(design, opt.kerf, opt.bonding_length, opt.tolerance)
@@ -177,5 +236,6 @@ def export_all(
     summary = ExportSummary(out_dir, files, flags, data)
     report_path = out_dir / "report.json"
     summary.files["report"] = report_path
-    report_path.write_text(json.dumps(summary.to_json(), indent=2, allow_nan=False) + "\n")
+    atomic_write(report_path, json.dumps(summary.to_json(), indent=2, allow_nan=False) + "\n",
+                 "export report")
     return summary

@@ -16,10 +16,12 @@ from typing import Any
 
 import numpy as np
 
+from studio.geometry.errors import StudioInputError
+
 DESIGN_FORMAT = "buckle-studio-design"
 
 
-class DocumentError(ValueError):
+class DocumentError(StudioInputError, ValueError):
     """The document is not a design, solve or optimize result export can read."""
 
 

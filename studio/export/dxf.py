@@ -11,12 +11,14 @@ of that edge too: it bows outwards between vertices, as the edge does.
 
 from __future__ import annotations
 
+import io
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import ezdxf
 import numpy as np
 
+from studio.design.fileio import atomic_write
 from studio.export.curves import CHORD_TOL
 
 #: layer name -> (ACI colour, description written into the layer table)
@@ -249,5 +251,9 @@ def write_dxf(
             )
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    doc.saveas(path)
+    # rendered in memory and written all or nothing (ezdxf's saveas writes in place)
+    stream = io.StringIO()
+    doc.write(stream)
+    atomic_write(path, stream.getvalue().encode(doc.output_encoding, errors="dxfreplace"),
+                 "DXF file")
     return path

@@ -8,6 +8,7 @@ the document comes from an optimization run.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +19,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from studio.design.fileio import atomic_write
 from studio.export.document import Design
 from studio.export.placement import Placement
 from studio.export.wedges import WedgeSet
@@ -105,7 +107,9 @@ def write_figure(
     fig.suptitle(f"Buckle Studio export: {design.name}")
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=110)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    atomic_write(path, buf.getvalue(), "report figure")
     return path
 
 

@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from studio.design.fileio import atomic_write
 from studio.export.document import Design, End, Ribbon
 from studio.export.outline import BONDING_LENGTH
 
@@ -234,11 +235,11 @@ def write_wedges(ws: WedgeSet, out_dir: Path, spacing: float = 5.0) -> dict[str,
     files = {}
     for w in ws.wedges:
         path = out_dir / f"{w.name}.stl"
-        w.mesh.export(path, file_type="stl")
+        atomic_write(path, w.mesh.export(file_type="stl"), "STL file")
         files[w.name] = path
     if ws.wedges:
         path = out_dir / "wedges_bed.stl"
-        print_bed(ws.wedges, spacing).export(path, file_type="stl")
+        atomic_write(path, print_bed(ws.wedges, spacing).export(file_type="stl"), "STL file")
         files["wedges_bed"] = path
     ws.files = files
     return files
