@@ -10,10 +10,11 @@ a recovery file found at start-up means the last session did not end well.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 from PySide6.QtCore import QObject, QSettings, QStandardPaths, QTimer, Signal
+
+from studio.design.fileio import atomic_write as _atomic_write
 
 MAX_RECENT = 8
 AUTOSAVE_MS = 60_000
@@ -27,11 +28,9 @@ def data_dir() -> Path:
 
 
 def atomic_write(path: Path, text: str) -> None:
-    """Write ``text`` so that a crash leaves either the old or the new file."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    """Write ``text`` so that a crash leaves either the old or the new file
+    (the core's one fsyncing writer, studio.design.fileio.atomic_write)."""
+    _atomic_write(Path(path), text, "project file")
 
 
 class RecentFiles:
