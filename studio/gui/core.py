@@ -582,3 +582,98 @@ def export(doc: Any, folder: Path):
     except Exception:  # export the flat design even when the assembly fails
         data = design_document(doc, surface)
     return export_all(data, Path(folder))
+
+
+# ---------------------------------------------------------------------------
+# what the central strategy can design, in words for the window
+
+
+#: why a preset of another strategy cannot be designed yet (its paper section)
+STRATEGY_MISSING = {
+    "caged": "needs the caged strategy (Sec. 2.5.1): not a surface of revolution, "
+             "not built yet",
+    "general": "needs the general caged strategy (Sec. 2.5.2): not a surface of revolution, "
+               "not built yet",
+}
+
+
+def preset_strategy(name: str) -> str:
+    """The strategy the paper designs preset ``name`` with: central, caged or general."""
+    from studio.geometry.presets import preset_info
+
+    return str(preset_info(name).strategy)
+
+
+def preset_problem(name: str) -> str | None:
+    """Why the studio cannot design preset ``name`` yet (None: it can)."""
+    strategy = preset_strategy(name)
+    if strategy == "central":
+        return None
+    return "not designable yet: " + STRATEGY_MISSING.get(strategy, f"needs the {strategy} "
+                                                          "strategy, not built yet")
+
+
+def central_problem(surface: Any, n_ribbons: int) -> str | None:
+    """Why the central strategy cannot design ``surface`` (a preset name or a
+    Surface) with ``n_ribbons`` ribbons; None when it can."""
+    if isinstance(surface, str):
+        problem = preset_problem(surface)
+        if problem is not None:
+            return problem
+    from studio.design.surfaces import symmetry_problem
+
+    try:
+        reason = symmetry_problem(_as_surface(surface), int(n_ribbons))
+    except DesignProblem as exc:
+        return str(exc)
+    except Exception as exc:  # a surface whose rim or lift cannot be evaluated
+        return f"its rim or lift cannot be evaluated ({exc})"
+    return None if reason is None else plain_message(reason)
+
+
+def plain_message(message: str) -> str:
+    """A core message reworded where it names something the studio does not have."""
+    return message.replace(
+        "; use the general caged strategy",
+        ": not a surface of revolution; it needs the general caged strategy "
+        "(Sec. 2.5.2), which is not built yet",
+    )
+
+
+def flag_summary(flags: list[str]) -> str:
+    """'16 steep wedges, 16 overlaps' from export flags (each names its wedges)."""
+    counts: dict[str, int] = {}
+    for f in flags:
+        if "overlap" in f and f.startswith("wedges "):
+            kind = "overlap"
+        elif "exceeds" in f:
+            kind = "steep wedge"
+        elif "twist" in f:
+            kind = "twisted end"
+        elif f.startswith("wedge "):
+            kind = "wedge mesh problem"
+        else:
+            kind = "placement note"
+        counts[kind] = counts.get(kind, 0) + 1
+    return ", ".join(f"{n} {k}{'s' if n != 1 else ''}" for k, n in counts.items())
+
+
+def surface_spec_of(doc: Any) -> Any:
+    """The document's surface as stored: a preset name or a spec dict."""
+    return _design(doc).surface
+
+
+def preset_spec(name: str) -> dict:
+    """The surface spec of preset ``name`` (what the Expression tab can show)."""
+    from studio.geometry.presets import preset_info
+
+    return dict(preset_info(name).spec)
+
+
+def point_inside(doc: Any, y: float, z: float) -> bool:
+    """Whether (y, z) mm lies in the document's domain D (closed)."""
+    domain = surface_of(doc).domain
+    if bool(np.all(domain.contains(y, z))):
+        return True
+    cy, cz = domain.clamp(y, z)  # on the boundary counts as inside
+    return bool(abs(float(cy) - y) + abs(float(cz) - z) < 1e-9)

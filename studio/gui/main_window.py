@@ -25,16 +25,22 @@ from PySide6.QtWidgets import (
     QLabel,
     QMainWindow,
     QMessageBox,
+    QProgressBar,
     QProgressDialog,
+    QScrollArea,
     QVBoxLayout,
     QWidget,
 )
 
 from studio.gui import core
+from studio.gui import help as studio_help
 from studio.gui.commands import SetDocumentCommand, move_point_command
 from studio.gui.layout_view import LayoutView
 from studio.gui.live import LiveRequest, LiveResult, LiveSolve, ProcessLiveSolve
+from studio.gui.log_dock import LogView, MessageLog
+from studio.gui.log_dock import install as install_log
 from studio.gui.optimize_panel import OptimizePanel
+from studio.gui.point_editor import PointEditor
 from studio.gui.project import Autosave, RecentFiles, atomic_write, data_dir
 from studio.gui.settings_dialog import SettingsDialog
 from studio.gui.state import AppState
@@ -56,10 +62,48 @@ DRAG_STEP_RANGE = (0.005, 0.02)
 DRAG_QUICK_SOLVE_S = 0.2  # quicker: the warm start worked (a fallback takes longer)
 DRAG_MAX_STEPS = 25  # further behind than this many steps: jump (one full solve)
 FILE_FILTER = "Buckle Studio project (*.json);;All files (*)"
+BUSY_AFTER_MS = 250  # a solve slower than this shows the busy indicator
+
+
+def _scrolled(widget: QWidget) -> QScrollArea:
+    """``widget`` in a scroll area: a short dock scrolls instead of overlapping rows."""
+    area = QScrollArea()
+    area.setWidget(widget)
+    area.setWidgetResizable(True)
+    area.setFrameShape(QScrollArea.Shape.NoFrame)
+    area.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+    return area
+
+
+#: what each readout row means, with its unit (the rows' tooltips)
+READOUT_TIPS = {
+    "delta_C": "δC (eq. 9): distance between the assembled and the target centroid lines, "
+               "relative to the target's distance from the centre O, in %",
+    "delta_e3": "δe3* (eq. 10): difference of the tangent e3 between the assembled and the "
+                "target ribbon, relative to the target's, in %",
+    "delta_e1": "δe1* (eq. 10): difference of the section normal e1 between the assembled "
+                "and the target ribbon, relative to the target's, in %",
+    "delta_theta": "δθ (eq. 11): twist angle error Σ|θ − θ*| / Σ|θ*|, in %; a diagnostic, "
+                   "not part of δ̄; – for an untwisted target (a meridian)",
+    "delta": "δ̄ (eq. 12): the weighted mean error w_C δC + w_e3 δe3* + w_e1 δe1*, in % "
+             "(weights in Settings ▸ Design settings)",
+    "max_strain": "largest strain in the assembled ribbons, in %: the material must stay "
+                  "elastic (polyimide: below about 1 %)",
+    "stable": "whether the assembled shape is a stable equilibrium (no negative stiffness)",
+    "time": "wall time of the last assembly solve, ms; 'warm start' when it started from "
+            "the previous solution",
+    "rate": "shapes drawn per second while a handle is dragged",
+}
 
 
 class ErrorReadout(QWidget):
-    """δC, δe3*, δe1*, δθ, δ̄ in %, max strain, stability, solve time."""
+    """δC, δe3*, δe1*, δθ, δ̄ in %, max strain, stability, solve time.
+
+    It always says which design its numbers belong to: after a failed design
+    or solve the numbers are cleared and the failure is written in their
+    place; while a newer design is being solved they are greyed and marked
+    stale.
+    """
 
     ROWS = (
         ("delta_C", "δC"),
@@ -71,17 +115,34 @@ class ErrorReadout(QWidget):
 
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
-        form = QFormLayout(self)
+        outer = QVBoxLayout(self)
+        outer.setContentsMargins(4, 4, 4, 4)
+        self.status = QLabel("")
+        self.status.setObjectName("readout.status")
+        self.status.setWordWrap(True)
+        self.status.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        self.status.setVisible(False)
+        outer.addWidget(self.status)
+        form = QFormLayout()
+        form.setFieldGrowthPolicy(QFormLayout.FieldGrowthPolicy.AllNonFixedFieldsGrow)
+        outer.addLayout(form)
+        outer.addStretch(1)
         self.labels: dict[str, QLabel] = {}
         for key, text in (*self.ROWS, ("max_strain", "max strain"), ("stable", "stable"),
                           ("time", "solve time"), ("rate", "updates")):
             label = QLabel("–")
             label.setObjectName(f"readout.{key}")
             label.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
-            form.addRow(text, label)
+            label.setToolTip(READOUT_TIPS[key])
+            name = QLabel(text)
+            name.setToolTip(READOUT_TIPS[key])
+            form.addRow(name, label)
             self.labels[key] = label
+        self.failed = False
+        self.stale = False
 
     def show_result(self, result: LiveResult) -> None:
+        """The numbers of an assembled design (the one on screen)."""
         for key, _ in self.ROWS:
             value = result.errors.get(key)
             ok = value is not None and value == value  # NaN: undefined (e.g. no Frenet frame)
@@ -92,6 +153,46 @@ class ErrorReadout(QWidget):
         self.labels["stable"].setText("–" if stable is None else ("yes" if stable else "NO"))
         warm = " (warm start)" if result.warm else ""
         self.labels["time"].setText(f"{1000 * result.solve_seconds:.0f} ms{warm}")
+        self.failed = False
+        self._set_status("")
+        self.set_stale(False)
+
+    def show_failure(self, message: str) -> None:
+        """The design on screen failed: no numbers, the reason in their place."""
+        for key in ("delta_C", "delta_e3", "delta_e1", "delta_theta", "delta", "max_strain",
+                    "stable", "time"):
+            self.labels[key].setText("–")
+        self.failed = True
+        self.stale = False
+        self._set_status(message, "#b00000")
+        self._grey(False)
+
+    def show_unsolved(self, message: str) -> None:
+        """Geometry only (no assembly asked for): no numbers, say so."""
+        self.show_failure(message)
+        self._set_status(message, "#505050")
+
+    def set_stale(self, stale: bool) -> None:
+        """Grey the numbers while they belong to an earlier design than the one edited."""
+        if self.failed:
+            return
+        self.stale = bool(stale)
+        self._grey(self.stale)
+        if self.stale:
+            self._set_status("stale: these numbers are of the previous design; solving the "
+                             "current one…", "#707070")
+        elif not self.failed:
+            self._set_status("")
+
+    def _grey(self, on: bool) -> None:
+        for label in self.labels.values():
+            label.setStyleSheet("color: #909090" if on else "")
+
+    def _set_status(self, text: str, colour: str = "#202020") -> None:
+        self.status.setText(text)
+        self.status.setToolTip(text)
+        self.status.setStyleSheet(f"color: {colour}")
+        self.status.setVisible(bool(text))
 
     def show_rate(self, per_second: float) -> None:
         self.labels["rate"].setText(f"{per_second:.1f} /s")
@@ -136,6 +237,11 @@ class MainWindow(QMainWindow):
         self._apply_times: list[float] = []
         self._export_thread: TaskThread | None = None
         self._closing = False
+        #: the document the layout, 3D view and Errors panel describe (None: nothing yet)
+        self.shown_document: Any = None
+        self._logged_failure: tuple[int, str] | None = None  # one log entry per drag
+        self.messages = MessageLog(self)
+        install_log(self.messages, lambda text: self.statusBar().showMessage(text, 10_000))
 
         self.throttle = QTimer(self, objectName="live-throttle")
         self.throttle.setSingleShot(True)
@@ -151,20 +257,34 @@ class MainWindow(QMainWindow):
         lb = QVBoxLayout(layout_box)
         lb.setContentsMargins(2, 2, 2, 2)
         lb.addWidget(self.layout_view, 1)
+        self.point_editor = PointEditor()
+        lb.addWidget(self.point_editor)
         lb.addWidget(self.precursor_toggle)
         self.surface_panel = SurfacePanel()
         self.optimize_panel = OptimizePanel(self._build_problem)
         self.readout = ErrorReadout()
+        self.log_view = LogView(self.messages)
         self.docks: dict[str, QDockWidget] = {}
         self._dock("Surface", self.surface_panel, Qt.DockWidgetArea.LeftDockWidgetArea)
         self._dock("Layout (YZ, mm)", layout_box, Qt.DockWidgetArea.LeftDockWidgetArea)
-        self._dock("Optimize", self.optimize_panel, Qt.DockWidgetArea.RightDockWidgetArea)
-        self._dock("Errors", self.readout, Qt.DockWidgetArea.RightDockWidgetArea)
+        # the right-hand docks scroll rather than squeeze at 1280 x 720
+        right = Qt.DockWidgetArea.RightDockWidgetArea
+        self._dock("Optimize", _scrolled(self.optimize_panel), right)
+        self._dock("Errors", _scrolled(self.readout), right)
+        self._dock("Messages", self.log_view, Qt.DockWidgetArea.BottomDockWidgetArea)
         self.resizeDocks([self.docks["Surface"], self.docks["Layout (YZ, mm)"]], [300, 520],
                          Qt.Orientation.Vertical)
         self.resizeDocks([self.docks["Surface"], self.docks["Optimize"]], [400, 380],
                          Qt.Orientation.Horizontal)
+        self.resizeDocks([self.docks["Messages"]], [110], Qt.Orientation.Vertical)
         self.statusBar().showMessage("ready")
+        self.busy_bar = QProgressBar(objectName="solve-busy")
+        self.busy_bar.setRange(0, 0)  # indeterminate: a solve is running
+        self.busy_bar.setMaximumWidth(120)
+        self.busy_bar.setToolTip("the live solve is still running: the shape drawn is behind "
+                                 "the mouse")
+        self.busy_bar.setVisible(False)
+        self.statusBar().addPermanentWidget(self.busy_bar)
 
         self._build_menus()
         self._connect_state()
@@ -227,17 +347,24 @@ class MainWindow(QMainWindow):
         s = bar.addMenu("&Settings")
         self.settings_action = self._action(s, "Design settings…", self.edit_settings)
 
+        h = bar.addMenu("&Help")
+        self.help_action = self._action(h, "Buckle Studio &help", self.show_help,
+                                        QKeySequence.StandardKey.HelpContents)
+        self.about_action = self._action(h, "&About Buckle Studio", self.show_about)
+
     def _connect_state(self) -> None:
         """Every connection between the state and the widgets, in one place."""
         st = self.state
         st.documentChanged.connect(self._document_changed)
         st.surfaceChanged.connect(self._surface_changed)
-        st.solveFailed.connect(lambda msg: self.statusBar().showMessage(f"solve failed: {msg}"))
+        st.solveFailed.connect(self.statusBar().showMessage)  # "design/solve failed: why"
         st.statusMessage.connect(self.statusBar().showMessage)
         st.pathChanged.connect(self._update_title)
         st.selectionChanged.connect(self.layout_view.set_selected)
         self.undo_stack.cleanChanged.connect(lambda clean: self.setWindowModified(not clean))
         self.live.finished.connect(self._live_finished)
+        self.live.busyChanged.connect(self._busy_changed)
+        self.point_editor.pointEdited.connect(self._point_typed)
         self.layout_view.dragStarted.connect(self._drag_started)
         self.layout_view.pointMoved.connect(self._point_moved)
         self.layout_view.dragFinished.connect(self._drag_finished)
@@ -248,6 +375,9 @@ class MainWindow(QMainWindow):
         self.optimize_panel.bestImproved.connect(self._best_improved)
         self.optimize_panel.applyBestRequested.connect(self.apply_best)
         self.optimize_panel.runFinished.connect(self._run_finished)
+        self.optimize_panel.failuresExplained.connect(
+            lambda text, reasons: self.messages.add("warning", "optimize", text, reasons)
+        )
 
     # -- start-up ------------------------------------------------------------
     def load_initial(self, target: str | None = None) -> None:
@@ -305,6 +435,12 @@ class MainWindow(QMainWindow):
 
     def _document_changed(self, doc: Any) -> None:
         self._pending_doc = doc
+        if not self._dragging:
+            # the layout shows the document's own points at once (undo, redo,
+            # typed points, apply best), and the numbers of the design before
+            # are marked stale until this one is solved
+            self._sync_points(doc)
+            self.readout.set_stale(self.shown_document is not None)
         if self.live.synchronous:
             self._post_pending()
         elif not self.throttle.isActive():
@@ -357,46 +493,115 @@ class MainWindow(QMainWindow):
         surface = core.surface_of(doc)
         X, Y, Z = core.surface_grid(surface, n=SURFACE_GRID_N)
         self.view3d.set_surface(X, Y, Z)
+        # nothing of the old surface may stay drawn on the new one
         self.view3d.clear_ribbons()
+        self.view3d.set_target_lines([], render=False)
         self.view3d.set_best(None)  # an optimiser's best belongs to the old surface
         self.layout_view.set_domain(*core.domain_drawing(surface))
+        self.layout_view.set_centroid_lines([])
+        self.layout_view.set_precursor([])
+        self.surface_panel.show_document_surface(core.surface_spec_of(doc))
+
+    def _sync_points(self, doc: Any) -> None:
+        """Handles and the numeric entry at the document's sample points."""
+        try:
+            pts = core.sample_points(doc)
+        except Exception:  # a design that cannot even place its points: none shown
+            self.layout_view.set_points(np.zeros((0, 2)), [], [])
+            self.point_editor.set_points(np.zeros((0, 2)), [], [])
+            return
+        self.layout_view.set_points(pts.points, pts.names, pts.movable)
+        self.point_editor.set_points(pts.points, pts.names, pts.movable)
 
     def _live_finished(self, outcome: Outcome) -> None:
         if self._closing:
             return
-        if not outcome.ok:  # the design itself could not be drawn
-            self.state.report_solve_failure(outcome.error)
-            return
-        # results arrive in request order (one worker), so each is the newest computed
-        result: LiveResult = outcome.result
-        self._draw(result)
-        if not result.solved and not result.solve_error:
-            self.statusBar().showMessage("design drawn (not assembled)", 3000)
-        elif result.solve_error:
-            self.state.report_solve_failure(result.solve_error)
+        doc = getattr(outcome.request, "document", None)
+        if not outcome.ok:  # the design itself could not be built: nothing of it to draw
+            self._show_failed(doc, f"design failed: {core.plain_message(outcome.error)}", None)
         else:
-            self.state.set_simulation(result, result.document)
-            self.statusBar().showMessage(
-                f"assembled: δ̄ = {100 * result.errors.get('delta', float('nan')):.2f} %", 3000
-            )
-        self._last_result = result
-        if self._dragging and result.solved and not result.solve_error:
-            self._adapt_drag_step(result.solve_seconds)
-        self.liveApplied.emit(result)
+            # results arrive in request order (one worker), so each is the newest computed
+            result: LiveResult = outcome.result
+            if result.solve_error:
+                self._show_failed(doc, f"solve failed: {core.plain_message(result.solve_error)}",
+                                  result)
+            else:
+                self._draw(result)
+                if not result.solved:
+                    self.readout.show_unsolved("design drawn (not assembled)")
+                    self.statusBar().showMessage("design drawn (not assembled)", 3000)
+                else:
+                    self.state.set_simulation(result, result.document)
+                    self.statusBar().showMessage(
+                        f"assembled: δ̄ = {100 * result.errors.get('delta', float('nan')):.2f} %",
+                        3000,
+                    )
+            self._last_result = result
+            if self._dragging and result.solved and not result.solve_error:
+                self._adapt_drag_step(result.solve_seconds)
+        self.shown_document = doc
+        if doc is not self.state.document and not self._dragging and not self.readout.failed:
+            self.readout.set_stale(True)  # a newer design is on its way
+        if outcome.ok:
+            self.liveApplied.emit(outcome.result)
         if self._pending_doc is not None and (self._dragging or not self.live.busy):
             self._post_pending()  # the next step of a drag
 
+    def _show_failed(self, doc: Any, message: str, result: LiveResult | None) -> None:
+        """A design that failed is shown as failed, not as the last one that worked.
+
+        The assembled ribbons of an earlier design are taken away and the
+        reason takes the numbers' place; the target lines and layout are the
+        failed design's own when it could be built (a solve failure), and
+        cleared when it could not.
+        """
+        self.view3d.clear_ribbons()
+        if result is not None:
+            self.layout_view.set_centroid_lines(result.centroid_2d)
+            self.layout_view.set_precursor(result.precursor)
+            self.view3d.set_target_lines(result.target_3d, render=False)
+        else:
+            self.layout_view.set_centroid_lines([])
+            self.layout_view.set_precursor([])
+            self.view3d.set_target_lines([], render=False)
+        self.view3d.render()
+        self.readout.show_failure(message)
+        self.state.report_solve_failure(message)
+        key = (self._drag_id, message)
+        if key != self._logged_failure:  # a drag along the rim logs its failure once
+            self._logged_failure = key
+            details = []
+            if doc is not None:
+                details.append(f"surface: {core.surface_key(doc)}")
+                try:
+                    pts = core.sample_points(doc)
+                    details += [f"{n} = ({y:.3f}, {z:.3f}) mm"
+                                for n, (y, z), m in zip(pts.names, pts.points, pts.movable,
+                                                       strict=True) if m]
+                except Exception:  # the points themselves may be what failed
+                    pass
+            self.messages.add("error", "solve", message, details)
+
+    def _busy_changed(self, busy: bool) -> None:
+        if not busy:
+            self.busy_bar.setVisible(False)
+        elif self._last_result is not None:  # the first solve has its own indicator
+            QTimer.singleShot(BUSY_AFTER_MS, self, self._show_busy)
+
+    def _show_busy(self) -> None:
+        if not self._closing and self.live.busy:
+            self.busy_bar.setVisible(True)
+
     def _draw(self, result: LiveResult) -> None:
-        doc = result.document
         if not self._dragging:
-            pts = core.sample_points(doc)
-            self.layout_view.set_points(pts.points, pts.names, pts.movable)
+            # the document's points, not the result's: a newer edit may be on its way
+            self._sync_points(self.state.document)
         self.layout_view.set_centroid_lines(result.centroid_2d)
         self.layout_view.set_precursor(result.precursor)
         # one render per applied result: in software GL (Xvfb) a render is the
         # most expensive part of an update
         self.view3d.set_target_lines(result.target_3d, render=False)
-        if result.ribbons:  # a failed solve keeps the last good shape drawn
+        if result.ribbons:
             self.view3d.set_ribbons(result.ribbons, result.wedges, render=False)
             now = time.perf_counter()
             self._apply_times = [t for t in self._apply_times if now - t < 2.0] + [now]
@@ -404,6 +609,8 @@ class MainWindow(QMainWindow):
                 span = self._apply_times[-1] - self._apply_times[0]
                 self.readout.show_rate((len(self._apply_times) - 1) / max(span, 1e-9))
             self.readout.show_result(result)
+        else:
+            self.view3d.clear_ribbons()
         self.view3d.render()
 
     # -- edits ---------------------------------------------------------------
@@ -442,17 +649,60 @@ class MainWindow(QMainWindow):
         if self._pending_doc is not None and not self.throttle.isActive():
             self.throttle.start()  # the released design is solved as it is
         self._drag_id += 1  # the next drag is a new undo step
-        pts = core.sample_points(self.state.document)
-        self.layout_view.set_points(pts.points, pts.names, pts.movable)
+        self._sync_points(self.state.document)
+        if self.shown_document is not self.state.document and not self.readout.failed:
+            self.readout.set_stale(True)
+
+    def _point_typed(self, index: int, y: float, z: float) -> None:
+        """A sample point typed in the numeric entry: one undo step, like a drag."""
+        doc = self.state.document
+        if doc is None:
+            return
+        name = core.sample_points(doc).names[index]
+        if not core.point_inside(doc, y, z):
+            self.state.status(f"{name} = ({y:.2f}, {z:.2f}) mm is outside the domain D", 5000)
+            self._sync_points(doc)
+            return
+        try:
+            new = core.with_point(doc, index, y, z)
+        except core.DesignProblem as exc:
+            self.state.status(str(exc), 5000)
+            self._sync_points(doc)
+            return
+        self._drag_id += 1
+        self.undo_stack.push(move_point_command(self.state, new, name, self._drag_id))
+        self._drag_id += 1
 
     def set_surface(self, surface: Any, label: str = "surface") -> None:
-        """A new target surface with the default design on it (undoable)."""
+        """A new target surface with the default design on it (undoable).
+
+        A preset the studio cannot design is refused with the reason: loading
+        it would only show a design that does not exist. A typed or drawn
+        surface is loaded (the designer sees the surface typed) and its design
+        is shown failed, with the same reason.
+        """
+        reason = core.central_problem(surface, core.settings_of(self.state.document).n_ribbons)
+        if reason is not None and isinstance(surface, str):
+            text = f"{label} cannot be designed: {reason}"
+            self.state.status(text, 0)
+            self.messages.add("warning", "surface", text)
+            self.surface_panel.show_refusal(text)
+            return
         try:
             doc = core.with_surface(self.state.document, surface)
         except core.DesignProblem as exc:
             self.state.status(f"cannot design on this surface: {exc}", 5000)
             return
         self.undo_stack.push(SetDocumentCommand(self.state, doc, f"Surface: {label}"))
+        if reason is not None:
+            self.surface_panel.show_refusal(f"loaded, but it cannot be designed: {reason}")
+
+    def show_help(self) -> None:
+        """F1: the user guide (docs/gui.md) in a help window."""
+        studio_help.show_help(self)
+
+    def show_about(self) -> None:
+        QMessageBox.about(self, f"About {APP_NAME}", studio_help.about_text())
 
     def edit_settings(self) -> None:
         dialog = SettingsDialog(core.settings_of(self.state.document), self)
@@ -547,10 +797,16 @@ class MainWindow(QMainWindow):
         return self.save_to(self.state.path)
 
     def file_save_as(self) -> bool:
-        path, _ = QFileDialog.getSaveFileName(self, "Save project", "design.json", FILE_FILTER)
+        path, chosen = QFileDialog.getSaveFileName(self, "Save project", "design.json",
+                                                   FILE_FILTER)
         if not path:
             return False
-        return self.save_to(Path(path))
+        path = Path(path)
+        # a name typed without an extension is a project file: "good" -> good.json
+        # (only an explicit "All files" choice with a suffix keeps its own name)
+        if path.suffix.lower() != ".json" and not (chosen.startswith("All") and path.suffix):
+            path = path.with_name(path.name + ".json")
+        return self.save_to(path)
 
     def save_to(self, path: Path) -> bool:
         try:
@@ -603,8 +859,17 @@ class MainWindow(QMainWindow):
                 self._export_thread.deleteLater()
                 self._export_thread = None
             if outcome.ok:
-                self.state.status(f"exported to {folder}", 0)
+                flags = list(getattr(outcome.result, "flags", []) or [])
+                if flags:
+                    text = (f"exported to {folder} with {core.flag_summary(flags)} "
+                            "(details in Messages)")
+                    self.messages.add("warning", "export", text, flags)
+                else:
+                    text = f"exported to {folder}: no problems flagged"
+                    self.messages.add("info", "export", text)
+                self.state.status(text, 0)
             else:
+                self.messages.add("error", "export", f"export to {folder} failed: {outcome.error}")
                 QMessageBox.critical(self, APP_NAME, f"Export failed:\n{outcome.error}")
             self.exportFinished.emit(outcome)
 

@@ -9,8 +9,10 @@ meanwhile. Reports arrive on the GUI thread through a queued Qt signal.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
+from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
@@ -25,6 +27,7 @@ from PySide6.QtWidgets import (
     QLabel,
     QProgressBar,
     QPushButton,
+    QSizePolicy,
     QSpinBox,
     QVBoxLayout,
     QWidget,
@@ -39,9 +42,46 @@ ProblemFactory = Callable[[bool], Any]
 
 
 class _Reporter(QObject):
-    """Lives on the GUI thread; its signal is emitted from the run's thread."""
+    """Lives on the GUI thread; its signals are emitted from the run's thread."""
 
     report = Signal(object)  # GenerationReport
+    failure = Signal(str)  # why one evaluation failed
+
+
+#: the optimiser logs each failed evaluation here, at INFO, with its reason
+AGA_LOGGER = "studio.optimize.aga"
+FAILED_EVALUATION = "evaluation failed at %s: %s"
+
+
+class _FailureHandler(logging.Handler):
+    """Picks the optimiser's failed-evaluation records out of its log (any thread)."""
+
+    def __init__(self, reporter: _Reporter) -> None:
+        super().__init__(logging.INFO)
+        self._reporter = reporter
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if record.msg == FAILED_EVALUATION and len(record.args or ()) == 2:
+            self._reporter.failure.emit(str(record.args[1]))
+
+
+def group_failures(reasons: dict[str, int]) -> list[str]:
+    """'12 × reason' lines, the most frequent first."""
+    return [f"{n} × {why}" for why, n in sorted(reasons.items(), key=lambda kv: -kv[1])]
+
+
+#: tooltips of the run's settings: meaning and units
+TIPS = {
+    "population": "designs per generation of the genetic algorithm; more explores better "
+                  "and costs proportionally more evaluations",
+    "generations": "generations after the initial population; 0 evaluates the initial "
+                   "population only",
+    "seed": "random seed: the same seed, settings and design repeat the same run",
+    "workers": "worker processes evaluating designs in parallel (the machine's cores)",
+    "width": "also optimise the ribbon width profile (w̄1, w̄2, fractions of the widest "
+             "width) besides the sample points",
+    "refine": "after the last generation, refine the best design by a local search",
+}
 
 
 def run_in_processes(run, problem, settings: AGASettings, state: RunState):
@@ -79,6 +119,7 @@ class OptimizePanel(QWidget):
     runFinished = Signal(object)  # Outcome (result: RunResult, or error)
     applyBestRequested = Signal(object)  # GenerationReport or RunResult with the best
     runningChanged = Signal(bool)
+    failuresExplained = Signal(str, list)  # "16 of 300 evaluations failed", reason lines
 
     def __init__(self, problem_factory: ProblemFactory, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -100,17 +141,27 @@ class OptimizePanel(QWidget):
         self.generations = QSpinBox(minimum=0, maximum=10000, value=50)
         self.seed = QSpinBox(minimum=0, maximum=2**31 - 1, value=1)
         self.workers = QSpinBox(minimum=1, maximum=256, value=max(1, os.cpu_count() or 1))
+        self.population.setSuffix(" designs")
+        self.workers.setSuffix(" processes")
         self.width_variables = QCheckBox("width variables w̄1, w̄2")
         self.refine = QCheckBox("refine the best locally")
         form = QFormLayout()
-        form.addRow("Population", self.population)
-        form.addRow("Generations", self.generations)
-        form.addRow("Seed", self.seed)
-        form.addRow("Worker processes", self.workers)
+        for label, box, tip in (("Population", self.population, "population"),
+                                ("Generations", self.generations, "generations"),
+                                ("Seed", self.seed, "seed"),
+                                ("Workers", self.workers, "workers")):
+            box.setToolTip(TIPS[tip])
+            name = QLabel(label)
+            name.setToolTip(TIPS[tip])
+            form.addRow(name, box)
+        self.width_variables.setToolTip(TIPS["width"])
+        self.refine.setToolTip(TIPS["refine"])
         form.addRow(self.width_variables)
         form.addRow(self.refine)
 
         self.start_button = QPushButton("Start")
+        self.start_button.setToolTip("Optimise the current design's sample points in the "
+                                     "background; you can keep editing")
         self.pause_button = QPushButton("Pause")
         self.resume_button = QPushButton("Resume")
         self.stop_button = QPushButton("Stop")
@@ -129,12 +180,25 @@ class OptimizePanel(QWidget):
 
         self.progress = QProgressBar()
         self.progress.setRange(0, 100)
+        self.progress.setToolTip("generations done of those planned")
         self.eta_label = QLabel("ETA –")
+        self.eta_label.setToolTip("estimated time to the last generation, from the "
+                                  "generations so far; frozen while paused")
         row = QHBoxLayout()
         row.addWidget(self.progress, 1)
         row.addWidget(self.eta_label)
+        self.activity = QLabel("")
+        self.activity.setObjectName("optimize.activity")
+        self.activity.setWordWrap(True)
+        self.activity.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
         self.best_label = QLabel("best δ̄ –")
+        self.best_label.setWordWrap(True)
+        self.best_label.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
         self.best_label.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        self.failure_reasons: Counter[str] = Counter()
+        self._reporter.failure.connect(self._on_failure)
+        self._failure_handler = _FailureHandler(self._reporter)
+        self._paused_shown = False
 
         self.best_series = QLineSeries(name="best δ̄ (%)")
         self.mean_series = QLineSeries(name="mean δ̄ (%)")
@@ -149,17 +213,21 @@ class OptimizePanel(QWidget):
             s.attachAxis(self.x_axis)
             s.attachAxis(self.y_axis)
         chart.legend().setAlignment(Qt.AlignmentFlag.AlignBottom)
-        chart.setMargins(chart.margins() * 0)
+        self.y_axis.setLabelFormat("%.3g")  # short tick labels: never elided to "…"
+        self.x_axis.setTitleVisible(True)
         self.generations.valueChanged.connect(self._planned_axis)
         self._planned_axis(self.generations.value())
         self.chart_view = QChartView(chart)
         self.chart_view.setRenderHint(QPainter.RenderHint.Antialiasing)
-        self.chart_view.setMinimumHeight(180)
+        self.chart_view.setMinimumHeight(200)
+        self.chart_view.setMinimumWidth(220)
+        self.chart_view.setToolTip("best and mean δ̄ (%) of each generation")
 
         layout = QVBoxLayout(self)
         layout.addLayout(form)
         layout.addLayout(buttons)
         layout.addLayout(row)
+        layout.addWidget(self.activity)
         layout.addWidget(self.best_label)
         layout.addWidget(self.chart_view, 1)
         layout.addWidget(self.apply_button)
@@ -194,9 +262,25 @@ class OptimizePanel(QWidget):
         self.result = None
         self.best_series.clear()
         self.mean_series.clear()
-        self.progress.setValue(0)
+        # a new run starts on its own scale, not the last run's
+        self._planned_axis(settings.generations, force=True)
+        self.y_axis.setRange(0.0, 1.0)
+        self.failure_reasons = Counter()
+        self._paused_shown = False
+        logger = logging.getLogger(AGA_LOGGER)
+        self._logger_level = logger.level
+        if logger.getEffectiveLevel() > logging.INFO:
+            logger.setLevel(logging.INFO)  # the failed evaluations' reasons are INFO records
+        logger.addHandler(self._failure_handler)
+        # there is no per-evaluation progress: until generation 0 is reported the
+        # bar is busy and the text says what the run is doing
+        self.progress.setRange(0, 0)
         self.eta_label.setText("ETA –")
+        self.activity.setText(f"evaluating the initial population: {settings.population} "
+                              f"designs on {settings.workers} worker process"
+                              f"{'es' if settings.workers != 1 else ''}…")
         self.best_label.setText("best δ̄ –")
+        self.best_label.setToolTip("")
         self._thread = TaskThread(
             lambda: run_in_processes(aga.run, problem, settings, state), name="optimize",
             parent=self,
@@ -207,13 +291,21 @@ class OptimizePanel(QWidget):
         self.runningChanged.emit(True)
 
     def pause(self) -> None:
+        """Hold the run after the current chunk of evaluations; the ETA stops."""
         if self._state is not None:
             self._state.request_pause()
+            self._paused_shown = True
+            self._eta_before_pause = self.eta_label.text()
+            self.eta_label.setText("paused")
+            self.activity.setText("paused: the run holds after the evaluations under way")
             self._update_buttons()
 
     def resume(self) -> None:
         if self._state is not None:
             self._state.resume()
+            self._paused_shown = False
+            self.eta_label.setText(getattr(self, "_eta_before_pause", "ETA –"))
+            self.activity.setText("resumed")
             self._update_buttons()
 
     def stop(self) -> None:
@@ -236,13 +328,22 @@ class OptimizePanel(QWidget):
         if math.isfinite(report.mean_fitness):
             self.mean_series.append(report.generation, 100.0 * report.mean_fitness)
         self._rescale()
+        self.progress.setRange(0, 100)
         self.progress.setValue(int(round(100 * report.progress)))
-        self.eta_label.setText(format_eta(report.eta))
+        if self._paused_shown:  # paused: the estimate waits for the run to resume
+            self._eta_before_pause = format_eta(report.eta)
+        else:
+            self.eta_label.setText(format_eta(report.eta))
+            nxt = report.generation + 1
+            self.activity.setText(f"evaluating generation {nxt}…" if nxt <= report.generations
+                                  else "finishing…")
+        failed = f"{report.failures} failed" + (" (reasons in the tooltip and Messages)"
+                                                if report.failures else "")
         self.best_label.setText(
             f"gen {report.generation}/{report.generations}: best δ̄ {best:.2f} %, "
-            f"{report.evaluations} evaluations, {report.failures} failed, "
-            f"{report.wall_time:.0f} s"
+            f"{report.evaluations} evaluations, {failed}, {report.wall_time:.0f} s"
         )
+        self._failure_tooltip()
         self.generationReported.emit(report)
         if report.best_fitness < self._best_fitness:
             self._best_fitness = report.best_fitness
@@ -250,9 +351,18 @@ class OptimizePanel(QWidget):
             self.bestImproved.emit(report)
         self._update_buttons()
 
-    def _planned_axis(self, generations: int) -> None:
+    def _on_failure(self, reason: str) -> None:
+        self.failure_reasons[reason] += 1
+        self._failure_tooltip()
+
+    def _failure_tooltip(self) -> None:
+        if self.failure_reasons:
+            self.best_label.setToolTip("failed evaluations by reason:\n"
+                                       + "\n".join(group_failures(self.failure_reasons)))
+
+    def _planned_axis(self, generations: int, force: bool = False) -> None:
         """Before a run: the x axis spans the planned generations, integer ticks."""
-        if self.running:
+        if self.running and not force:
             return
         span = max(1, int(generations))
         self.x_axis.setRange(0, span)
@@ -266,23 +376,42 @@ class OptimizePanel(QWidget):
         span = max(1, int(max(xs)), self._planned_generations)
         self.x_axis.setRange(0, span)
         self.x_axis.setTickCount(min(span, 10) + 1)
-        top = max(ys)
-        self.y_axis.setRange(0.0, top * 1.1 if top > 0 else 1.0)
+        top, low = max(ys), min(ys)
+        pad = 0.1 * (top - low) if top > low else 0.1 * abs(top) or 1.0
+        self.y_axis.setRange(max(0.0, low - pad), top + pad)
 
     def _on_done(self, outcome: Outcome) -> None:
+        self.progress.setRange(0, 100)
+        self._paused_shown = False
         if outcome.ok:
-            self.result = outcome.result
-            if outcome.result.best_evaluation.ok:
-                self.best = outcome.result
-            self.progress.setValue(100 if not outcome.result.cancelled else self.progress.value())
-            self.eta_label.setText("stopped" if outcome.result.cancelled else "done")
+            r = outcome.result
+            self.result = r
+            if r.best_evaluation.ok:
+                self.best = r
+            self.progress.setValue(100 if not r.cancelled else self.progress.value())
+            self.eta_label.setText("stopped" if r.cancelled else "done")
+            self.activity.setText("stopped" if r.cancelled else "done")
+            # the run's own count is the authority: the log may have missed some
+            reasons = dict(getattr(r, "failure_messages", {}) or self.failure_reasons)
+            if r.failures:
+                self.failure_reasons = Counter(reasons)
+                self._failure_tooltip()
+                self.failuresExplained.emit(
+                    f"{r.failures} of {r.evaluations} evaluations failed", group_failures(reasons)
+                )
         else:
             self.eta_label.setText("failed")
+            self.activity.setText("")
             self.best_label.setText(f"run failed: {outcome.error}")
+            self.best_label.setToolTip(outcome.error)
         self._finish()
         self.runFinished.emit(outcome)
 
     def _finish(self) -> None:
+        logger = logging.getLogger(AGA_LOGGER)
+        if self._failure_handler in logger.handlers:
+            logger.removeHandler(self._failure_handler)
+            logger.setLevel(getattr(self, "_logger_level", logging.NOTSET))
         if self._thread is not None:
             self._thread.wait()
             self._thread.deleteLater()

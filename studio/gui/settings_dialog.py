@@ -2,7 +2,11 @@
 
 It edits a :class:`DesignSettings` (plain data); the main window turns the
 accepted value into a new design document through one undoable command.
-Units are in every label: mm, MPa, %.
+Units are in every label: mm, MPa, %. Every number is bounded by its spin
+box; the error weights must add up to 100 % (δ̄ is a weighted mean: weights
+of 90/25/25 % would inflate every δ̄ by 40 %): OK stays disabled and the
+dialog says why until they do, and "Make them add up to 100 %" scales them
+proportionally, saying so.
 """
 
 from __future__ import annotations
@@ -14,6 +18,8 @@ from PySide6.QtWidgets import (
     QDoubleSpinBox,
     QFormLayout,
     QGroupBox,
+    QLabel,
+    QPushButton,
     QSpinBox,
     QVBoxLayout,
     QWidget,
@@ -21,7 +27,37 @@ from PySide6.QtWidgets import (
 
 from studio.gui.model import DesignSettings
 
-__all__ = ["DesignSettings", "SettingsDialog"]
+__all__ = ["DesignSettings", "SettingsDialog", "weights_problem"]
+
+WEIGHT_TOLERANCE = 0.05  # percentage points: the boxes show one decimal
+
+#: what each setting means, with units (its tooltip)
+TIPS = {
+    "E": "Young's modulus of the ribbon material, MPa (polyimide ≈ 2500 MPa)",
+    "nu": "Poisson's ratio of the ribbon material (dimensionless, −0.99…0.499)",
+    "rule": "how the ribbon thickness t is chosen: a fraction of the ribbon length Ls, or a "
+            "fixed value in mm",
+    "ratio": "t = Ls / ratio: the ribbon length over its thickness (dimensionless)",
+    "thickness": "fixed ribbon thickness t, mm",
+    "n": "number of ribbons n of the central strategy, spaced by 2π/n around O",
+    "a": "central fraction a: the ribbon has a uniform width over |S − Ls/2| < a·Ls "
+         "(a fraction of Ls, 0…0.49)",
+    "elements": "beam elements per ribbon in the assembly solve: more is slower and finer",
+    "w_C": "weight of δC in δ̄, %; the three weights add up to 100 %",
+    "w_e3": "weight of δe3* in δ̄, %; the three weights add up to 100 %",
+    "w_e1": "weight of δe1* in δ̄, %; the three weights add up to 100 %",
+}
+
+
+def weights_problem(w_C: float, w_e3: float, w_e1: float) -> str | None:
+    """Why weights (in %) are not a weighted mean: negative, or not summing to 100 %."""
+    for name, w in (("δC", w_C), ("δe3*", w_e3), ("δe1*", w_e1)):
+        if w < 0.0:
+            return f"the weight of {name} is negative ({w:g} %)"
+    total = w_C + w_e3 + w_e1
+    if abs(total - 100.0) > WEIGHT_TOLERANCE:
+        return f"the error weights add up to {total:.1f} %, not 100 %"
+    return None
 
 
 def _spin(lo: float, hi: float, value: float, decimals: int, suffix: str,
@@ -57,6 +93,17 @@ class SettingsDialog(QDialog):
         self.w_C = _spin(0.0, 100.0, 100 * s.w_C, 1, " %", 5.0)
         self.w_e3 = _spin(0.0, 100.0, 100 * s.w_e3, 1, " %", 5.0)
         self.w_e1 = _spin(0.0, 100.0, 100 * s.w_e1, 1, " %", 5.0)
+        for key in TIPS:
+            getattr(self, key).setToolTip(TIPS[key])
+        self.weights_message = QLabel("")
+        self.weights_message.setObjectName("weightsMessage")
+        self.weights_message.setWordWrap(True)
+        self.normalise = QPushButton("Make them add up to 100 %")
+        self.normalise.setToolTip("scale the three weights in proportion so that they add "
+                                  "up to 100 %")
+        self.normalise.clicked.connect(self.normalise_weights)
+        for box in (self.w_C, self.w_e3, self.w_e1):
+            box.valueChanged.connect(self._check_weights)
 
         material = QGroupBox("Material")
         f = QFormLayout(material)
@@ -75,16 +122,54 @@ class SettingsDialog(QDialog):
         f.addRow("δC", self.w_C)
         f.addRow("δe3*", self.w_e3)
         f.addRow("δe1*", self.w_e1)
+        f.addRow(self.weights_message)
+        f.addRow(self.normalise)
 
         buttons = QDialogButtonBox(
             QDialogButtonBox.StandardButton.Ok | QDialogButtonBox.StandardButton.Cancel
         )
         buttons.accepted.connect(self.accept)
         buttons.rejected.connect(self.reject)
+        self.ok_button = buttons.button(QDialogButtonBox.StandardButton.Ok)
         layout = QVBoxLayout(self)
         for w in (material, layout_box, weights, buttons):
             layout.addWidget(w)
         self._rule_changed()
+        self._check_weights()
+
+    def _check_weights(self) -> None:
+        problem = weights_problem(self.w_C.value(), self.w_e3.value(), self.w_e1.value())
+        self.ok_button.setEnabled(problem is None)
+        self.normalise.setEnabled(problem is not None
+                                  and self.w_C.value() + self.w_e3.value() + self.w_e1.value() > 0)
+        if problem is not None:
+            self.weights_message.setText(f"<span style='color:#b00000'>{problem}</span>")
+        elif not self.weights_message.text().startswith("scaled"):
+            self.weights_message.setText("")
+
+    def normalise_weights(self) -> None:
+        """Scale the weights to add up to 100 %, and say from what."""
+        boxes = (self.w_C, self.w_e3, self.w_e1)
+        values = [b.value() for b in boxes]
+        total = sum(values)
+        if total <= 0.0:
+            return
+        scaled = [round(100.0 * v / total, 1) for v in values]
+        scaled[0] = round(100.0 - scaled[1] - scaled[2], 1)  # the rounding goes to δC
+        for box, v in zip(boxes, scaled, strict=True):
+            box.blockSignals(True)
+            box.setValue(v)
+            box.blockSignals(False)
+        self.weights_message.setText(
+            "scaled from " + " / ".join(f"{v:g}" for v in values)
+            + " % to " + " / ".join(f"{v:g}" for v in scaled) + " %"
+        )
+        self._check_weights()
+
+    def accept(self) -> None:
+        # Enter in a spin box presses OK even while it is disabled: refuse here too
+        if weights_problem(self.w_C.value(), self.w_e3.value(), self.w_e1.value()) is None:
+            super().accept()
 
     def _rule_changed(self) -> None:
         fixed = self.rule.currentData() == "fixed"

@@ -16,6 +16,7 @@ the panel adds no geometry of its own.
 
 from __future__ import annotations
 
+import html
 from typing import Any
 
 import numpy as np
@@ -30,6 +31,7 @@ from PySide6.QtWidgets import (
     QListWidget,
     QListWidgetItem,
     QPushButton,
+    QScrollArea,
     QSizePolicy,
     QStackedWidget,
     QTabWidget,
@@ -44,6 +46,28 @@ from studio.gui.thumbnails import THUMB, child_init, height_map_argb, preset_thu
 DEBOUNCE_MS = 300
 THUMB_POLL_MS = 50  # how often finished thumbnails are collected
 _THUMBNAILS: dict[str, tuple[QImage, str]] = {}  # preset -> (height map, tooltip)
+NOT_DESIGNABLE = "(not yet)"  # under the name of a preset the studio cannot design
+
+#: what each expression field means, with units (its tooltip)
+FIELD_TIPS = {
+    "F": "F(x, y, z) = 0 defines the surface; x is the height above the platform, y and z "
+         "lie in it (mm). Operators + - * / ^, functions sin cos sqrt exp log …, pi",
+    "side": "which side of F = 0 is the surface's outside, e.g. x > 0 (keeps the dome above "
+            "the platform)",
+    "f": "the height x = f(y, z) above the platform, mm",
+    "y_range": "low, high of y over which f is defined, mm",
+    "z_range": "low, high of z over which f is defined, mm",
+    "x": "x(α, β): the height above the platform, mm",
+    "y": "y(α, β) in the platform plane, mm",
+    "z": "z(α, β) in the platform plane, mm",
+    "alpha_range": "low, high of the parameter α (radians; pi allowed)",
+    "beta_range": "low, high of the parameter β (radians; pi allowed)",
+}
+
+
+def _esc(text: str) -> str:
+    """Text for a rich-text label (quotes kept as typed)."""
+    return html.escape(text, quote=False)
 
 
 def height_map(surface: Any, size: int = THUMB) -> QImage:
@@ -97,6 +121,7 @@ class ExpressionEditor(QWidget):
             for name, label, text in defaults[key]:
                 edit = QLineEdit(text)
                 edit.setObjectName(f"{key}.{name}")
+                edit.setToolTip(FIELD_TIPS.get(name, label))
                 edit.textEdited.connect(self._schedule)
                 f.addRow(label, edit)
                 self.fields[key][name] = edit
@@ -105,6 +130,9 @@ class ExpressionEditor(QWidget):
         self.form.currentIndexChanged.connect(self._form_changed)
         self.message = QLabel("")
         self.message.setWordWrap(True)
+        # a long message wraps inside the dock's width instead of widening it
+        self.message.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
+        self.message.setMinimumWidth(60)
         self.message.setObjectName("expressionMessage")
         self.message.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
         self.timer = QTimer(self, objectName="expression-debounce")
@@ -121,6 +149,62 @@ class ExpressionEditor(QWidget):
     @property
     def kind(self) -> str:
         return str(self.form.currentData())
+
+    def show_surface(self, spec: dict, label: str) -> None:
+        """Put the loaded surface's own expression in the fields (not a default).
+
+        Spec keys this editor has no field for (scale, region, parameters) are
+        named in the message: the fields alone would type another surface.
+        """
+        kind = spec.get("kind")
+        if kind not in self.fields:
+            self._note(f"the loaded surface ({label}) is a {kind} surface; this tab types "
+                       "implicit, explicit and parametric ones")
+            return
+        self.timer.stop()
+        if self.kind != kind:
+            self.form.blockSignals(True)
+            self.form.setCurrentIndex(list(self.FORMS).index(kind))
+            self.stack.setCurrentIndex(self.form.currentIndex())
+            self.form.blockSignals(False)
+        changed = False
+        for name, edit in self.fields[kind].items():
+            value = spec.get(name)
+            if value is None:
+                text = ""
+            elif isinstance(value, list | tuple):
+                text = ", ".join(str(v) for v in value)
+            else:
+                text = str(value)
+            if edit.text().strip() != text:
+                changed = True
+                edit.setText(text)
+                edit.setCursorPosition(0)
+            edit.setStyleSheet("")
+        extras = {k: v for k, v in spec.items() if k != "kind" and k not in self.fields[kind]}
+        scale = extras.pop("scale", None)
+        notes = []
+        if scale not in (None, 1, 1.0):
+            notes.append(f"coordinates scaled by {scale} mm")
+        notes += [f"{k} {v}" for k, v in extras.items()]
+        self.last_error = None
+        if not changed and not notes:  # what was typed is what got loaded
+            self.message.setText("<span style='color:#006000'>valid: this surface is "
+                                 "loaded</span>")
+            self.message.setToolTip("")
+            return
+        self._note(f"showing the loaded surface: {label}"
+                   + (f" ({'; '.join(notes)}: not in these fields, so an edit here types a "
+                      "new surface without them)" if notes else ""))
+
+    def _note(self, text: str) -> None:
+        self.message.setText(f"<span style='color:#404040'>{_esc(text)}</span>")
+        self.message.setToolTip(text)
+
+    def show_refusal(self, text: str) -> None:
+        """A valid surface the studio cannot design: say so where it was typed."""
+        self.message.setText(f"<span style='color:#b00000'>{_esc(text)}</span>")
+        self.message.setToolTip(text)
 
     def _form_changed(self) -> None:
         self.stack.setCurrentIndex(self.form.currentIndex())
@@ -142,8 +226,9 @@ class ExpressionEditor(QWidget):
         except core.SurfaceProblem as problem:
             self.last_error = problem
             where = f" (column {problem.column})" if problem.column is not None else ""
-            self.message.setText(f"<span style='color:#b00000'>{problem.field}: "
-                                 f"{problem.message}{where}</span>")
+            plain = f"{problem.field}: {problem.message}{where}"
+            self.message.setText(f"<span style='color:#b00000'>{_esc(plain)}</span>")
+            self.message.setToolTip(plain)
             edit = self.fields[self.kind].get(problem.field)
             if edit is not None:
                 edit.setStyleSheet("background: #ffe0e0")
@@ -153,6 +238,7 @@ class ExpressionEditor(QWidget):
             return False
         self.last_error = None
         self.message.setText("<span style='color:#006000'>valid</span>")
+        self.message.setToolTip("")
         self.validationChanged.emit(True, "")
         self.surfaceValid.emit(surface, self.FORMS[self.kind])
         return True
@@ -183,8 +269,23 @@ class SurfacePanel(QWidget):
         dl.addWidget(self.profile, 1)
         dl.addWidget(self.apply_profile)
         dl.addWidget(self.profile_message)
-        self.tabs.addTab(self.gallery, "Presets")
-        self.tabs.addTab(self.expression, "Expression")
+        self.gallery_message = QLabel("Double-click a preset to load it. Greyed ones "
+                                      + NOT_DESIGNABLE + " need a strategy not built yet.")
+        self.gallery_message.setObjectName("galleryMessage")
+        self.gallery_message.setWordWrap(True)
+        self.gallery_message.setSizePolicy(QSizePolicy.Policy.Ignored,
+                                           QSizePolicy.Policy.Preferred)
+        presets = QWidget()
+        pl = QVBoxLayout(presets)
+        pl.setContentsMargins(0, 0, 0, 0)
+        pl.addWidget(self.gallery, 1)
+        pl.addWidget(self.gallery_message)
+        expression = QScrollArea()
+        expression.setWidget(self.expression)
+        expression.setWidgetResizable(True)
+        expression.setFrameShape(QScrollArea.Shape.NoFrame)
+        self.tabs.addTab(presets, "Presets")
+        self.tabs.addTab(expression, "Expression")
         self.tabs.addTab(draw, "Draw")
         layout = QVBoxLayout(self)
         layout.setContentsMargins(2, 2, 2, 2)
@@ -207,8 +308,14 @@ class SurfacePanel(QWidget):
         blank.fill(QColor(0, 0, 0, 0))
         missing = []
         for name in core.preset_names():
-            item = QListWidgetItem(QIcon(blank), name)
+            problem = core.preset_problem(name)
+            item = QListWidgetItem(QIcon(blank), name if problem is None
+                                   else f"{name}\n{NOT_DESIGNABLE}")
             item.setData(Qt.ItemDataRole.UserRole, name)
+            item.setData(Qt.ItemDataRole.UserRole + 1, problem)
+            if problem is not None:
+                item.setForeground(QColor("#808080"))
+                item.setToolTip(problem)
             self.gallery.addItem(item)
             if name in _THUMBNAILS:
                 self._set_thumbnail(item, *_THUMBNAILS[name])
@@ -232,8 +339,43 @@ class SurfacePanel(QWidget):
             self.thumb_timer.start()
 
     def _set_thumbnail(self, item: QListWidgetItem, image: QImage, tip: str) -> None:
+        problem = item.data(Qt.ItemDataRole.UserRole + 1)
+        if problem is not None:  # greyed: visibly not a choice that works today
+            image = image.convertToFormat(QImage.Format.Format_Grayscale8)
+            tip = f"{problem}\n\n{tip}"
         item.setIcon(QIcon(QPixmap.fromImage(image)))
         item.setToolTip(tip)
+
+    def designable(self, name: str) -> bool:
+        """Whether the gallery offers preset ``name`` as designable today."""
+        item = self.preset_item(name)
+        return item is not None and item.data(Qt.ItemDataRole.UserRole + 1) is None
+
+    def show_document_surface(self, spec: Any) -> None:
+        """The loaded document's surface: mark its preset, show its expression."""
+        if isinstance(spec, str):
+            self.select_preset(spec)
+            try:
+                spec_dict = core.preset_spec(spec)
+            except Exception:  # an unknown preset never gets this far; stay quiet if so
+                return
+            self.expression.show_surface(spec_dict, f"preset {spec}")
+        elif isinstance(spec, dict):
+            self.gallery.clearSelection()
+            self.expression.show_surface(spec, "typed surface")
+
+    def show_refusal(self, text: str) -> None:
+        """Say, in the tab the surface came from, why it was not loaded."""
+        page = self.tabs.currentIndex()
+        if page == 0:
+            self.gallery_message.setText(f"<span style='color:#b00000'>{_esc(text)}"
+                                         "</span>")
+            self.gallery_message.setToolTip(text)
+        elif page == 1:
+            self.expression.show_refusal(text)
+        else:
+            self.profile_message.setText(f"<span style='color:#b00000'>{_esc(text)}"
+                                         "</span>")
 
     def _next_thumbnail(self) -> None:
         """Collect the thumbnails the child has finished (never waits for one)."""

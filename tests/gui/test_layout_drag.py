@@ -163,10 +163,9 @@ def test_drag_requests_walk_to_the_mouse_in_short_steps(make_window):
     assert tuple(ren_win.GetSize()) == full
 
 
-def test_invalid_design_shows_why_and_keeps_last_good_shape(make_window, qtbot):
+def test_invalid_design_is_shown_as_failed_and_undo_restores(make_window, qtbot):
     w = make_window("hemisphere")
     good = w._last_result
-    draws = w.view3d.draw_count
     messages = []
     w.statusBar().messageChanged.connect(messages.append)
     # A near the rim off the ribbon's line: the centroid curve leaves D
@@ -174,8 +173,16 @@ def test_invalid_design_shows_why_and_keeps_last_good_shape(make_window, qtbot):
     w._point_moved(1, 24.0, -5.0)
     w._drag_finished(1)
     assert any("leaves D" in m for m in messages)
-    assert w._last_result is good  # the last good shape stays drawn
-    assert w.view3d.draw_count == draws
-    assert w.readout.labels["delta"].text() != "–"
-    w.undo_action.trigger()  # and undo brings back the good design
+    # the failure is in the Errors panel, in place of numbers of another design
+    assert w.readout.failed
+    assert "leaves D" in w.readout.status.text() and w.readout.status.isVisible()
+    assert w.readout.labels["delta"].text() == "–"
+    # nothing of the earlier design floats in 3D or in the layout
+    assert w.view3d._ribbon_actor is None and w.view3d._target_actor is None
+    assert w.layout_view._line_items == []
+    assert w.shown_document is w.state.document
+    assert [e for e in w.messages.find("solve") if "leaves D" in e.text]
+    w.undo_action.trigger()  # and undo brings back the good design, drawn and solved
     assert w.state.document == good.document
+    assert not w.readout.failed and w.readout.labels["delta"].text().endswith("%")
+    assert w.view3d._ribbon_actor is not None

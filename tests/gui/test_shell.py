@@ -12,9 +12,9 @@ def test_opens_with_hemisphere_and_draws_it(make_window):
     w = make_window("hemisphere")
     assert core.surface_key(w.state.document) == "hemisphere"
     docks = {d.windowTitle() for d in w.findChildren(QDockWidget)}
-    assert {"Surface", "Layout (YZ, mm)", "Optimize", "Errors"} <= docks
+    assert {"Surface", "Layout (YZ, mm)", "Optimize", "Errors", "Messages"} <= docks
     menus = [a.text() for a in w.menuBar().actions()]
-    assert menus == ["&File", "&Edit", "&View", "&Settings"]
+    assert menus == ["&File", "&Edit", "&View", "&Settings", "&Help"]
     # the layout shows ribbon 0's sample points: L, A, O, B, R with L, O, R fixed
     names = [h.name for h in w.layout_view.handles]
     assert names == ["L", "A", "O", "B", "R"]

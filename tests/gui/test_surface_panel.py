@@ -19,7 +19,7 @@ def _type(qtbot, edit, text):
 def test_malformed_expression_shows_column_and_keeps_surface(make_window, qtbot):
     w = make_window("hemisphere", solve=False)
     panel = w.surface_panel
-    panel.tabs.setCurrentWidget(panel.expression)
+    panel.tabs.setCurrentIndex(1)  # Expression (the editor sits in a scroll area)
     editor = panel.expression
     assert editor.kind == "implicit"
     key_before, doc_before = core.surface_key(w.state.document), w.state.document

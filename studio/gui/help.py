@@ -1,0 +1,105 @@
+"""Help ▸ Buckle Studio help (F1) and Help ▸ About.
+
+The user guide is ``docs/gui.md``, rendered as Markdown in a QTextBrowser.
+It is looked up next to the resources (a bundle that ships ``docs/``), then
+in the source tree; when neither has it the window says where it looked
+instead of showing nothing.
+"""
+
+from __future__ import annotations
+
+import platform
+from pathlib import Path
+
+from PySide6.QtCore import Qt, qVersion
+from PySide6.QtWidgets import QDialog, QDialogButtonBox, QTextBrowser, QVBoxLayout, QWidget
+
+from studio.gui.resources import resource_root
+
+GUIDE = "gui.md"
+
+
+def guide_candidates() -> list[Path]:
+    """Where the user guide may be: next to the resources, then the source tree."""
+    root = resource_root()
+    return [root / "docs" / GUIDE, root.parent / "docs" / GUIDE,
+            Path(__file__).resolve().parents[2] / "docs" / GUIDE]
+
+
+def guide_path() -> Path | None:
+    """The user guide's file, or None when this installation has none."""
+    for path in guide_candidates():
+        if path.is_file():
+            return path
+    return None
+
+
+def guide_markdown() -> str:
+    """The guide's Markdown text, or a short note saying where it was looked for."""
+    path = guide_path()
+    if path is not None:
+        try:
+            return path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            return f"# Help\n\nThe user guide {path} cannot be read: {exc}"
+    looked = "\n".join(f"- `{p}`" for p in dict.fromkeys(guide_candidates()))
+    return ("# Help\n\nThe user guide (docs/gui.md) is not installed with this copy of "
+            f"Buckle Studio. Looked in:\n\n{looked}\n\nIt is in the project's repository, "
+            "docs/gui.md.")
+
+
+class HelpWindow(QDialog):
+    """The user guide in a non-modal window (the design stays editable)."""
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.setWindowTitle("Buckle Studio help")
+        self.setModal(False)
+        self.resize(820, 640)
+        self.browser = QTextBrowser()
+        self.browser.setObjectName("helpBrowser")
+        self.browser.setOpenExternalLinks(True)
+        path = guide_path()
+        if path is not None:
+            self.browser.setSearchPaths([str(path.parent)])  # images next to the guide
+        self.browser.setMarkdown(guide_markdown())
+        buttons = QDialogButtonBox(QDialogButtonBox.StandardButton.Close)
+        buttons.rejected.connect(self.close)
+        layout = QVBoxLayout(self)
+        layout.addWidget(self.browser, 1)
+        layout.addWidget(buttons)
+        self.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
+
+
+def show_help(parent: QWidget) -> HelpWindow:
+    """Open (or raise) the help window of ``parent``."""
+    existing = parent.findChild(HelpWindow)
+    if existing is not None and existing.isVisible():
+        existing.raise_()
+        existing.activateWindow()
+        return existing
+    window = HelpWindow(parent)
+    window.show()
+    return window
+
+
+def about_text() -> str:
+    """Rich text of Help ▸ About: what the studio is, versions of its parts."""
+    import studio
+
+    try:
+        import vtk
+
+        vtk_version = vtk.vtkVersion.GetVTKVersion()
+    except Exception:  # VTK missing or broken: About still opens
+        vtk_version = "not available"
+    return (
+        f"<h3>Buckle Studio {studio.__version__}</h3>"
+        "<p>Inverse design of 3D surfaces made by buckling-guided assembly: choose a target "
+        "surface, move the sample points, and the studio designs the flat ribbons, solves "
+        "their assembly and shows how close it comes (δ̄).</p>"
+        "<p>Strategies: central (surfaces of revolution). The caged and general caged "
+        "strategies of the paper are not built yet.</p>"
+        f"<p>Python {platform.python_version()}, Qt {qVersion()}, VTK {vtk_version}</p>"
+        "<p>Press F1 for the user guide.</p>"
+    )

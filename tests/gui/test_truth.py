@@ -1,0 +1,124 @@
+"""One truth on screen: the layout, 3D view, Errors panel and the saved file
+describe the same design, failures are shown as failures, undo/redo redraws."""
+
+from __future__ import annotations
+
+import numpy as np
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QFileDialog
+
+from studio.gui import core
+
+FAIL_AT = (24.0, -5.0)  # A near the rim, off its ribbon's line: the centroid leaves D
+
+
+def _handles(w):
+    return np.array([h.yz for h in w.layout_view.handles])
+
+
+def _points(doc):
+    return core.sample_points(doc).points
+
+
+def _keys(qtbot, w, key, modifiers):
+    w.activateWindow()
+    qtbot.waitUntil(w.isActiveWindow, timeout=5000)  # shortcuts go to the active window
+    w.layout_view.setFocus()
+    qtbot.keyClick(w.layout_view, key, modifiers)
+
+
+def _assert_screen_is_document(w):
+    """Layout handles, numeric entry, and the design drawn are the document's."""
+    doc = w.state.document
+    np.testing.assert_allclose(_handles(w), _points(doc), atol=1e-6)
+    ybox = w.point_editor.rows[1][1]
+    zbox = w.point_editor.rows[1][2]
+    np.testing.assert_allclose([ybox.value(), zbox.value()], _points(doc)[1], atol=0.006)
+    assert w.shown_document is doc
+
+
+def test_drag_to_failure_undo_redo_save_reopen_is_what_was_on_screen(
+        make_window, qtbot, tmp_path, monkeypatch):
+    w = make_window("hemisphere")
+    y0, z0 = _points(w.state.document)[1]
+    # a first good move, then a drag that ends in a design that cannot be built
+    w._drag_started(1)
+    w._point_moved(1, y0 + 2.0, z0)
+    w._drag_finished(1)
+    good = w.state.document
+    assert not w.readout.failed
+    w._drag_started(1)
+    w._point_moved(1, *FAIL_AT)
+    w._drag_finished(1)
+    failed = w.state.document
+    assert w.readout.failed
+    _assert_screen_is_document(w)
+
+    ctrl, shift = Qt.KeyboardModifier.ControlModifier, Qt.KeyboardModifier.ShiftModifier
+    _keys(qtbot, w, Qt.Key.Key_Z, ctrl)
+    assert w.state.document is good
+    _assert_screen_is_document(w)
+    assert not w.readout.failed and w.readout.labels["delta"].text().endswith("%")
+    assert w.view3d._ribbon_actor is not None
+
+    _keys(qtbot, w, Qt.Key.Key_Z, ctrl | shift)
+    assert w.state.document is failed
+    _assert_screen_is_document(w)  # the view follows the redone design...
+    assert w.readout.failed  # ...and shows it failed, not the undone one's numbers
+    assert w.view3d._ribbon_actor is None
+    assert w.undo_action.text().endswith("Move A")
+
+    # Save as "good" (no extension): good.json, holding the design on screen
+    typed = tmp_path / "good"
+    monkeypatch.setattr(QFileDialog, "getSaveFileName",
+                        staticmethod(lambda *a, **k: (str(typed), "Buckle Studio project "
+                                                                  "(*.json)")))
+    w.save_as_action.trigger()
+    saved = tmp_path / "good.json"
+    assert saved.exists() and not typed.exists()
+    on_screen = _handles(w)
+
+    w2 = make_window(None)
+    assert w2.open_path(saved)
+    assert w2.state.document == failed
+    np.testing.assert_allclose(_points(w2.state.document), on_screen, atol=1e-6)
+    np.testing.assert_allclose(_handles(w2), on_screen, atol=1e-6)
+    assert w2.readout.failed  # reopened, it is shown failed again, never as another design
+
+
+def test_surface_the_strategy_cannot_design_is_shown_failed_not_as_the_old_one(make_window):
+    """Opened by name (command line, project file), a caged surface is not drawn
+    with the previous surface's numbers, target lines or arms."""
+    w = make_window("hemisphere")
+    assert w.readout.labels["delta"].text().endswith("%")
+    w.load_initial("ellipsoid")
+    assert core.surface_key(w.state.document) == "ellipsoid"
+    assert w.readout.failed
+    assert "not a surface of revolution" in w.readout.status.text()
+    assert "use the general caged strategy" not in w.readout.status.text()  # no such control
+    assert w.readout.labels["delta"].text() == "–"
+    assert w.view3d._ribbon_actor is None and w.view3d._target_actor is None
+    assert w.layout_view._line_items == []
+    # the Expression tab shows the loaded surface's own F, not the hemisphere's
+    f = w.surface_panel.expression.fields["implicit"]["F"].text()
+    assert f == core.preset_spec("ellipsoid")["F"]
+    assert "scaled by 5" in w.surface_panel.expression.message.text()
+
+
+def test_stale_numbers_are_marked_until_the_new_design_is_solved(make_window, qtbot):
+    """With the real live-solve process: between an edit and its result the
+    numbers on screen are of the design before, and say so."""
+    w = make_window("hemisphere", synchronous=False)
+    qtbot.waitUntil(lambda: w.shown_document is w.state.document and not w.live.busy,
+                    timeout=60_000)
+    assert not w.readout.stale and w.readout.labels["delta"].text().endswith("%")
+    y, z = _points(w.state.document)[1]
+    w._point_typed(1, y + 1.5, z)  # typed in the numeric entry: one undoable move
+    assert w.undo_stack.count() == 1
+    assert w.readout.stale  # the result is still in the other process
+    assert "stale" in w.readout.status.text()
+    assert all("#909090" in label.styleSheet() for label in w.readout.labels.values())
+    qtbot.waitUntil(lambda: w.shown_document is w.state.document and not w.live.busy,
+                    timeout=60_000)
+    assert not w.readout.stale and not w.readout.status.isVisible()
+    assert w.readout.labels["delta"].text().endswith("%")
