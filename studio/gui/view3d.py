@@ -9,13 +9,14 @@ case while a handle is dragged.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 import pyvista as pv
-from PySide6.QtCore import QTimer, Signal
-from PySide6.QtGui import QResizeEvent
-from PySide6.QtWidgets import QApplication, QVBoxLayout, QWidget
+from PySide6.QtCore import QSize, Qt, Signal
+from PySide6.QtGui import QGuiApplication, QShowEvent
+from PySide6.QtWidgets import QVBoxLayout, QWidget
 
 from studio.gui.model import RibbonDraw, WedgeDraw
 
@@ -23,6 +24,9 @@ __all__ = ["RibbonDraw", "View3D", "WedgeDraw"]
 from pyvistaqt import QtInteractor
 
 FAST_SCALE = 0.6  # resolution of the 3D render while a handle is dragged
+#: environment variable: "direct" keeps the 3D view an ordinary (alien) child
+#: widget, for a platform whose native child windows misbehave
+EMBED_ENV = "STUDIO_3D_EMBED"
 
 CAMERAS = {
     # the platform is the YZ plane, X out of plane: "top" looks down -X
@@ -30,6 +34,19 @@ CAMERAS = {
     "side": ((0.0, -1.0, 0.0), (1.0, 0.0, 0.0)),
     "iso": ((1.0, -1.0, 0.8), (1.0, 0.0, 0.0)),
 }
+
+
+def wants_native_window() -> bool:
+    """Whether the 3D view becomes a native child window (see :class:`View3D`).
+
+    Not on the ``offscreen``/``minimal`` platforms (no windowing system to
+    isolate from), nor when :data:`EMBED_ENV` says ``direct``.
+    """
+    if os.environ.get(EMBED_ENV, "").strip().lower() == "direct":
+        return False
+    app = QGuiApplication.instance()
+    platform = app.platformName() if app is not None else ""
+    return platform not in ("offscreen", "minimal")
 
 
 def strip_mesh(ribbons: list[RibbonDraw]) -> pv.PolyData:
@@ -120,23 +137,30 @@ def surface_mesh(X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> pv.PolyData:
 class View3D(QWidget):
     """pyvistaqt interactor showing the target and the assembled shape.
 
-    Under software GL (Mesa llvmpipe on Xvfb) a render costs tens of ms and is
-    the dearest part of a live update, so the view is set up to render cheaply
-    and once: no multisampling, no order-independent translucency or depth
-    peeling (the one translucent actor, the target surface, is simply
-    blended), redraws copy coordinates into the drawn PolyData, and
-    :meth:`render` only schedules a repaint of the GL widget -- its paint
-    renders the scene exactly once, however many changes came before it.
-    (``plotter.render()`` would render now *and* again in the repaint its
-    finished frame schedules.)
+    The interactor (a QOpenGLWidget) sits in this widget, directly in the
+    main window, and this widget is made a native child window when first
+    shown (:data:`EMBED_ENV` = ``direct`` leaves it an ordinary alien widget).
 
-    The interactor (a QOpenGLWidget) lives in its own native top-level widget,
-    embedded with ``QWidget.createWindowContainer``. Left inside the main
-    window it made Qt composite the *whole* window through OpenGL on every
-    repaint of any widget -- a 1500 × 920 composite costs ~20 ms in llvmpipe,
-    so each mouse move in the layout view and each label change of a live
-    update paid it (measured: a label repaint 19 ms, 0.5 ms with the container).
-    Now only the 3D view's own window is composited, when it renders.
+    Why native: with a QOpenGLWidget among its alien widgets, Qt composites
+    the *whole* top-level through OpenGL on every repaint of any widget; in
+    software GL (Mesa llvmpipe: Xvfb, VNC, X2Go) a 1500 x 920 composite costs
+    18-60 ms, so each mouse move in the layout view and each label change of
+    a live update paid it. As a native child, only this pane is composited
+    through GL; a label repaint costs ~0.6 ms again (docs/gui.md).
+
+    Why not the former top-level embedded with ``createWindowContainer``:
+    under Mesa on X it never reached the screen -- the pane stayed black
+    ("QOpenGLWidget: No fbo, cannot render") while ``grab()``, an offscreen
+    render, looked fine. tests/gui/test_screen.py reads the X screen itself.
+
+    Under software GL a render costs tens of ms and is the dearest part of a
+    live update, so the view renders cheaply and once: no multisampling, no
+    order-independent translucency or depth peeling (the one translucent
+    actor, the target surface, is simply blended), redraws copy coordinates
+    into the drawn PolyData, and :meth:`render` only schedules a repaint of
+    the GL widget -- its paint renders the scene exactly once, however many
+    changes came before it. (``plotter.render()`` would render now *and*
+    again in the repaint its finished frame schedules.)
     """
 
     rendered = Signal()  # after each redraw of the assembled shape
@@ -145,16 +169,10 @@ class View3D(QWidget):
         super().__init__(parent)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
-        self._host = QWidget()  # top-level on purpose: see the class docstring
-        self._host.setObjectName("view3d-host")
-        host_layout = QVBoxLayout(self._host)
-        host_layout.setContentsMargins(0, 0, 0, 0)
-        self.plotter = QtInteractor(self._host, auto_update=False, multi_samples=0)
-        host_layout.addWidget(self.plotter.interactor)
-        self._host.winId()  # make it native, so it has a QWindow to embed
-        self._container = QWidget.createWindowContainer(self._host.windowHandle(), self)
-        self._container.setMinimumSize(200, 200)
-        layout.addWidget(self._container)
+        self.plotter = QtInteractor(self, auto_update=False, multi_samples=0)
+        self.plotter.interactor.setObjectName("view3d-gl")
+        self.plotter.interactor.setMinimumSize(200, 200)
+        layout.addWidget(self.plotter.interactor)
         ren_win = self.plotter.ren_win
         ren_win.SetMultiSamples(0)
         ren_win.SetLineSmoothing(False)
@@ -174,10 +192,25 @@ class View3D(QWidget):
         self._best_actor = None
         self._camera_set = False
         self._closed = False
-        self._fbo_ready = False
         self._fast = False
         self.draw_count = 0  # redraws of the assembled shape (tests, rate measurement)
         self.in_place_count = 0  # of which updated existing PolyData in place
+
+    def showEvent(self, event: QShowEvent) -> None:  # noqa: N802 -- Qt's name
+        # native on first show, not in __init__: a native child created before
+        # the main window has laid out its docks makes Qt create the top-level
+        # early, and the docks then ignore the window's resizeDocks sizes
+        if wants_native_window() and not self.testAttribute(Qt.WidgetAttribute.WA_NativeWindow):
+            self.setAttribute(Qt.WidgetAttribute.WA_NativeWindow)
+        super().showEvent(event)
+
+    def sizeHint(self) -> QSize:  # noqa: N802 -- Qt's name
+        return QSize(720, 640)  # the central pane gets the room the docks leave
+
+    @property
+    def is_native(self) -> bool:
+        """True when the view is its own native child window (see the class docstring)."""
+        return self.testAttribute(Qt.WidgetAttribute.WA_NativeWindow)
 
     # -- content -----------------------------------------------------------
     def set_surface(self, X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> None:
@@ -316,34 +349,8 @@ class View3D(QWidget):
 
     def render(self) -> None:
         """Schedule one render: the GL widget's next paint draws the scene."""
-        self._ensure_framebuffer()
-        self.plotter.interactor.update()
-
-    def showEvent(self, event) -> None:  # noqa: N802 -- Qt's name
-        super().showEvent(event)
-        self._fbo_ready = False
-        QTimer.singleShot(0, self._ensure_framebuffer)
-
-    def _ensure_framebuffer(self) -> None:
-        """Have the embedded QOpenGLWidget (re)create its framebuffer once shown.
-
-        In its own top-level, the widget's first resize comes before that
-        window's compositor exists, so no framebuffer is made and every paint
-        says "No fbo, cannot render" until the next resize. One synthetic
-        resize event after the window is up makes it.
-        """
-        if getattr(self, "_fbo_ready", False) or self._closed:
-            return
-        widget = self.plotter.interactor
-        if not self._host.isVisible() or widget.size().isEmpty():
-            return
-        handle = self._host.windowHandle()
-        if handle is None or not handle.isExposed():
-            QTimer.singleShot(20, self._ensure_framebuffer)
-            return
-        self._fbo_ready = True
-        QApplication.sendEvent(widget, QResizeEvent(widget.size(), widget.size()))
-        widget.update()
+        if not self._closed:
+            self.plotter.interactor.update()
 
     def clear_ribbons(self) -> None:
         for actor in (self._ribbon_actor, self._wedge_actor):
@@ -371,6 +378,5 @@ class View3D(QWidget):
         # window (an intermittent abort in teardown): stop updates and hide
         # the view's window before VTK lets go of its context
         self.plotter.interactor.setUpdatesEnabled(False)
-        self._host.hide()
+        self.plotter.interactor.hide()
         self.plotter.close()
-        self._host.deleteLater()
