@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from studio.gui import core
+from studio.gui.lifeline import die_with_parent
 from studio.gui.model import RibbonDraw, WedgeDraw
 
 
@@ -98,6 +99,7 @@ _CHILD_SOLVE: LiveSolve | None = None
 
 def _child_init() -> None:
     global _CHILD_SOLVE
+    die_with_parent()  # a killed studio must not leave its solver behind
     _CHILD_SOLVE = LiveSolve()
 
 

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from studio.gui import core
+from studio.gui.lifeline import die_with_parent
 
 THUMB = 64
 
@@ -55,7 +56,9 @@ def preset_thumbnail(name: str, size: int = THUMB) -> tuple[np.ndarray, str]:
 
 
 def child_init() -> None:
-    """The thumbnail process yields the CPU to the GUI and the live solve."""
+    """The thumbnail process yields the CPU to the GUI and the live solve,
+    and ends with the studio."""
+    die_with_parent()
     try:
         os.nice(15)
     except (AttributeError, OSError):  # no nice (Windows): run at normal priority
