@@ -114,7 +114,7 @@ class LayoutView(QGraphicsView):
         self.setScene(QGraphicsScene(self))
         self.setRenderHint(QPainter.RenderHint.Antialiasing)
         self.setDragMode(QGraphicsView.DragMode.NoDrag)
-        self.setMinimumSize(260, 220)
+        self.setMinimumSize(200, 150)  # fits the Layout dock at 1280 x 720
         self.clamp: Clamp | None = None
         self.syncing = False
         self.handles: list[Handle] = []

@@ -276,6 +276,9 @@ class MainWindow(QMainWindow):
                          Qt.Orientation.Vertical)
         self.resizeDocks([self.docks["Surface"], self.docks["Optimize"]], [400, 380],
                          Qt.Orientation.Horizontal)
+        # the side columns run the full height; the log sits under the 3D view only
+        self.setCorner(Qt.Corner.BottomLeftCorner, Qt.DockWidgetArea.LeftDockWidgetArea)
+        self.setCorner(Qt.Corner.BottomRightCorner, Qt.DockWidgetArea.RightDockWidgetArea)
         self.resizeDocks([self.docks["Messages"]], [110], Qt.Orientation.Vertical)
         self.statusBar().showMessage("ready")
         self.busy_bar = QProgressBar(objectName="solve-busy")

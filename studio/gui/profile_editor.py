@@ -64,7 +64,7 @@ class ProfileEditor(QGraphicsView):
         super().__init__(parent)
         self.setScene(QGraphicsScene(self))
         self.setRenderHint(QPainter.RenderHint.Antialiasing)
-        self.setMinimumSize(240, 160)
+        self.setMinimumSize(200, 120)  # fits the Surface dock at 1280 x 720
         self._points: list[_ControlPoint] = []
         self._curve = QGraphicsPathItem()
         self._curve.setPen(QPen(QColor("#202020"), 0))

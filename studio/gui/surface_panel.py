@@ -111,6 +111,8 @@ class ExpressionEditor(QWidget):
         self.form = QComboBox()
         for key, label in self.FORMS.items():
             self.form.addItem(label, key)
+        self.form.setToolTip("how the surface is written: an implicit equation F = 0, a "
+                             "height x = f(y, z), or a parametric patch; lengths in mm")
         self.stack = QStackedWidget()
         self.fields: dict[str, dict[str, QLineEdit]] = {}
         defaults = core.EXPRESSION_DEFAULTS
@@ -262,10 +264,15 @@ class SurfacePanel(QWidget):
         self.apply_profile.clicked.connect(self._profile_apply)
         self.profile_message = QLabel("")
         self.profile_message.setWordWrap(True)
+        self.profile_message.setSizePolicy(QSizePolicy.Policy.Ignored,
+                                           QSizePolicy.Policy.Preferred)
         draw = QWidget()
         dl = QVBoxLayout(draw)
-        dl.addWidget(QLabel("ρ → (mm), x ↑ (mm). Double-click adds, drag moves, "
-                            "right-click or Delete removes a point."))
+        hint = QLabel("ρ → (mm), x ↑ (mm). Double-click adds, drag moves, "
+                      "right-click or Delete removes a point.")
+        hint.setWordWrap(True)
+        hint.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
+        dl.addWidget(hint)
         dl.addWidget(self.profile, 1)
         dl.addWidget(self.apply_profile)
         dl.addWidget(self.profile_message)

@@ -120,3 +120,61 @@ def test_draw_mode_generatrix_edit_and_use(make_window, qtbot):
         qtbot.mouseClick(panel.apply_profile, Qt.MouseButton.LeftButton)
     spec = core._design(w.state.document).surface
     assert spec["kind"] == "revolution" and len(spec["control_points"]) == n0
+
+
+def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
+        make_window, qtbot):
+    w = make_window("hemisphere", solve=False)
+    panel = w.surface_panel
+    qtbot.waitUntil(lambda: not panel.thumb_timer.isActive(), timeout=60_000)
+    central = {"hemisphere", "paraboloid", "sinusoid", "drum"}
+    for name in core.preset_names():
+        item = panel.preset_item(name)
+        if name in central:
+            assert panel.designable(name) and item.text() == name
+        else:  # greyed, marked, and the tooltip says why (which strategy, not built)
+            assert not panel.designable(name)
+            assert "(not yet)" in item.text()
+            assert item.foreground().color().name() == "#808080"
+            assert item.toolTip().startswith("not designable yet: needs the ")
+            assert "Sec. 2.5" in item.toolTip()
+    assert "Sec. 2.5.2" in panel.preset_item("general-27").toolTip()
+    assert "Sec. 2.5.1" in panel.preset_item("caged-24").toolTip()
+
+    # double-clicking one explains instead of half-loading it
+    doc_before = w.state.document
+    messages = []
+    w.statusBar().messageChanged.connect(messages.append)
+    gallery = panel.gallery
+    item = panel.preset_item("caged-24")
+    gallery.doItemsLayout()
+    gallery.scrollToItem(item)
+    rect = gallery.visualItemRect(item)
+    qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+    qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+    assert w.state.document is doc_before and w.undo_stack.count() == 0
+    assert any("caged-24 cannot be designed: not designable yet" in m for m in messages)
+    assert "caged-24 cannot be designed" in panel.gallery_message.text()
+    assert not any("use the general caged strategy" in m for m in messages)
+    assert [e for e in w.messages.find("surface") if "caged-24" in e.text]
+
+
+def test_expression_message_wraps_and_keeps_its_full_text(make_window, qtbot):
+    w = make_window("hemisphere", solve=False)
+    panel = w.surface_panel
+    panel.tabs.setCurrentIndex(1)
+    editor = panel.expression
+    w.resize(1280, 720)
+    w.resizeDocks([w.docks["Surface"]], [250], Qt.Orientation.Horizontal)  # a narrow dock
+    long_text = "x^2 + y^2 + z^2 - 25^2 + " + " + ".join(f"unknownname{i}" for i in range(8))
+    with qtbot.waitSignal(editor.validationChanged, timeout=5000):
+        _type(qtbot, editor.fields["implicit"]["F"], long_text)
+    qtbot.wait(50)
+    label = editor.message
+    assert label.wordWrap()
+    assert "unknown name" in label.toolTip() and "column" in label.toolTip()
+    # wrapped inside the dock, not wider than it: nothing cut off at the right
+    assert label.width() <= editor.width()
+    fm = label.fontMetrics()
+    assert fm.horizontalAdvance(label.toolTip()) > label.width()  # long enough to need a wrap
+    assert label.height() >= 2 * fm.height()  # and it did wrap onto more lines
