@@ -17,6 +17,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from studio.design.errors import DesignError
+from studio.design.limits import (
+    DIVISOR,
+    ELEMENTS,
+    MAX_POINTS,
+    N_RIBBONS,
+    PHI0,
+    THICKNESS_MM,
+    finite_number,
+    in_range,
+)
 from studio.design.material import Material
 from studio.design.surfaces import rim_point
 
@@ -27,12 +37,7 @@ _RULE = re.compile(r"^\s*Ls\s*/\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*$")
 
 
 def _number(value, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise DesignError(f"{what} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise DesignError(f"{what} must be finite, got {value!r}")
-    return v
+    return finite_number(value, what)
 
 
 @dataclass(frozen=True)
@@ -70,14 +75,23 @@ class CentralDesign:
             )
         if isinstance(self.n_ribbons, bool) or not isinstance(self.n_ribbons, int):
             raise DesignError(f"n_ribbons must be an integer, got {self.n_ribbons!r}")
-        if not 1 <= self.n_ribbons <= 64:
-            raise DesignError(f"n_ribbons must lie in 1..64, got {self.n_ribbons}")
+        if not N_RIBBONS[0] <= self.n_ribbons <= N_RIBBONS[1]:
+            raise DesignError(
+                f"n_ribbons must lie in {N_RIBBONS[0]}..{N_RIBBONS[1]}, got {self.n_ribbons}"
+            )
         if isinstance(self.elements, bool) or not isinstance(self.elements, int):
             raise DesignError(f"elements must be an integer, got {self.elements!r}")
-        if not 4 <= self.elements <= 2000:
-            raise DesignError(f"elements must lie in 4..2000, got {self.elements}")
+        if not ELEMENTS[0] <= self.elements <= ELEMENTS[1]:
+            raise DesignError(
+                f"elements must lie in {ELEMENTS[0]}..{ELEMENTS[1]} (a solve at the maximum "
+                f"takes ~10 s), got {self.elements}"
+            )
         if self.points is not None:
             try:
+                if len(self.points) > MAX_POINTS:
+                    raise DesignError(
+                        f"points: at most {MAX_POINTS} sample points, got {len(self.points)}"
+                    )
                 pts = tuple(
                     (_number(p[0], "a sample point's y"), _number(p[1], "a sample point's z"))
                     for p in self.points
@@ -88,7 +102,8 @@ class CentralDesign:
             if len(pts) != len(self.points) or not pts:
                 raise DesignError(f"points must be one or more (y, z) pairs, got {self.points!r}")
             object.__setattr__(self, "points", pts)
-        object.__setattr__(self, "phi0", _number(self.phi0, "phi0"))
+        phi0 = _number(self.phi0, "phi0")
+        object.__setattr__(self, "phi0", in_range(phi0, PHI0, "phi0", "rad (-2 pi to 2 pi)"))
         a = _number(self.central_fraction, "central_fraction")
         if not 0.0 <= a < 0.5:
             raise DesignError(f"central_fraction must lie in [0, 0.5), got {a}")
@@ -133,12 +148,31 @@ def thickness_of(rule: str | float, Ls: float) -> float:
     if isinstance(rule, str):
         m = _RULE.match(rule)
         if not m or float(m.group(1)) <= 0.0:
-            raise DesignError(f"thickness must be 'Ls/<number>' or a value in mm, got {rule!r}")
-        return Ls / float(m.group(1))
+            raise DesignError(
+                f"thickness must be 'Ls/<number>' or a value in mm, got {rule!r}"[:200]
+            )
+        divisor = float(m.group(1))
+        if not DIVISOR[0] <= divisor <= DIVISOR[1]:
+            raise DesignError(
+                f"thickness Ls/{m.group(1)}: the divisor must lie in "
+                f"[{DIVISOR[0]:g}, {DIVISOR[1]:g}] (a slender ribbon the solver resolves)"
+            )
+        return Ls / divisor
     t = _number(rule, "thickness")
     if t <= 0.0:
         raise DesignError(f"thickness must be positive (mm), got {rule!r}")
-    return t
+    return in_range(t, THICKNESS_MM, "thickness", "mm")
+
+
+def slenderness_problem(thickness: float, Ls: float) -> str | None:
+    """Why a thickness (mm) is not a slender ribbon of length Ls (mm), or None."""
+    ratio = Ls / thickness
+    if DIVISOR[0] <= ratio <= DIVISOR[1]:
+        return None
+    return (
+        f"thickness {thickness:g} mm is Ls/{ratio:.4g} of the ribbon's length Ls = {Ls:.4g} mm: "
+        f"it must lie between Ls/{DIVISOR[1]:g} and Ls/{DIVISOR[0]:g}"
+    )
 
 
 def half_points(design: CentralDesign, surface) -> np.ndarray:

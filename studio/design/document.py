@@ -17,7 +17,6 @@ Loading checks every field and names the bad one by its path
 from __future__ import annotations
 
 import json
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +25,7 @@ from typing import Any
 from studio.design.central import CentralDesign
 from studio.design.errors import DesignError
 from studio.design.fileio import FileError, decode_text, parse_json, read_json
+from studio.design.limits import ELASTIC_STRAIN, MAX_POINTS, finite_number
 from studio.design.material import Material
 from studio.design.surfaces import resolve_surface
 
@@ -72,7 +72,7 @@ class DesignDocument:
             "version": PROJECT_VERSION,
             "surface": d.surface,
             "strategy": strategy,
-            "material": {"E": d.material.E, "nu": d.material.nu},
+            "material": _material_dict(d.material),
             "mesh": {"elements": d.elements},
             "weights": dict(self.weights),
         }
@@ -119,17 +119,23 @@ class DesignDocument:
                 central_fraction=_num(strategy, "central_fraction", "strategy.central_fraction"),
                 thickness=_thickness(strategy, "strategy.thickness"),
                 widths=_widths(strategy.get("widths", None), "strategy.widths"),
-                material=Material(E=_num(material, "E", "material.E"),
-                                  nu=_num(material, "nu", "material.nu")),
+                material=Material(
+                    E=_num(material, "E", "material.E"),
+                    nu=_num(material, "nu", "material.nu"),
+                    elastic_strain=_num(material, "elastic_strain", "material.elastic_strain")
+                    if "elastic_strain" in material else ELASTIC_STRAIN,
+                ),
                 elements=_int(mesh, "elements", "mesh.elements"),
                 release=_field(strategy, "release", str, "strategy.release")
                 if "release" in strategy else "radial",
             )
         except DesignError as exc:
             msg = str(exc)
-            raise DesignError(
-                msg if msg.startswith("project file") else f"project file: {msg}"
-            ) from None
+            if not msg.startswith("project file"):
+                # the design names its own fields; the file's reader wants their paths
+                head = msg.split(" ", 1)[0].rstrip(":")
+                msg = f"project file: {_PATHS.get(head, '')}{msg}"
+            raise DesignError(msg) from None
         return cls(design=design, weights=_weights(data.get("weights", DEFAULT_WEIGHTS), "weights"))
 
     @classmethod
@@ -145,6 +151,22 @@ class DesignDocument:
         except FileError as exc:
             raise DesignError(str(exc)) from None
         return cls.from_dict(data)
+
+
+#: the largest integer a field may hold before its range is even checked
+_MAX_INT = 2**31
+#: a design's field -> the prefix that makes it the file's path
+_PATHS = {k: "strategy." for k in (
+    "n_ribbons", "points", "phi0", "central_fraction", "thickness", "widths", "release")}
+_PATHS["elements"] = "mesh."
+
+
+def _material_dict(m: Material) -> dict:
+    out = {"E": m.E, "nu": m.nu}
+    # written only when set, so the default's files stay what older studios read
+    if m.elastic_strain != ELASTIC_STRAIN:
+        out["elastic_strain"] = m.elastic_strain
+    return out
 
 
 def _field(obj: dict, key: str, types, path: str):
@@ -166,9 +188,13 @@ def _num(obj: dict, key: str, path: str) -> float:
 
 
 def _number(value, path: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise DesignError(f"project file: {path} must be a finite number, got {value!r}")
-    return float(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise DesignError(f"project file: {path} must be a finite number, got {value!r}"[:240])
+    try:
+        return finite_number(value, path)
+    except DesignError as exc:
+        raise DesignError(f"project file: {path} must be a finite number, "
+                          f"{str(exc).split(', ', 1)[-1]}") from None
 
 
 def _int(obj: dict, key: str, path: str) -> int:
@@ -176,7 +202,10 @@ def _int(obj: dict, key: str, path: str) -> int:
         raise DesignError(f"project file: missing field {path}")
     value = obj[key]
     if isinstance(value, bool) or not isinstance(value, int):
-        raise DesignError(f"project file: {path} must be an integer, got {value!r}")
+        raise DesignError(f"project file: {path} must be an integer, got {value!r}"[:240])
+    if abs(value) > _MAX_INT:
+        raise DesignError(f"project file: {path} must be a small integer, got one of "
+                          f"{value.bit_length()} bits")
     return value
 
 
@@ -184,7 +213,13 @@ def _points(value, path: str):
     if value is None:
         return None
     if not isinstance(value, list) or not value:
-        raise DesignError(f"project file: {path} must be a list of [y, z] or null, got {value!r}")
+        raise DesignError(
+            f"project file: {path} must be a list of [y, z] or null, got {value!r}"[:240]
+        )
+    if len(value) > MAX_POINTS:
+        raise DesignError(
+            f"project file: {path} has {len(value)} sample points, at most {MAX_POINTS}"
+        )
     out = []
     for i, p in enumerate(value):
         if not isinstance(p, list) or len(p) != 2:
@@ -221,6 +256,8 @@ def _weights(value, path: str) -> dict:
         out[k] = _number(v, f"{path}.{k}")
         if out[k] < 0.0:
             raise DesignError(f"project file: {path}.{k} must be >= 0, got {v!r}")
+    if not sum(out.values()) > 0.0:
+        raise DesignError(f"project file: {path} must not all be zero (delta-bar would be 0)")
     return out
 
 

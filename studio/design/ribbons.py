@@ -8,7 +8,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from studio.design.central import CentralDesign, half_points, sample_sequence, thickness_of
+from studio.design.central import (
+    CentralDesign,
+    half_points,
+    sample_sequence,
+    slenderness_problem,
+    thickness_of,
+)
 from studio.design.centroid import RTOL, integrate_centroid, projection_path
 from studio.design.errors import DesignError
 from studio.design.loads import EndLoad, end_loads
@@ -147,6 +153,10 @@ def build_ribbon0(
     nodes = slice(None, None, every)
     target = target_ribbon(line, S_fine[nodes], states[nodes], n, a)
     thickness = thickness_of(design.thickness, Ls)
+    if check:
+        slender = slenderness_problem(thickness, Ls)
+        if slender:
+            raise DesignError(slender)
     flat_ref, psi_ref = flat_state(states[[0, -1]], line.start_yz, 0.0)
     beta, ends = end_loads(target, psi_ref, flat_ref, line.start_yz, design.release)
     full_fine = state_width(line, S_fine, states, hold_radius(line, a), n, a)

@@ -13,23 +13,31 @@ from studio.design.errors import DesignError
 
 
 def resolve_surface(spec):
-    """A Surface from a preset name (str) or a surface spec (dict)."""
+    """A Surface from a preset name (str) or a surface spec (dict), its domain
+    D already found: a surface whose D is unbounded, degenerate or not
+    star-shaped is refused here, as a DesignError, not in the middle of a design."""
     try:
         presets = importlib.import_module("studio.geometry.presets")
     except ModuleNotFoundError as exc:
         raise DesignError("surface presets are not available (studio.geometry.presets)") from exc
     try:
         if isinstance(spec, str):
-            return presets.load_preset(spec)
-        if isinstance(spec, dict):
-            return presets.surface_from_spec(spec)
+            surface = presets.load_preset(spec)
+        elif isinstance(spec, dict):
+            surface = presets.surface_from_spec(spec)
+        else:
+            raise DesignError(
+                f"surface must be a preset name or a spec object, got {spec!r}"[:240]
+            )
+        surface.domain  # noqa: B018 - finds D now (cached on the surface)
     except DesignError:
         raise
-    except (ValueError, KeyError, TypeError, LookupError, OSError) as exc:
+    except (ValueError, KeyError, TypeError, LookupError, OSError, ArithmeticError) as exc:
+        # ArithmeticError: an overflow in numbers the user chose is their input's fault
         if isinstance(spec, str):
             raise DesignError(str(exc).strip("'\"")) from exc
         raise DesignError(f"invalid surface spec: {exc}") from exc
-    raise DesignError(f"surface must be a preset name or a spec object, got {spec!r}")
+    return surface
 
 
 def surface_spec(surface, fallback):

@@ -51,7 +51,8 @@ class Domain:
         ny, nz = np.roll(by, -1), np.roll(bz, -1)
         yy, zz = y[..., None], z[..., None]
         straddle = (bz > zz) != (nz > zz)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        # points of 1e308 mm overflow here: their inf still compares as 'outside'
+        with np.errstate(all="ignore"):
             y_cross = by + (zz - bz) * (ny - by) / (nz - bz)
         return np.count_nonzero(straddle & (yy < y_cross), axis=-1) % 2 == 1
 
@@ -63,7 +64,7 @@ class Domain:
         ab = b - a  # (M, 2)
         len2 = np.einsum("ij,ij->i", ab, ab)
         py, pz = y[..., None], z[..., None]
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(all="ignore"):
             t = ((py - a[:, 0]) * ab[:, 0] + (pz - a[:, 1]) * ab[:, 1]) / len2
         t = np.clip(np.nan_to_num(t), 0.0, 1.0)
         qy = a[:, 0] + t * ab[:, 0]

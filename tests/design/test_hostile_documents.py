@@ -1,0 +1,176 @@
+"""Hostile design fields: each is refused in one line naming its path and the
+range, before any work is done; every refusal is a StudioInputError."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+
+import pytest
+
+from studio.design.central import CentralDesign
+from studio.design.document import DesignDocument
+from studio.design.errors import DesignError
+from studio.design.limits import ELEMENTS, MAX_POINTS
+from studio.design.material import Material
+from studio.design.ribbons import build_central, check_design
+from studio.design.surfaces import resolve_surface
+from studio.geometry import StudioInputError
+
+BASE = {
+    "format": "buckle-studio-project",
+    "version": 1,
+    "surface": "hemisphere",
+    "strategy": {"name": "central", "n_ribbons": 8, "points": None, "phi0": 1.5707963267948966,
+                 "central_fraction": 0.05, "thickness": "Ls/900", "widths": None},
+    "material": {"E": 2500.0, "nu": 0.34},
+    "mesh": {"elements": 60},
+}
+HUGE_INT = 10**400
+
+
+def _doc(path: str, value):
+    data = copy.deepcopy(BASE)
+    *parents, key = path.split(".")
+    obj = data
+    for p in parents:
+        obj = obj[p]
+    obj[key] = value
+    return data
+
+
+def _refusal(data) -> str:
+    with pytest.raises(StudioInputError) as info:
+        DesignDocument.from_dict(data)
+    assert isinstance(info.value, DesignError)
+    msg = str(info.value)
+    assert "\n" not in msg and len(msg) < 400
+    return msg
+
+
+OUT_OF_RANGE = [
+    ("strategy.thickness", 1e308, "[0.0001, 10] mm"),
+    ("strategy.thickness", 1e-9, "[0.0001, 10] mm"),
+    ("strategy.thickness", 11.0, "[0.0001, 10] mm"),
+    ("strategy.thickness", "Ls/1", "divisor must lie in [20, 100000]"),
+    ("strategy.thickness", "Ls/1e9", "divisor must lie in [20, 100000]"),
+    ("strategy.thickness", "Ls/0", "thickness must be 'Ls/<number>'"),
+    ("strategy.phi0", 1e308, "[-6.28319, 6.28319] rad"),
+    ("strategy.phi0", -7.0, "[-6.28319, 6.28319] rad"),
+    ("strategy.phi0", 1e16, "[-6.28319, 6.28319] rad"),
+    ("material.E", 1e308, "[0.001, 1e+07] MPa"),
+    ("material.E", 1e-9, "[0.001, 1e+07] MPa"),
+    ("material.E", 0.0, "must be positive"),
+    ("material.nu", 0.5, "(-1, 0.5)"),
+    ("material.nu", -1.0, "(-1, 0.5)"),
+    ("material.nu", 10.0, "(-1, 0.5)"),
+    ("material.elastic_strain", 0.0, "[0.0001, 1]"),
+    ("material.elastic_strain", 3.0, "[0.0001, 1]"),
+    ("strategy.n_ribbons", 0, "1..64"),
+    ("strategy.n_ribbons", 65, "1..64"),
+    ("strategy.n_ribbons", 10**9, "1..64"),
+    ("strategy.central_fraction", 0.5, "[0, 0.5)"),
+    ("strategy.central_fraction", -0.1, "[0, 0.5)"),
+    ("mesh.elements", ELEMENTS[1] + 1, f"{ELEMENTS[0]}..{ELEMENTS[1]}"),
+    ("mesh.elements", 2000, f"{ELEMENTS[0]}..{ELEMENTS[1]}"),
+    ("mesh.elements", 3, f"{ELEMENTS[0]}..{ELEMENTS[1]}"),
+    ("strategy.widths", [0.0, 0.5], "[0.05, 1]"),
+    ("strategy.widths", [0.5, 2.0], "[0.05, 1]"),
+]
+
+
+@pytest.mark.timeout(10)
+@pytest.mark.parametrize("path, value, words", OUT_OF_RANGE)
+def test_out_of_range_field_names_its_path_and_range(path, value, words):
+    msg = _refusal(_doc(path, value))
+    assert path in msg, msg
+    assert words in msg, msg
+
+
+@pytest.mark.timeout(10)
+@pytest.mark.parametrize(
+    "path",
+    ["material.E", "material.nu", "strategy.phi0", "strategy.central_fraction",
+     "strategy.thickness", "material.elastic_strain"],
+)
+@pytest.mark.parametrize("value", [HUGE_INT, -HUGE_INT, math.inf, -math.inf, math.nan])
+def test_non_finite_or_huge_numbers_are_refused_by_path(path, value):
+    msg = _refusal(_doc(path, value))
+    assert path in msg and "finite" in msg, msg
+
+
+@pytest.mark.timeout(10)
+@pytest.mark.parametrize("path", ["strategy.n_ribbons", "mesh.elements"])
+def test_huge_integers_are_refused_without_printing_them(path):
+    msg = _refusal(_doc(path, HUGE_INT))
+    assert path in msg and "1329 bits" in msg
+
+
+@pytest.mark.timeout(10)
+@pytest.mark.parametrize("count", [MAX_POINTS + 1, 1000, 100_000])
+def test_too_many_sample_points_are_refused_before_any_work(count):
+    msg = _refusal(_doc("strategy.points", [[0.0, -10.0]] * count))
+    assert "strategy.points" in msg and f"at most {MAX_POINTS}" in msg
+
+
+@pytest.mark.timeout(10)
+@pytest.mark.parametrize(
+    "point", [[HUGE_INT, 0.0], [0.0, math.nan], [math.inf, 1.0], [1e308, -1e308]]
+)
+def test_bad_sample_points_are_refused(point):
+    data = _doc("strategy.points", [point])
+    with pytest.raises(StudioInputError) as info:
+        doc = DesignDocument.from_dict(data)
+        problems = check_design(doc.design)
+        assert problems and all("\n" not in p for p in problems)
+        raise DesignError("; ".join(problems))
+    assert "strategy.points" in str(info.value) or "outside D" in str(info.value)
+
+
+@pytest.mark.timeout(10)
+@pytest.mark.parametrize(
+    "weights", [{"w_C": 0.0, "w_e3": 0.0, "w_e1": 0.0}, {"w_C": 0, "w_e3": 0, "w_e1": 0}]
+)
+def test_all_zero_weights_are_refused(weights):
+    assert "must not all be zero" in _refusal(_doc("weights", weights))
+
+
+@pytest.mark.timeout(20)
+@pytest.mark.parametrize(
+    "surface, words",
+    [
+        ({"kind": "implicit", "F": "x - 1"}, "never leaves D"),
+        ({"kind": "implicit", "F": "x - 0/0"}, "not a real number"),
+        ({"kind": "implicit", "F": "x^2 + y^2 + z^2 - 1", "region": "y^2 + z^2 <= 0"},
+         "D has no area"),
+        ({"kind": "implicit", "F": "x^2 + y^2 + z^2 - 1", "height": 0}, "height must be positive"),
+        ({"kind": "implicit", "F": "x^2 + y^2 + z^2 - 100 + 1/(z + 12.5)"}, "not star-shaped"),
+    ],
+)
+def test_bad_surfaces_are_design_errors_when_the_file_is_read(surface, words):
+    msg = _refusal(_doc("surface", surface))
+    assert msg.startswith("project file: surface:") and words in msg, msg
+
+
+def test_slenderness_is_checked_against_the_ribbon_length():
+    # a fixed thickness that is in range in mm but thicker than Ls/20 of this ribbon
+    design = CentralDesign(surface="hemisphere", thickness=9.0)
+    with pytest.raises(DesignError, match=r"9 mm is Ls/8.7.* between Ls/100000 and Ls/20"):
+        build_central(design, resolve_surface("hemisphere"))
+
+
+def test_phi0_is_an_angle_within_two_turns():
+    assert CentralDesign(phi0=2 * math.pi).phi0 == 2 * math.pi
+    with pytest.raises(DesignError, match=r"phi0 must lie in"):
+        CentralDesign(phi0=2 * math.pi + 1e-9)
+
+
+def test_elastic_strain_round_trips_and_default_files_are_unchanged():
+    plain = DesignDocument.from_dict(copy.deepcopy(BASE))
+    assert plain.to_dict()["material"] == {"E": 2500.0, "nu": 0.34}
+    assert plain.material.elastic_strain == 0.03
+    data = _doc("material.elastic_strain", 0.05)
+    doc = DesignDocument.from_dict(data)
+    assert doc.material == Material(E=2500.0, nu=0.34, elastic_strain=0.05)
+    assert DesignDocument.from_json(json.dumps(doc.to_dict())) == doc
