@@ -59,6 +59,9 @@ def solve_document(doc: DesignDocument, sim: Simulation, surface=None) -> dict:
     out["strain"] = {
         "per_element": sol.max_strain.tolist(),
         "max": float(np.max(sol.max_strain)),
+        "elastic_limit": sim.elastic_strain,
+        "elastic": sim.elastic,
     }
+    out["warnings"] = sim.warnings
     out["model"] = model_document(sim.model)
     return out

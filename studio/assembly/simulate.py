@@ -18,7 +18,6 @@ from studio.assembly.frame import ribbon_model
 from studio.assembly.warm import transfer
 from studio.design.central import CentralDesign
 from studio.design.document import DesignDocument
-from studio.design.errors import DesignError
 from studio.design.ribbons import DesignBuild, build_central
 from studio.design.surfaces import resolve_surface
 from studio.geometry.errors import StudioInputError
@@ -67,6 +66,28 @@ class Simulation:
     @property
     def stable(self) -> bool:
         return bool(self.solution.stable)
+
+    @property
+    def elastic_strain(self) -> float:
+        """The material's elastic-limit strain (dimensionless), e.g. 0.03 for polyimide."""
+        return float(self.design.material.elastic_strain)
+
+    @property
+    def elastic(self) -> bool:
+        """Whether the largest fibre strain stays within the material's elastic range."""
+        return self.max_strain <= self.elastic_strain
+
+    @property
+    def warnings(self) -> list[str]:
+        """One line per reason the result is not to be trusted as it stands."""
+        out = []
+        if not self.elastic:
+            out.append(
+                f"the largest fibre strain {100 * self.max_strain:.3g} % leaves the elastic "
+                f"range of the material (material.elastic_strain {100 * self.elastic_strain:.3g}"
+                " %): the ribbon would yield, and the linear elastic model no longer holds"
+            )
+        return out
 
 
 def _rotation_x(angle: float) -> np.ndarray:
@@ -120,7 +141,7 @@ def simulate(
         if surface is None:
             surface = resolve_surface(design.surface)
         build = build_central(design, surface)
-    except DesignError as exc:
+    except StudioInputError as exc:  # DesignError, or a SurfaceError from a lazy query
         raise SimulationError(str(exc), "design") from exc
     rib0 = build.ribbons[0]
     model = ribbon_model(rib0, design.material)

@@ -41,6 +41,7 @@ def _summary(out: dict) -> str:
         f"apex height X = {apex:.4f} mm, max strain {100 * out['strain']['max']:.4f} %",
         f"delta = {pct(e['delta'])}  (delta_C {pct(e['delta_C'])}, delta_e3 {pct(e['delta_e3'])}, "
         f"delta_e1 {pct(e['delta_e1'])}, delta_theta {pct(e['delta_theta'])})",
+        *(f"warning: {w}" for w in out.get("warnings", [])),
     ])
 
 
