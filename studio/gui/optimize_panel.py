@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import re
 from collections import Counter
 from collections.abc import Callable
 from typing import Any
@@ -65,9 +66,26 @@ class _FailureHandler(logging.Handler):
             self._reporter.failure.emit(str(record.args[1]))
 
 
+_NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+
+
 def group_failures(reasons: dict[str, int]) -> list[str]:
-    """'12 × reason' lines, the most frequent first."""
-    return [f"{n} × {why}" for why, n in sorted(reasons.items(), key=lambda kv: -kv[1])]
+    """'12 × reason' lines by kind of reason, the most frequent first.
+
+    Messages that differ only in their numbers (where a ribbon folds, by how
+    much) are one reason: the numbers become '…' and the first message is
+    quoted as an example.
+    """
+    groups: dict[str, list] = {}
+    for why, n in reasons.items():
+        key = _NUMBER.sub("…", why)
+        group = groups.setdefault(key, [0, why, 0])
+        group[0] += n
+        group[2] += 1
+    lines = []
+    for key, (n, example, variants) in sorted(groups.items(), key=lambda kv: -kv[1][0]):
+        lines.append(f"{n} × {key}" + (f" (e.g. {example})" if variants > 1 else ""))
+    return lines
 
 
 #: tooltips of the run's settings: meaning and units

@@ -79,3 +79,72 @@ def test_closing_during_a_run_asks_first(make_window, qtbot, monkeypatch):
     answer_questions(monkeypatch, QMessageBox.StandardButton.Yes, asked)
     assert w.close()
     assert not panel.running
+
+
+def _cheap(w):
+    # a coarse mesh: the run's evaluations take ~0.1 s each
+    w.apply_settings(replace(core.settings_of(w.state.document), elements=12))
+
+
+def test_failed_evaluations_are_explained_by_reason_and_progress_says_what_runs(
+        make_window, qtbot):
+    w = make_window("hemisphere", solve=False)
+    _cheap(w)
+    panel = w.optimize_panel
+    panel.population.setValue(8)
+    panel.generations.setValue(1)
+    panel.workers.setValue(1)
+    panel.seed.setValue(1)
+    explained = []
+    panel.failuresExplained.connect(lambda text, reasons: explained.append((text, reasons)))
+    with qtbot.waitSignal(panel.runFinished, timeout=240_000) as finished:
+        panel.start_button.click()
+        # no per-evaluation progress exists: a busy bar and words, not "0 %, ETA –"
+        assert panel.progress.maximum() == 0
+        assert "evaluating the initial population: 8 designs" in panel.activity.text()
+    result = finished.args[0].result
+    assert result.failures > 0  # this seed's designs near the rim cannot be built
+    text, reasons = explained[-1]
+    assert text == f"{result.failures} of {result.evaluations} evaluations failed"
+    counts = [int(line.split(" × ", 1)[0]) for line in reasons]
+    assert sum(counts) == result.failures and counts == sorted(counts, reverse=True)
+    assert any("leaves D" in line for line in reasons)
+    entry = w.messages.find("optimize")[-1]
+    assert entry.text == text and list(entry.details) == reasons
+    assert "failed (reasons" in panel.best_label.text()
+    assert reasons[0] in panel.best_label.toolTip()
+    assert panel.progress.maximum() == 100 and panel.progress.value() == 100
+
+    # a new run starts on its own scale, not the last run's
+    top_before = panel.y_axis.max()
+    panel.generations.setValue(7)
+    with qtbot.waitSignal(panel.runFinished, timeout=240_000):
+        panel.start_button.click()
+        assert panel.x_axis.max() == 7 and panel.y_axis.max() == 1.0 != top_before
+        assert panel.best_series.count() == 0
+        panel.stop_button.click()
+
+
+def test_eta_is_frozen_while_paused(make_window, qtbot):
+    w = make_window("hemisphere", solve=False)
+    _cheap(w)
+    panel = w.optimize_panel
+    panel.population.setValue(4)
+    panel.generations.setValue(50)
+    panel.workers.setValue(1)
+    reports = []
+    panel.generationReported.connect(reports.append)
+    with qtbot.waitSignal(panel.runFinished, timeout=240_000):
+        panel.start_button.click()
+        qtbot.waitUntil(lambda: len(reports) >= 2, timeout=120_000)
+        assert panel.eta_label.text().startswith("ETA ")
+        panel.pause_button.click()
+        n = len(reports)
+        assert panel.eta_label.text() == "paused"
+        qtbot.wait(1500)  # generations under way still report: the ETA stays frozen
+        assert panel.eta_label.text() == "paused"
+        panel.resume_button.click()
+        assert panel.eta_label.text().startswith("ETA ")
+        qtbot.waitUntil(lambda: len(reports) >= n + 2, timeout=120_000)
+        assert panel.eta_label.text().startswith("ETA ")
+        panel.stop_button.click()

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from PySide6.QtCore import QTimer
+from PySide6.QtCore import Qt, QTimer
 from PySide6.QtWidgets import QDialogButtonBox
 
 from studio.gui import core
@@ -53,3 +53,57 @@ def test_settings_dialog_cancel_changes_nothing(make_window, qtbot):
     QTimer.singleShot(0, cancel)
     w.settings_action.trigger()
     assert w.state.document is before and w.undo_stack.count() == 0
+
+
+def test_weights_must_add_up_to_100_percent(make_window, qtbot):
+    """90/25/25 % was accepted and inflated δ̄ of an unchanged design by 40 %."""
+    w = make_window("hemisphere", solve=False)
+    before = w.state.document
+    seen = {}
+
+    def try_bad_then_normalise():
+        dialog = w.findChild(SettingsDialog)
+        ok = dialog.findChild(QDialogButtonBox).button(QDialogButtonBox.StandardButton.Ok)
+        dialog.w_C.setValue(90.0)
+        dialog.w_e3.setValue(25.0)
+        dialog.w_e1.setValue(25.0)
+        seen["message"] = dialog.weights_message.text()
+        seen["ok_enabled"] = ok.isEnabled()
+        ok.click()  # disabled: nothing happens
+        dialog.accept()  # Enter in a field: refused as well
+        seen["still_open"] = dialog.isVisible()
+        qtbot.mouseClick(dialog.normalise, Qt.MouseButton.LeftButton)
+        seen["scaled"] = dialog.weights_message.text()
+        seen["values"] = (dialog.w_C.value(), dialog.w_e3.value(), dialog.w_e1.value())
+        ok.click()
+
+    QTimer.singleShot(0, try_bad_then_normalise)
+    w.settings_action.trigger()
+    assert "add up to 140.0 %, not 100 %" in seen["message"]
+    assert not seen["ok_enabled"] and seen["still_open"]
+    assert seen["values"] == (64.2, 17.9, 17.9)  # in proportion; the rounding goes to δC
+    assert "scaled from 90 / 25 / 25 % to" in seen["scaled"]
+    s = core.settings_of(w.state.document)
+    assert abs(s.w_C + s.w_e3 + s.w_e1 - 1.0) < 1e-9
+    assert w.state.document is not before and w.undo_stack.undoText() == "Design settings"
+
+
+def test_weights_problem_refuses_negative_and_every_field_is_bounded_with_units(make_window):
+    from PySide6.QtWidgets import QDoubleSpinBox, QSpinBox
+
+    from studio.gui.settings_dialog import weights_problem
+
+    assert weights_problem(50.0, 25.0, 25.0) is None
+    assert "negative" in weights_problem(110.0, -5.0, -5.0)
+    assert "not 100 %" in weights_problem(90.0, 25.0, 25.0)
+    w = make_window("hemisphere", solve=False)
+    dialog = SettingsDialog(core.settings_of(w.state.document), w)
+    try:
+        dimensionless = {dialog.nu, dialog.ratio, dialog.a}
+        for box in dialog.findChildren(QDoubleSpinBox) + dialog.findChildren(QSpinBox):
+            assert box.minimum() > -1e6 and box.maximum() < 1e7  # bounded
+            if isinstance(box, QDoubleSpinBox) and box not in dimensionless:
+                assert box.suffix().strip() in {"MPa", "mm", "%"}, box.toolTip()
+            assert box.toolTip()
+    finally:
+        dialog.deleteLater()
