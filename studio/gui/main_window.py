@@ -906,6 +906,10 @@ class MainWindow(QMainWindow):
         if self._closing:
             return
         self._closing = True
+        # the undo stack outlives the window's C++ half: its destructor clears
+        # a dirty stack and emits cleanChanged into a slot of the deleted
+        # window (the "Internal C++ object (MainWindow) already deleted" on quit)
+        self.undo_stack.blockSignals(True)
         self.throttle.stop()
         self.statusBar().clearMessage()  # stops the status bar's message timer
         self.autosave.stop()
