@@ -23,6 +23,7 @@ from studio.design.surfaces import resolve_surface, symmetry_problem
 from studio.design.target import TargetRibbon, hold_radius, state_width, target_ribbon
 from studio.design.validity import check_points
 from studio.design.width import normalised_width
+from studio.geometry.surface import SurfaceError
 
 
 @dataclass(frozen=True)
@@ -64,12 +65,17 @@ def check_design(design: CentralDesign, surface=None) -> list[str]:
             surface = resolve_surface(design.surface)
         except DesignError as exc:
             return [str(exc)]
-    problem = symmetry_problem(surface, design.n_ribbons)
-    if problem:
-        return [problem]
-    seq = sample_sequence(design, surface)
-    k = len(half_points(design, surface))
-    problems = check_points(surface, seq, _sequence_names(k))
+    try:
+        problem = symmetry_problem(surface, design.n_ribbons)
+        if problem:
+            return [problem]
+        seq = sample_sequence(design, surface)
+        k = len(half_points(design, surface))
+        problems = check_points(surface, seq, _sequence_names(k))
+    except SurfaceError as exc:
+        # a surface query the user's surface cannot answer (its lift finds no
+        # root, a rim point is missing) is a reason, like any other problem
+        return [str(exc)]
     if any("cusp" in p or "crosses" in p for p in problems):
         # the commonest slip: A placed on the R half, so the line doubles back
         center, A, R = seq[k + 1], seq[1], seq[-1]

@@ -36,6 +36,10 @@ import numpy as np
 from studio.geometry.surface import SurfaceError
 
 MAX_LENGTH = 2000  #: characters
+#: largest magnitude of a number of a surface spec (ranges, centre, side,
+#: extent, height), equation units: with scale <= 1e6 the mm coordinates
+#: stay far from overflow in squares and products
+MAX_NUMBER = 1e6
 MAX_DEPTH = 50  #: nested parentheses, and nested operations after flattening + - and * / chains
 #: operations (tree nodes) one evaluation of a derivative may take: the Hessian
 #: is evaluated at every step of the centroid integration, so its cost bounds
@@ -1012,18 +1016,28 @@ def compile_expression(text: str, variables: tuple[str, ...] = ("x", "y", "z")) 
 
 
 def constant_value(value, what: str = "value") -> float:
-    """A number given as a number or as constant text such as ``"-pi/3"``."""
+    """A number given as a number or as constant text such as ``"-pi/3"``,
+    at most MAX_NUMBER in magnitude."""
     if isinstance(value, bool):
         raise SurfaceError(f"{what} must be a number, got {value!r}")
     if isinstance(value, int | float):
-        out = float(value)
+        try:
+            out = float(value)
+        except OverflowError:
+            raise SurfaceError(
+                f"{what} must be a finite number, got an integer of {value.bit_length()} bits"
+            ) from None
     elif isinstance(value, str):
         try:
             out = float(compile_expression(value, ())())
         except ExpressionError as exc:
             raise ExpressionError(f"{what}: {exc.message}", exc.column, exc.token) from None
     else:
-        raise SurfaceError(f"{what} must be a number or constant text like 'pi/3', got {value!r}")
+        raise SurfaceError(
+            f"{what} must be a number or constant text like 'pi/3', got {value!r}"[:240]
+        )
     if not math.isfinite(out):
         raise SurfaceError(f"{what} must be finite, got {value!r}")
+    if abs(out) > MAX_NUMBER:
+        raise SurfaceError(f"{what} must lie in [-{MAX_NUMBER:g}, {MAX_NUMBER:g}], got {out:g}")
     return out

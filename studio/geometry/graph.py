@@ -145,11 +145,33 @@ def as_pair(value, what: str) -> tuple[float, float]:
     return lo, hi
 
 
+#: smallest positive size (extent, height, scale) a spec may give, equation units
+MIN_POSITIVE = 1e-6
+#: characters of a surface's name (it starts every message about the surface)
+MAX_NAME = 80
+#: inequalities of a region (each is evaluated at every membership test)
+MAX_REGION = 16
+
+
 def positive(value, what: str) -> float:
     v = constant_value(value, what)
     if not v > 0:
         raise SurfaceError(f"{what} must be positive, got {value!r}")
+    if v < MIN_POSITIVE:
+        raise SurfaceError(f"{what} must be at least {MIN_POSITIVE:g}, got {v:g}")
     return v
+
+
+def surface_name(name) -> str:
+    """A surface's display name, refused when it could not head a one-line message."""
+    text = str(name)
+    if len(text) > MAX_NAME or not text.isprintable():
+        shown = repr(text[:20]) + ("..." if len(text) > 20 else "")
+        raise SurfaceError(
+            f"name must be at most {MAX_NAME} printable characters on one line, got {shown} "
+            f"({len(text)} characters)"
+        )
+    return text
 
 
 def nonfinite_reason(value: float, where: str) -> str:
@@ -261,7 +283,7 @@ class GraphSurface(Surface):
                 f"got {scale!r}"
             )
         if name is not None:
-            self.name = str(name)
+            self.name = surface_name(name)
         self._region_text = region
         if region is None:
             texts = []
@@ -274,6 +296,8 @@ class GraphSurface(Surface):
                 f"region must be an inequality like 'y^2 + z^2 <= 1' or a list of them, "
                 f"got {region!r}"
             )
+        if len(texts) > MAX_REGION:
+            raise SurfaceError(f"region: at most {MAX_REGION} inequalities, got {len(texts)}")
         self._region_named = [(t, g) for t in texts for g in compile_inequalities(t, ("y", "z"))]
         self._region = [g for _, g in self._region_named]
         self._center_given = None if center is None else as_point(center, "center")

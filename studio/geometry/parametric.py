@@ -24,7 +24,14 @@ import functools
 import numpy as np
 
 from studio.geometry.expr import ExpressionError
-from studio.geometry.graph import as_pair, as_point, field_expression, positive, split_points
+from studio.geometry.graph import (
+    as_pair,
+    as_point,
+    field_expression,
+    positive,
+    split_points,
+    surface_name,
+)
 from studio.geometry.surface import Domain, Surface, SurfaceError
 
 _SAMPLES = 129  # per parameter, for initial guesses and the graph check
@@ -50,7 +57,7 @@ class ParametricSurface(Surface):
         name: str | None = None,
     ):
         if name is not None:
-            self.name = str(name)
+            self.name = surface_name(name)
         try:
             pa, pb = (str(p) for p in parameters)
         except (TypeError, ValueError):

@@ -21,6 +21,7 @@ import functools
 
 import numpy as np
 
+from studio.geometry.expr import MAX_NUMBER
 from studio.geometry.graph import GraphSurface, split_points
 from studio.geometry.surface import Domain, SurfaceError
 
@@ -137,9 +138,21 @@ class RevolutionSurface(GraphSurface):
         return out
 
 
+#: control points of a generatrix (a drawn profile has tens)
+MAX_CONTROL_POINTS = 1000
+
+
 def _validate(control_points) -> np.ndarray:
+    if hasattr(control_points, "__len__") and len(control_points) > MAX_CONTROL_POINTS:
+        raise SurfaceError(
+            f"control_points: at most {MAX_CONTROL_POINTS}, got {len(control_points)}"
+        )
     try:
         pts = np.asarray(control_points, dtype=float)
+    except OverflowError:
+        raise SurfaceError(
+            "control points must be finite numbers (an integer is too large)"
+        ) from None
     except (TypeError, ValueError):
         raise SurfaceError(
             "control_points must be a list of [rho, x] pairs (mm), got " + repr(control_points)[:80]
@@ -152,6 +165,10 @@ def _validate(control_points) -> np.ndarray:
         raise SurfaceError(f"a generatrix needs at least 3 control points, got {len(pts)}")
     if not np.all(np.isfinite(pts)):
         raise SurfaceError("control points must be finite numbers")
+    if np.max(np.abs(pts)) > MAX_NUMBER:
+        raise SurfaceError(
+            f"control points must lie within +-{MAX_NUMBER:g}, got {np.max(np.abs(pts)):g}"
+        )
     if pts[0, 0] != 0.0:
         raise SurfaceError(
             f"the first control point must lie on the axis (rho = 0), got rho = {pts[0, 0]:g}"

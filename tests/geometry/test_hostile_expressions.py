@@ -115,9 +115,13 @@ def test_non_finite_height_is_refused(height):
 
 
 @pytest.mark.timeout(10)
-@pytest.mark.parametrize("height, words", [(0.1, "too low"), (0.5, "too low"), (1e300, "times")])
-def test_height_that_cannot_bracket_the_surface_is_refused(height, words):
-    msg = _refusal({"kind": "implicit", "F": SPHERE, "height": height})
+@pytest.mark.parametrize(
+    "F, height, words",
+    [(SPHERE, 0.1, "too low"), (SPHERE, 0.5, "too low"), (SPHERE, 1e300, "must lie in"),
+     ("x^2 + y^2 + z^2 - 1e-6", 1e5, "times the radius of D")],
+)
+def test_height_that_cannot_bracket_the_surface_is_refused(F, height, words):
+    msg = _refusal({"kind": "implicit", "F": F, "height": height})
     assert words in msg and "height" in msg
 
 
@@ -130,6 +134,37 @@ def test_an_adequate_height_is_used():
 @pytest.mark.parametrize("scale", [1e308, 1e-308, 1e7, 0, -1, float("nan")])
 def test_scale_out_of_range_is_refused(scale):
     assert "scale" in _refusal({"kind": "implicit", "F": SPHERE, "scale": scale})
+
+
+HUGE_INT = 10**400
+BAD_SPECS = [
+    ({"kind": "implicit", "F": SPHERE, "scale": HUGE_INT}, "scale must be a finite number"),
+    ({"kind": "implicit", "F": SPHERE, "center": [HUGE_INT, 0]}, "center[0] must be a finite"),
+    ({"kind": "implicit", "F": SPHERE, "center": [1e308, 0]}, "center[0] must lie in"),
+    ({"kind": "implicit", "F": SPHERE, "extent": 1e308}, "extent must lie in"),
+    ({"kind": "implicit", "F": SPHERE, "extent": 1e-308}, "extent must be at least"),
+    ({"kind": "implicit", "F": SPHERE, "side": "x > 1e308"}, "side condition"),
+    ({"kind": "implicit", "F": SPHERE, "region": ["y <= 1"] * 1000}, "at most 16 inequalities"),
+    ({"kind": "implicit", "F": SPHERE, "name": "n" * 100_000}, "name must be at most 80"),
+    ({"kind": "implicit", "F": SPHERE, "name": "two\nlines"}, "name must be at most 80"),
+    ({"kind": "explicit", "f": "1 - y^2 - z^2", "y_range": [-1e308, 1e308], "z_range": [-1, 1]},
+     "y_range[0] must lie in"),
+    ({"kind": "explicit", "f": "1 - y^2 - z^2", "y_range": [-HUGE_INT, 1], "z_range": [-1, 1]},
+     "y_range[0] must be a finite"),
+    ({"kind": "revolution", "control_points": [[0, HUGE_INT], [1, 1], [2, 0]]}, "control points"),
+    ({"kind": "revolution", "control_points": [[0, 1e300], [1, 1], [2, 0]]}, "control points"),
+    ({"kind": "revolution", "control_points": [[i, 1.0] for i in range(100_000)] + [[1e5, 0]]},
+     "at most 1000"),
+    ({"kind": "parametric", "x": "1 - alpha^2", "y": "alpha*cos(beta)", "z": "alpha*sin(beta)",
+      "alpha_range": [0, 1e308], "beta_range": [0, "2*pi"]}, "alpha_range[1] must lie in"),
+]
+
+
+@pytest.mark.timeout(10)
+@pytest.mark.parametrize("spec, words", BAD_SPECS)
+def test_numbers_and_lists_of_a_spec_are_bounded(spec, words):
+    msg = _refusal(spec)
+    assert words in msg and len(msg) < 300, msg
 
 
 # -- work: derivatives are bounded, equal factors merge -------------------------------
