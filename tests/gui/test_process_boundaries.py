@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
+
+import pytest
 
 
 def test_live_solve_modules_import_no_qt():
@@ -49,3 +55,62 @@ def test_quitting_with_unsaved_changes_discarded_prints_nothing(qtbot, settings,
         QCoreApplication.sendPostedEvents(None, QEvent.Type.DeferredDelete)
     err = capfd.readouterr().err
     assert "already deleted" not in err and "Traceback" not in err, err
+
+
+def _children(pid: int) -> dict[int, str]:
+    """{pid: command line} of the live processes whose parent is ``pid`` (from /proc)."""
+    found = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            if int(fields[1]) == pid and fields[0] != "Z":
+                cmd = (stat.parent / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+                found[int(stat.parent.name)] = cmd
+        except (OSError, IndexError, ValueError):  # the process ended while being read
+            continue
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"  # a zombie has ended; only its parent's wait is missing
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc (Linux)")
+def test_children_end_when_the_studio_is_killed(tmp_path):
+    """SIGKILL the studio: its live-solve child and the resource tracker go too."""
+    env = dict(os.environ, QT_QPA_PLATFORM="xcb", XDG_CONFIG_HOME=str(tmp_path / "config"),
+               XDG_DATA_HOME=str(tmp_path / "data"), XDG_CACHE_HOME=str(tmp_path / "cache"))
+    log = (tmp_path / "studio.log").open("wb")
+    studio = subprocess.Popen([sys.executable, "-m", "studio", "gui", "hemisphere"], env=env,
+                              stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    children: dict[int, str] = {}
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and studio.poll() is None:
+            children = _children(studio.pid)
+            if any("spawn_main" in c for c in children.values()) and \
+                    any("resource_tracker" in c for c in children.values()):
+                break
+            time.sleep(0.2)
+        assert studio.poll() is None, (tmp_path / "studio.log").read_text()
+        assert any("spawn_main" in c for c in children.values()), \
+            f"no live-solve child started in 120 s: {children}"
+        studio.send_signal(signal.SIGKILL)
+        studio.wait(10)
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline and any(_alive(p) for p in children):
+            time.sleep(0.1)
+        left = {p: c for p, c in children.items() if _alive(p)}
+        assert not left, f"still running 5 s after the studio was killed: {left}"
+    finally:
+        if studio.poll() is None:
+            studio.kill()
+            studio.wait(10)
+        for pid in children:  # never leave them to the next test, whatever failed
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+        log.close()
