@@ -197,11 +197,15 @@ class _ExceptHook:
     def __init__(self, previous) -> None:
         self.previous = previous
         self._log: weakref.ref[MessageLog] | None = None
-        self._notify: Callable[[str], None] | None = None
+        self._notify: Callable[[], Callable[[str], None] | None] = lambda: None
 
     def target(self, log: MessageLog, notify: Callable[[str], None]) -> None:
         self._log = weakref.ref(log)
-        self._notify = notify
+        # weakly: the process-wide hook must not keep a closed window alive
+        if hasattr(notify, "__self__"):
+            self._notify = weakref.WeakMethod(notify)
+        else:
+            self._notify = lambda: notify
 
     def __call__(self, exc_type, exc, tb) -> None:
         log = self._log() if self._log is not None else None
@@ -209,10 +213,11 @@ class _ExceptHook:
             line = f"{exc_type.__name__}: {exc}" if str(exc) else exc_type.__name__
             details = "".join(traceback.format_exception(exc_type, exc, tb)).rstrip()
             log.add("error", "unexpected", line, details.splitlines())
-            if self._notify is not None:
+            notify = self._notify()
+            if notify is not None:
                 try:
-                    self._notify(f"unexpected error: {line} (details in Messages)")
-                except RuntimeError:  # the window went first
+                    notify(f"unexpected error: {line} (details in Messages)")
+                except RuntimeError:  # the window's C++ side went first
                     pass
         # still the previous hook too: stderr for a terminal user, and a test
         # harness that fails tests on exceptions in Qt callbacks keeps seeing them

@@ -241,7 +241,7 @@ class MainWindow(QMainWindow):
         self.shown_document: Any = None
         self._logged_failure: tuple[int, str] | None = None  # one log entry per drag
         self.messages = MessageLog(self)
-        install_log(self.messages, lambda text: self.statusBar().showMessage(text, 10_000))
+        install_log(self.messages, self._notify_unexpected)
 
         self.throttle = QTimer(self, objectName="live-throttle")
         self.throttle.setSingleShot(True)
@@ -584,6 +584,11 @@ class MainWindow(QMainWindow):
                 except Exception:  # the points themselves may be what failed
                     pass
             self.messages.add("error", "solve", message, details)
+
+    def _notify_unexpected(self, text: str) -> None:
+        """One plain line for an exception nobody caught (its traceback is in Messages)."""
+        if not self._closing:
+            self.statusBar().showMessage(text, 10_000)
 
     def _busy_changed(self, busy: bool) -> None:
         if not busy:
