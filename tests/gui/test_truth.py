@@ -4,6 +4,7 @@ describe the same design, failures are shown as failures, undo/redo redraws."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QFileDialog
 
@@ -37,32 +38,44 @@ def _assert_screen_is_document(w):
     assert w.shown_document is doc
 
 
+def _settle(qtbot, w):
+    """Wait until the live solve has drawn the current document."""
+    qtbot.waitUntil(lambda: w.shown_document is w.state.document and not w.live.busy,
+                    timeout=60_000)
+
+
+@pytest.mark.parametrize("synchronous", [True, False], ids=["in-process", "live-process"])
 def test_drag_to_failure_undo_redo_save_reopen_is_what_was_on_screen(
-        make_window, qtbot, tmp_path, monkeypatch):
-    w = make_window("hemisphere")
+        make_window, qtbot, tmp_path, monkeypatch, synchronous):
+    w = make_window("hemisphere", synchronous=synchronous)
+    _settle(qtbot, w)
     y0, z0 = _points(w.state.document)[1]
     # a first good move, then a drag that ends in a design that cannot be built
     w._drag_started(1)
     w._point_moved(1, y0 + 2.0, z0)
     w._drag_finished(1)
     good = w.state.document
+    _settle(qtbot, w)
     assert not w.readout.failed
     w._drag_started(1)
     w._point_moved(1, *FAIL_AT)
     w._drag_finished(1)
     failed = w.state.document
+    _settle(qtbot, w)
     assert w.readout.failed
     _assert_screen_is_document(w)
 
     ctrl, shift = Qt.KeyboardModifier.ControlModifier, Qt.KeyboardModifier.ShiftModifier
     _keys(qtbot, w, Qt.Key.Key_Z, ctrl)
     assert w.state.document is good
+    _settle(qtbot, w)
     _assert_screen_is_document(w)
     assert not w.readout.failed and w.readout.labels["delta"].text().endswith("%")
     assert w.view3d._ribbon_actor is not None
 
     _keys(qtbot, w, Qt.Key.Key_Z, ctrl | shift)
     assert w.state.document is failed
+    _settle(qtbot, w)
     _assert_screen_is_document(w)  # the view follows the redone design...
     assert w.readout.failed  # ...and shows it failed, not the undone one's numbers
     assert w.view3d._ribbon_actor is None
@@ -80,6 +93,7 @@ def test_drag_to_failure_undo_redo_save_reopen_is_what_was_on_screen(
 
     w2 = make_window(None)
     assert w2.open_path(saved)
+    _settle(qtbot, w2)
     assert w2.state.document == failed
     np.testing.assert_allclose(_points(w2.state.document), on_screen, atol=1e-6)
     np.testing.assert_allclose(_handles(w2), on_screen, atol=1e-6)
