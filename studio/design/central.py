@@ -165,7 +165,14 @@ def thickness_of(rule: str | float, Ls: float) -> float:
 
 
 def slenderness_problem(thickness: float, Ls: float) -> str | None:
-    """Why a thickness (mm) is not a slender ribbon of length Ls (mm), or None."""
+    """Why a thickness (mm) is not a slender ribbon of length Ls (mm) that can
+    be made (0.1 um to 10 mm, also when a rule Ls/d gave it), or None."""
+    lo, hi = THICKNESS_MM
+    if not lo <= thickness <= hi:
+        return (
+            f"thickness {thickness:.4g} mm (of a ribbon of length Ls = {Ls:.4g} mm) must lie in "
+            f"[{lo:g}, {hi:g}] mm: scale the surface or give another thickness"
+        )
     ratio = Ls / thickness
     if DIVISOR[0] <= ratio <= DIVISOR[1]:
         return None

@@ -58,6 +58,20 @@ def _sequence_names(k: int) -> list:
     return [None] + [f"A{i + 1}" if k > 1 else "A" for i in range(k)] + [None] * (k + 2)
 
 
+def _below_platform(surface) -> str | None:
+    """Why the surface cannot be reached by ribbons buckling up from X = 0, or None."""
+    c = np.asarray(surface.domain.center, dtype=float)
+    apex = float(np.asarray(surface.lift(c[:1], c[1:]), dtype=float)[0])
+    if apex > 0.0:
+        return None
+    # a surface on the side x < 0 gave a 'successful' solve with delta-bar 234 %
+    return (
+        f"the surface over the centre of D lies at x = {apex:.4g} mm, not above the platform: "
+        "ribbons buckle up from X = 0 towards +X, so the surface must stand on its +X side "
+        "(side 'x > 0', F < 0 inside the body)"
+    )
+
+
 def check_design(design: CentralDesign, surface=None) -> list[str]:
     """Every reason the design cannot be built (empty when it can)."""
     if surface is None:
@@ -66,7 +80,7 @@ def check_design(design: CentralDesign, surface=None) -> list[str]:
         except DesignError as exc:
             return [str(exc)]
     try:
-        problem = symmetry_problem(surface, design.n_ribbons)
+        problem = symmetry_problem(surface, design.n_ribbons) or _below_platform(surface)
         if problem:
             return [problem]
         seq = sample_sequence(design, surface)

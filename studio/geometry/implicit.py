@@ -170,6 +170,14 @@ class ImplicitSurface(GraphSurface):
             top = self._F(x=self._x0 + self._dir * h, y=ys, z=zs)
             if np.all(top > 0):
                 return h
+            nan = np.isnan(top)
+            if nan.any():
+                k = int(np.argmax(nan))
+                where = f"(x, y, z) = ({self._x0 + self._dir * h:.4g}, {ys[k]:.4g}, {zs[k]:.4g})"
+                raise SurfaceError(
+                    f"{self.name}: F = {self.F_text!r} {nonfinite_reason(float(top[k]), where)}, "
+                    "above D: it must turn positive outside the body"
+                )
             h *= 2.0
         raise SurfaceError(
             f"{self.name}: F = {self.F_text!r} does not turn positive above D "

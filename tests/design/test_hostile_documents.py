@@ -174,3 +174,28 @@ def test_elastic_strain_round_trips_and_default_files_are_unchanged():
     doc = DesignDocument.from_dict(data)
     assert doc.material == Material(E=2500.0, nu=0.34, elastic_strain=0.05)
     assert DesignDocument.from_json(json.dumps(doc.to_dict())) == doc
+
+
+SPHERE = "x^2 + y^2 + z^2 - 1"
+
+
+@pytest.mark.timeout(30)
+@pytest.mark.parametrize(
+    "surface, words",
+    [
+        ({"kind": "implicit", "F": SPHERE, "side": "x < 0"}, "not above the platform"),
+        ({"kind": "implicit", "F": SPHERE, "side": "x < 0", "scale": 20}, "not above the platform"),
+        ({"kind": "implicit", "F": "x^2 + y^2 + z^2 - 1e-20"}, "must lie in [0.0001, 10] mm"),
+        ({"kind": "implicit", "F": "x^2 + y^2 + z^2 - 1e12"}, "must lie in [0.0001, 10] mm"),
+        ({"kind": "implicit", "F": SPHERE, "scale": 1e-4}, "must lie in [0.0001, 10] mm"),
+    ],
+)
+def test_degenerate_designs_are_refused_with_the_reason(surface, words):
+    design = DesignDocument.from_dict(_doc("surface", surface)).design
+    with pytest.raises(DesignError) as info:
+        build_central(design)
+    assert words in str(info.value) and "\n" not in str(info.value)
+    # the optimizer asks check_design first: the same reason, no exception
+    problems = check_design(design)
+    if "platform" in words:
+        assert problems and words in problems[0]

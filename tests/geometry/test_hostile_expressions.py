@@ -68,6 +68,13 @@ def test_non_finite_explicit_f_is_named(f):
     assert f"f = {f!r}" in msg
 
 
+@pytest.mark.timeout(10)
+@pytest.mark.parametrize("F", [SPHERE + " + 0*x^(9^9^9)", SPHERE + " + sqrt(1 - x)"])
+def test_F_that_is_not_real_above_D_is_named(F):
+    msg = _refusal({"kind": "implicit", "F": F})
+    assert "not a real number at (x, y, z) = (2, " in msg and "above D" in msg
+
+
 def test_a_sqrt_whose_nan_bounds_D_is_still_a_surface():
     # NaN beyond the rim is how sqrt writes a dome: only the centre must be real
     s = _build({"kind": "implicit", "F": "x - sqrt(1 - y^2 - z^2)"})
