@@ -69,7 +69,7 @@ def test_non_finite_explicit_f_is_named(f):
 
 
 @pytest.mark.timeout(10)
-@pytest.mark.parametrize("F", [SPHERE + " + 0*x^(9^9^9)", SPHERE + " + sqrt(1 - x)"])
+@pytest.mark.parametrize("F", [SPHERE + " + 0*x^(9^9^9)", SPHERE + " + 0*sqrt(1.5 - x)"])
 def test_F_that_is_not_real_above_D_is_named(F):
     msg = _refusal({"kind": "implicit", "F": F})
     assert "not a real number at (x, y, z) = (2, " in msg and "above D" in msg
