@@ -74,3 +74,20 @@ def test_an_unexpected_exception_is_one_line_on_screen_and_a_traceback_in_the_lo
     status = w.statusBar().currentMessage()
     assert status.startswith("unexpected error: RuntimeError: something nobody expected")
     assert "Traceback" not in status
+
+
+def test_an_unexpected_failure_of_the_live_solve_keeps_its_traceback(make_window):
+    """Not a design problem but a bug (here: a request without a document):
+    the window shows it failed, the log keeps where it happened."""
+    from PySide6.QtWidgets import QApplication
+
+    from studio.gui.live import LiveRequest
+
+    w = make_window("hemisphere", solve=False)
+    w.live.submit(LiveRequest(document=None))
+    QApplication.processEvents()  # the log entry is queued from the worker's call
+    entry = w.messages.find("gui.live")[-1]
+    assert entry.level == "error" and "failed unexpectedly" in entry.text
+    assert any("Traceback" in line for line in entry.details)
+    assert any("AttributeError" in line for line in entry.details)
+    assert w.readout.failed and "design failed" in w.readout.status.text()

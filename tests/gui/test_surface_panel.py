@@ -153,8 +153,9 @@ def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
     qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
     qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
     assert w.state.document is doc_before and w.undo_stack.count() == 0
-    assert any("caged-24 cannot be designed: not designable yet" in m for m in messages)
-    assert "caged-24 cannot be designed" in panel.gallery_message.text()
+    assert any("preset caged-24 is not designable yet: needs the caged strategy" in m
+               for m in messages)
+    assert "caged-24 is not designable yet" in panel.gallery_message.text()
     assert not any("use the general caged strategy" in m for m in messages)
     assert [e for e in w.messages.find("surface") if "caged-24" in e.text]
 
