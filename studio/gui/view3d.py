@@ -357,6 +357,9 @@ class View3D(QWidget):
             if actor is not None:
                 self.plotter.remove_actor(actor, render=False)
         self._ribbon_actor = self._wedge_actor = self._ribbon_mesh = self._wedge_mesh = None
+        # the colour bar's range belongs to the ribbons just removed
+        if "U1 (mm)" in self.plotter.scalar_bars:
+            self.plotter.remove_scalar_bar("U1 (mm)", render=False)
         self.render()
 
     # -- camera and output ---------------------------------------------------

@@ -179,10 +179,11 @@ def test_invalid_design_is_shown_as_failed_and_undo_restores(make_window, qtbot)
     assert w.readout.labels["delta"].text() == "–"
     # nothing of the earlier design floats in 3D or in the layout
     assert w.view3d._ribbon_actor is None and w.view3d._target_actor is None
+    assert "U1 (mm)" not in w.view3d.plotter.scalar_bars  # no colour bar of old numbers
     assert w.layout_view._line_items == []
     assert w.shown_document is w.state.document
     assert [e for e in w.messages.find("solve") if "leaves D" in e.text]
     w.undo_action.trigger()  # and undo brings back the good design, drawn and solved
     assert w.state.document == good.document
     assert not w.readout.failed and w.readout.labels["delta"].text().endswith("%")
-    assert w.view3d._ribbon_actor is not None
+    assert w.view3d._ribbon_actor is not None and "U1 (mm)" in w.view3d.plotter.scalar_bars
