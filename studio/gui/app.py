@@ -11,13 +11,17 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 from PySide6.QtCore import QCoreApplication, QEventLoop, QTimer
-from PySide6.QtWidgets import QApplication
+from PySide6.QtGui import QGuiApplication, QPixmap
+from PySide6.QtWidgets import QApplication, QMessageBox
 
 from studio import __version__
 
 SCREENSHOT_TIMEOUT_MS = 120_000
+SETTLE_MS = 150  # before a screenshot: the 3D pane's paint reaches the screen
+DEFAULT_TARGET = "hemisphere"  # studio.gui.core.DEFAULT_PRESET, without importing the core
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -60,35 +64,116 @@ def wait_until_drawn(window, timeout_ms: int = SCREENSHOT_TIMEOUT_MS) -> bool:
     return ok
 
 
+def _settle(ms: int) -> None:
+    """Run the event loop for ``ms``: queued paints happen and reach the screen."""
+    loop = QEventLoop()
+    QTimer.singleShot(ms, loop.quit)
+    loop.exec()  # safe: Qt event loop
+
+
 def screenshot(window, path: Path) -> bool:
-    """Grab the whole window (3D view included) into a PNG."""
-    window.view3d.plotter.render()
-    QApplication.processEvents()
+    """Save a PNG of the window as the screen shows it.
+
+    The pixels come from the windowing system (``QScreen.grabWindow``: on X,
+    GetImage of the window), so the file shows what a person sees -- a 3D
+    pane that never reached the screen would be black here too. Where the
+    platform cannot read windows back (Wayland, offscreen) it falls back to
+    ``QWidget.grab()``, Qt's own rendering of the widgets.
+    """
+    window.view3d.render()
+    _settle(SETTLE_MS)
+    pixmap = QPixmap()
+    handle = window.windowHandle()
+    screen = QGuiApplication.primaryScreen()
+    if handle is not None and handle.isExposed() and screen is not None:
+        pixmap = screen.grabWindow(window.winId())
+    if pixmap.isNull() or pixmap.size() != window.size() * window.devicePixelRatio():
+        pixmap = window.grab()
     path.parent.mkdir(parents=True, exist_ok=True)
-    return bool(window.grab().save(str(path)))
+    return bool(pixmap.save(str(path)))
+
+
+def open_target(target: str | None) -> tuple[Any, str]:
+    """(document, "") for what the command line names, or (None, the problem in one line).
+
+    Read here, before any window exists, with the core's own reader (regular
+    files only, bounded size and depth, strict UTF-8): a bad file must never
+    reach a modal dialog in screenshot mode, where nobody would close it.
+    """
+    from studio.design.document import load_source
+    from studio.geometry.errors import StudioInputError
+
+    source = target or DEFAULT_TARGET
+    try:
+        return load_source(source), ""
+    except StudioInputError as exc:
+        problem = str(exc)
+    except (OSError, ValueError, RecursionError, MemoryError) as exc:
+        problem = f"cannot open {source}: {type(exc).__name__}: {exc}"
+    return None, " ".join(problem.split())  # one line, whatever the message held
+
+
+def show_problem(window, target: str, problem: str) -> None:
+    """The window could not open ``target``: the default design behind one message.
+
+    The message comes once the event loop runs, over a window that already
+    shows a surface, never an empty one.
+    """
+    from studio.gui.main_window import APP_NAME
+
+    window.load_initial(None)
+    window.state.status(f"cannot open {target}: {problem}", 0)
+    QTimer.singleShot(0, window, lambda: QMessageBox.warning(
+        window, APP_NAME, f"Cannot open {target}:\n{problem}\n\n"
+        f"The {DEFAULT_TARGET} is open instead."))
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the studio; returns the exit status."""
+    """Run the studio; returns the exit status (2: the target cannot be opened)."""
     args = parse_args(list(sys.argv[1:] if argv is None else argv))
+    shooting = args.screenshot is not None
+    doc, problem = open_target(args.target)
+    if problem and shooting:
+        print(f"studio: {problem}", file=sys.stderr)
+        return 2
+    from studio.gui import live
+
+    if problem:  # the window opens the default design behind the message
+        doc, _ = open_target(None)
+    # the live-solve child starts now and assembles the design while the GUI
+    # imports Qt and VTK: the first shape is ready soon after the window
+    live.prestart(doc)
     app = application()
     from studio.gui.main_window import MainWindow  # after QApplication exists
 
-    shooting = args.screenshot is not None
     window = MainWindow(offer_recovery=not shooting)
     window.show()
-    window.load_initial(args.target)
+    if problem:
+        show_problem(window, args.target, problem)
+    else:
+        window.load_initial(args.target)
     if shooting:
         drawn = wait_until_drawn(window)
         ok = screenshot(window, args.screenshot)
+        result = window._last_result
         window.undo_stack.setClean()  # nothing to save in screenshot mode
         window.close()
         window.deleteLater()
         QApplication.processEvents()
+        live.discard_prestarted()
         if not drawn:
-            print("studio: the design was not assembled in time", file=sys.stderr)
+            print("studio: the design was not assembled in time "
+                  f"({SCREENSHOT_TIMEOUT_MS // 1000} s)", file=sys.stderr)
+            return 1
+        if result is not None and result.solve_error:
+            print(f"studio: the design was not assembled: {result.solve_error}",
+                  file=sys.stderr)
+        if not ok:
+            print(f"studio: cannot write the screenshot {args.screenshot}", file=sys.stderr)
         return 0 if ok else 1
-    return int(app.exec())  # safe: Qt event loop
+    status = int(app.exec())  # safe: Qt event loop
+    live.discard_prestarted()
+    return status
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ a nearby design (same surface and settings), as the design asks.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -56,12 +57,18 @@ class LiveSolve:
 
     def __init__(self) -> None:
         self._last: tuple[Any, Any] | None = None  # (warm-start key, solution)
+        self._memo: LiveResult | None = None  # the last assembled result
 
     def __call__(self, request: LiveRequest) -> LiveResult:
         doc = request.document
         if not request.solve:
             drawing = core.design_drawing(core.build(doc))
             return LiveResult(document=doc, **drawing, solved=False)
+        memo = self._memo
+        if memo is not None and _same_document(memo.document, doc):
+            # the very design solved last (the start-up solve done before the
+            # window asked, or a re-post): its result, for this request's document
+            return dataclasses.replace(memo, document=doc)
         key = core.warm_start_key(doc)
         start = self._last[1] if self._last is not None and self._last[0] == key else None
         t0 = time.perf_counter()
@@ -75,12 +82,20 @@ class LiveSolve:
                               solve_seconds=time.perf_counter() - t0)
         self._last = (key, sim)
         # the simulation's own build gives the drawings: no second design build
-        return LiveResult(
+        self._memo = LiveResult(
             document=doc, **core.design_drawing(core.build_of(sim)),
             ribbons=core.ribbons_to_draw(sim), errors=core.errors_of(sim),
             max_strain=core.max_strain_of(sim), stable=core.stable_of(sim),
             warm=start is not None, solve_seconds=time.perf_counter() - t0,
         )
+        return self._memo
+
+
+def _same_document(a: Any, b: Any) -> bool:
+    try:
+        return bool(a is b or a == b)
+    except Exception:  # a document whose fields do not compare plainly: not the same
+        return False
 
 
 # ---------------------------------------------------------------------------
@@ -108,6 +123,42 @@ def _child_call(request: LiveRequest) -> LiveResult:
     return _CHILD_SOLVE(request)
 
 
+def _child_pool():
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_child_init)
+
+
+#: the child started by :func:`prestart`, until a ProcessLiveSolve adopts it
+_PRESTARTED = None
+
+
+def prestart(document: Any = None) -> None:
+    """Start the live-solve child now and, given a document, assemble it there.
+
+    Called by ``studio gui`` before it imports Qt and VTK (seconds on a slow
+    machine): the child's own start-up (Python, numpy, the design package, the
+    numba kernels from their cache) and the first solve then run beside the
+    window's, and the window's first request for the same document is answered
+    from the finished result. The first :class:`ProcessLiveSolve` adopts it.
+    """
+    global _PRESTARTED
+    if _PRESTARTED is None:
+        _PRESTARTED = _child_pool()
+    if document is not None:
+        _PRESTARTED.submit(_child_call, LiveRequest(document))
+
+
+def discard_prestarted() -> None:
+    """Stop a prestarted child nobody adopted (e.g. the studio exits early)."""
+    global _PRESTARTED
+    pool, _PRESTARTED = _PRESTARTED, None
+    if pool is not None:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
 class ProcessLiveSolve:
     """Callable for the worker thread: LiveSolve in one spawned child process."""
 
@@ -115,15 +166,11 @@ class ProcessLiveSolve:
         self._pool = None
 
     def __call__(self, request: LiveRequest) -> LiveResult:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
+        global _PRESTARTED
         from concurrent.futures.process import BrokenProcessPool
 
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(
-                max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                initializer=_child_init,
-            )
+            self._pool, _PRESTARTED = (_PRESTARTED or _child_pool()), None
         try:
             return self._pool.submit(_child_call, request).result()
         except BrokenProcessPool as exc:
