@@ -9,6 +9,7 @@ the only place where state signals are wired to widgets.
 
 from __future__ import annotations
 
+import logging
 import time
 from pathlib import Path
 from typing import Any
@@ -63,6 +64,27 @@ DRAG_QUICK_SOLVE_S = 0.2  # quicker: the warm start worked (a fallback takes lon
 DRAG_MAX_STEPS = 25  # further behind than this many steps: jump (one full solve)
 FILE_FILTER = "Buckle Studio project (*.json);;All files (*)"
 BUSY_AFTER_MS = 250  # a solve slower than this shows the busy indicator
+
+
+class _LoggedCall:
+    """The live solve, with the traceback of an unexpected failure logged.
+
+    A design that cannot be built is expected (DesignProblem: its message is
+    shown); anything else is a bug whose traceback the worker would reduce to
+    one line, so it goes to the log (the Messages dock) on its way through.
+    """
+
+    def __init__(self, fn) -> None:
+        self.fn = fn
+
+    def __call__(self, request: LiveRequest) -> LiveResult:
+        try:
+            return self.fn(request)
+        except core.DesignProblem:
+            raise
+        except Exception:
+            logging.getLogger("studio.gui.live").exception("the live solve failed unexpectedly")
+            raise
 
 
 def _scrolled(widget: QWidget) -> QScrollArea:
@@ -225,7 +247,8 @@ class MainWindow(QMainWindow):
         # synchronous (tests, scripting): solve in this thread; otherwise one worker
         # thread feeding one child process (see studio.gui.live)
         self._live_fn = LiveSolve() if synchronous else ProcessLiveSolve()
-        self.live = LatestRequestWorker(self._live_fn, synchronous=synchronous, parent=self)
+        self.live = LatestRequestWorker(_LoggedCall(self._live_fn), synchronous=synchronous,
+                                        parent=self)
         self._drag_id = 0
         self._dragging = False
         self._drag_index: int | None = None
@@ -241,7 +264,7 @@ class MainWindow(QMainWindow):
         self.shown_document: Any = None
         self._logged_failure: tuple[int, str] | None = None  # one log entry per drag
         self.messages = MessageLog(self)
-        install_log(self.messages, lambda text: self.statusBar().showMessage(text, 10_000))
+        install_log(self.messages, self._notify_unexpected)
 
         self.throttle = QTimer(self, objectName="live-throttle")
         self.throttle.setSingleShot(True)
@@ -585,10 +608,20 @@ class MainWindow(QMainWindow):
                     pass
             self.messages.add("error", "solve", message, details)
 
+    def _notify_unexpected(self, text: str) -> None:
+        """One plain line for an exception nobody caught (its traceback is in Messages)."""
+        if not self._closing:
+            self.statusBar().showMessage(text, 10_000)
+
     def _busy_changed(self, busy: bool) -> None:
         if not busy:
             self.busy_bar.setVisible(False)
-        elif self._last_result is not None:  # the first solve has its own indicator
+        elif self._last_result is None:
+            # the first solve: the 3D view stays empty until it is back, so say
+            # so at once rather than "ready" over an empty view
+            self.busy_bar.setVisible(True)
+            self.statusBar().showMessage("assembling…")
+        else:
             QTimer.singleShot(BUSY_AFTER_MS, self, self._show_busy)
 
     def _show_busy(self) -> None:
@@ -686,7 +719,7 @@ class MainWindow(QMainWindow):
         """
         reason = core.central_problem(surface, core.settings_of(self.state.document).n_ribbons)
         if reason is not None and isinstance(surface, str):
-            text = f"{label} cannot be designed: {reason}"
+            text = f"{label} is {reason}"  # "preset arch is not designable yet: needs …"
             self.state.status(text, 0)
             self.messages.add("warning", "surface", text)
             self.surface_panel.show_refusal(text)
@@ -749,6 +782,7 @@ class MainWindow(QMainWindow):
             self.state.status(f"optimization {what}: best δ̄ = {100 * r.best_fitness:.2f} %", 0)
         else:
             self.state.status(f"optimization failed: {outcome.error}", 0)
+            self.messages.add("error", "optimize", f"optimization failed: {outcome.error}")
 
     # -- files ---------------------------------------------------------------
     def _update_title(self, path: Path | None) -> None:
