@@ -162,6 +162,8 @@ class ErrorReadout(QWidget):
             self.labels[key] = label
         self.failed = False
         self.stale = False
+        self._greyed = False
+        self._status_shown = ("", "")
 
     def show_result(self, result: LiveResult) -> None:
         """The numbers of an assembled design (the one on screen)."""
@@ -207,10 +209,16 @@ class ErrorReadout(QWidget):
             self._set_status("")
 
     def _grey(self, on: bool) -> None:
+        if on == self._greyed:  # a style sheet re-polishes the label: only on a change
+            return
+        self._greyed = on
         for label in self.labels.values():
             label.setStyleSheet("color: #909090" if on else "")
 
     def _set_status(self, text: str, colour: str = "#202020") -> None:
+        if (text, colour) == self._status_shown:  # every live result passes here
+            return
+        self._status_shown = (text, colour)
         self.status.setText(text)
         self.status.setToolTip(text)
         self.status.setStyleSheet(f"color: {colour}")
