@@ -39,6 +39,11 @@ FD_STEP = 2e-4
 #: |e1 . X| above which a rim counts as horizontal (the curve then meets X = 0
 #: tangentially and the end is found on the projection parameter instead)
 HORIZONTAL_RIM = 0.9
+#: right-hand-side evaluations one centroid integration may take (~1 ms
+#: each): the presets need 107-431; a surface that wiggles faster than the
+#: integrator can follow (1e-3 sin(1e4 (y^2 + z^2)) on the sphere) took
+#: 20,000 in 20 s without reaching the rim, and would go on for minutes
+MAX_RHS_CALLS = 5000
 
 
 @dataclass(frozen=True)
@@ -275,6 +280,10 @@ class CentroidLine:
         return local_geometry(self.field, self.path, y[:, 0], y[:, 1])
 
 
+class _TooManySteps(Exception):
+    """Internal: the integrator ran past MAX_RHS_CALLS."""
+
+
 class _ScalarRhs:
     """The centroid ODE's right-hand side for one state, in Python floats.
 
@@ -285,11 +294,15 @@ class _ScalarRhs:
 
     def __init__(self, field: SurfaceField, path: ProjectionPath):
         self.field = field
+        self.calls = 0
         self.breaks = path.breaks.tolist()
         self.last = len(self.breaks) - 2
         self.coef = [[tuple(c) for c in path.coef[j]] for j in range(4)]
 
     def __call__(self, _s, y):
+        self.calls += 1
+        if self.calls > MAX_RHS_CALLS:
+            raise _TooManySteps
         out = self._rhs(y, robust=False)
         if not np.all(np.isfinite(out)):  # off the surface's own normal field: fall back
             out = self._rhs(y, robust=True)
@@ -412,10 +425,17 @@ def integrate_centroid(
     sols = {}
     for sign, u_end, x_end in runs:
         ev = _end_event(field, path, u_end, x_end, sign)
-        res = solve_ivp(
-            rhs, (0.0, sign * s_max), state0, method="DOP853", rtol=rtol, atol=rtol * scale,
-            dense_output=True, events=ev,
-        )
+        try:
+            res = solve_ivp(
+                rhs, (0.0, sign * s_max), state0, method="DOP853", rtol=rtol, atol=rtol * scale,
+                dense_output=True, events=ev,
+            )
+        except _TooManySteps:
+            raise DesignError(
+                f"the centroid line needs more than {MAX_RHS_CALLS} integration steps: the "
+                "surface's normal varies faster along it than a ribbon can follow (smooth the "
+                "surface, or lower the frequency of its waves)"
+            ) from None
         if res.status != 1 or not len(res.t_events[0]):
             raise DesignError("the centroid line does not reach the rim of D")
         sols[sign] = (res.sol, abs(float(res.t_events[0][0])))

@@ -199,3 +199,13 @@ def test_degenerate_designs_are_refused_with_the_reason(surface, words):
     problems = check_design(design)
     if "platform" in words:
         assert problems and words in problems[0]
+
+
+@pytest.mark.timeout(30)
+@pytest.mark.parametrize(
+    "F", [SPHERE + " + 1e-3*sin(1e4*(y^2+z^2))", SPHERE + " + 0.1*sin(1e5*x)"]
+)
+def test_a_surface_that_wiggles_too_fast_is_refused_not_integrated_forever(F):
+    design = CentralDesign(surface={"kind": "implicit", "F": F}, elements=40)
+    with pytest.raises(DesignError, match="needs more than 5000 integration steps"):
+        build_central(design)
