@@ -957,7 +957,9 @@ def _merge_equal_factors(items: list[tuple[str, Node]]) -> list[tuple[str, Node]
     return out
 
 
-@functools.lru_cache(maxsize=1024)
+# an expression with its derivatives retains at most ~0.5 MB (MAX_DERIVATIVE_OPS):
+# 256 of them bound the cache to ~130 MB however hostile the texts typed
+@functools.lru_cache(maxsize=256)
 def _compile(text: str, variables: tuple[str, ...]) -> Expression:
     if len(text) > MAX_LENGTH:
         raise ExpressionError(
