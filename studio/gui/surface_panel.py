@@ -369,7 +369,8 @@ class SurfacePanel(QWidget):
             self.expression.show_surface(spec_dict, f"preset {spec}")
         elif isinstance(spec, dict):
             self.gallery.clearSelection()
-            self.expression.show_surface(spec, "typed surface")
+            drawn = spec.get("kind") == "revolution"
+            self.expression.show_surface(spec, "drawn generatrix" if drawn else "typed surface")
 
     def show_refusal(self, text: str) -> None:
         """Say, in the tab the surface came from, why it was not loaded."""
