@@ -173,3 +173,42 @@ def test_screenshot_file_shows_what_the_screen_shows(make_window, qtbot, tmp_pat
     assert share < 0.01, f"the screenshot's 3D pane differs from the screen in {100 * share:.2f} %"
     whole = capture_widget(w)
     assert changed_share(whole, shot) < 0.01, "the screenshot differs from the screen"
+
+
+def _label_repaint_ms(w, qtbot) -> float:
+    """Median wall time of one synchronous repaint of a readout label (ms)."""
+    qtbot.wait(300)  # let start-up paints settle
+    label = w.readout.labels["rate"]
+    times = []
+    for k in range(30):
+        label.setText(f"{k} /s")
+        t0 = time.perf_counter()
+        label.repaint()  # paints and flushes to the window now
+        times.append(time.perf_counter() - t0)
+    return 1000 * float(np.median(times))
+
+
+def test_label_repaints_stay_off_the_gl_compositor(make_window, qtbot, monkeypatch):
+    """The reason the 3D view is a native child: measured against the plain embedding.
+
+    With the QOpenGLWidget among alien widgets, Qt composites the whole window
+    through GL on every repaint (tens of ms in llvmpipe); a native child keeps
+    it to the 3D pane. Compared in one run, so the machine's speed cancels.
+    """
+    from studio.gui.view3d import EMBED_ENV
+
+    monkeypatch.setenv(EMBED_ENV, "direct")
+    plain = make_window("hemisphere")
+    assert not plain.view3d.is_native
+    direct_ms = _label_repaint_ms(plain, qtbot)
+    plain.shutdown()
+    plain.close()
+    monkeypatch.delenv(EMBED_ENV)
+    w = make_window("hemisphere")
+    assert w.view3d.is_native
+    native_ms = _label_repaint_ms(w, qtbot)
+    print(f"\nlabel repaint: {native_ms:.2f} ms with the native 3D child, "
+          f"{direct_ms:.2f} ms with the plain embedding")
+    assert native_ms < direct_ms / 3, (native_ms, direct_ms)
+    drawn_now = wait_for_screen(qtbot, w.view3d, drawn)
+    assert drawn(drawn_now)
