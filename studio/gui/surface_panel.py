@@ -47,6 +47,8 @@ DEBOUNCE_MS = 300
 THUMB_POLL_MS = 50  # how often finished thumbnails are collected
 _THUMBNAILS: dict[str, tuple[QImage, str]] = {}  # preset -> (height map, tooltip)
 NOT_DESIGNABLE = "(not yet)"  # under the name of a preset the studio cannot design
+GALLERY_HINT = ("Double-click a preset to load it. Greyed ones " + NOT_DESIGNABLE
+                + " need a strategy not built yet.")
 
 #: what each expression field means, with units (its tooltip)
 FIELD_TIPS = {
@@ -276,8 +278,7 @@ class SurfacePanel(QWidget):
         dl.addWidget(self.profile, 1)
         dl.addWidget(self.apply_profile)
         dl.addWidget(self.profile_message)
-        self.gallery_message = QLabel("Double-click a preset to load it. Greyed ones "
-                                      + NOT_DESIGNABLE + " need a strategy not built yet.")
+        self.gallery_message = QLabel(GALLERY_HINT)
         self.gallery_message.setObjectName("galleryMessage")
         self.gallery_message.setWordWrap(True)
         self.gallery_message.setSizePolicy(QSizePolicy.Policy.Ignored,
@@ -362,6 +363,8 @@ class SurfacePanel(QWidget):
         """The loaded document's surface: mark its preset, show its expression."""
         if isinstance(spec, str):
             self.select_preset(spec)
+            self.gallery_message.setText(GALLERY_HINT)  # an earlier refusal is over
+            self.gallery_message.setToolTip("")
             try:
                 spec_dict = core.preset_spec(spec)
             except Exception:  # an unknown preset never gets this far; stay quiet if so

@@ -158,6 +158,10 @@ def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
     assert "caged-24 is not designable yet" in panel.gallery_message.text()
     assert not any("use the general caged strategy" in m for m in messages)
     assert [e for e in w.messages.find("surface") if "caged-24" in e.text]
+    # loading a designable one afterwards clears the refusal
+    w.set_surface("paraboloid", "preset paraboloid")
+    assert core.surface_key(w.state.document) == "paraboloid"
+    assert "not designable" not in panel.gallery_message.text()
 
 
 def test_expression_message_wraps_and_keeps_its_full_text(make_window, qtbot):
