@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from gui_helpers import drag
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QFileDialog
 
 from studio.gui import core
+from studio.gui.layout_view import to_scene
 
 FAIL_AT = (24.0, -5.0)  # A near the rim, off its ribbon's line: the centroid leaves D
 
@@ -57,12 +59,14 @@ def test_drag_to_failure_undo_redo_save_reopen_is_what_was_on_screen(
     good = w.state.document
     _settle(qtbot, w)
     assert not w.readout.failed
-    w._drag_started(1)
-    w._point_moved(1, *FAIL_AT)
-    w._drag_finished(1)
+    # the failing move is a real mouse drag on the layout's viewport
+    lv = w.layout_view
+    end = lv.mapFromScene(to_scene(*FAIL_AT))
+    drag(lv.viewport(), lv.handle_view_pos(1), end, steps=12)
     failed = w.state.document
+    assert np.hypot(*(_points(failed)[1] - FAIL_AT)) < 1.0  # within a pixel or so
     _settle(qtbot, w)
-    assert w.readout.failed
+    assert w.readout.failed, w.readout.status.text()
     _assert_screen_is_document(w)
 
     ctrl, shift = Qt.KeyboardModifier.ControlModifier, Qt.KeyboardModifier.ShiftModifier
