@@ -19,6 +19,9 @@ import numpy as np
 from studio.geometry.errors import StudioInputError
 
 DESIGN_FORMAT = "buckle-studio-design"
+#: largest coordinate, length or width accepted (mm): real designs are ~100 mm,
+#: and the cut outlines' vertex count grows with the size (work and memory)
+MAX_COORDINATE = 10_000.0
 
 
 class DocumentError(StudioInputError, ValueError):
@@ -92,6 +95,9 @@ def _arr(value: Any, what: str, ncols: int | None = None) -> np.ndarray:
         raise DocumentError(f"{what}: expected rows of {ncols} numbers, got shape {a.shape}")
     if not np.all(np.isfinite(a)):
         raise DocumentError(f"{what}: contains non-finite numbers")
+    if a.size and float(np.abs(a).max()) > MAX_COORDINATE:
+        raise DocumentError(f"{what}: {float(np.abs(a).max()):.6g} mm is beyond the "
+                            f"{MAX_COORDINATE:.0f} mm any cutter or printer takes")
     return a
 
 
@@ -129,7 +135,8 @@ def unwrap(document: dict[str, Any]) -> tuple[dict[str, Any], tuple[dict[str, An
     history: tuple[dict[str, Any], ...] = ()
     doc = document
     if "solve" in doc and isinstance(doc["solve"], dict):
-        history = tuple(h for h in doc.get("history", []) or [] if isinstance(h, dict))
+        hist = doc.get("history")
+        history = tuple(h for h in hist if isinstance(h, dict)) if isinstance(hist, list) else ()
         doc = doc["solve"]
     if "design" in doc and isinstance(doc["design"], dict) and "ribbons" not in doc:
         # a solve document that nests its design instead of extending it
@@ -192,7 +199,10 @@ def _end(e: dict[str, Any], rib: dict[str, Any], ribbon_what: str) -> End:
     def frame(src: dict[str, Any], key: str) -> np.ndarray:
         if key not in src:
             raise DocumentError(f"{ribbon_what}: missing {key}")
-        return _unit(_xyz(src[key], f"{ribbon_what} {key}")[k])
+        v = _xyz(src[key], f"{ribbon_what} {key}")[k]
+        if not float(np.linalg.norm(v)) > 1e-9:  # a wedge face needs a direction
+            raise DocumentError(f"{what}: {key} is a zero vector")
+        return _unit(v)
 
     def opt_vec(key: str) -> np.ndarray | None:
         return None if e.get(key) is None else _arr(e[key], f"{what} {key}").reshape(3)
@@ -208,20 +218,41 @@ def _end(e: dict[str, Any], rib: dict[str, Any], ribbon_what: str) -> End:
         pp = _xyz(e["precursor_point"], f"{what} precursor_point")[0]
     else:
         pp = _xyz(prec["points"], f"{ribbon_what} precursor points")[k]
+    e1, e2, e3 = frame(tgt, "e1"), frame(tgt, "e2"), frame(tgt, "e3")
+    # a degenerate frame makes a flat wedge, which the mesh tools cannot build
+    worst = max(abs(float(a @ b)) for a, b in ((e1, e2), (e1, e3), (e2, e3)))
+    if worst > 1e-2:
+        raise DocumentError(f"{what}: e1, e2, e3 are not orthonormal (largest |dot| "
+                            f"{worst:.3g})")
     return End(
         name=name,
         S=S,
         target_point=tp,
         precursor_point=pp,
-        e1=frame(tgt, "e1"),
-        e2=frame(tgt, "e2"),
-        e3=frame(tgt, "e3"),
+        e1=e1,
+        e2=e2,
+        e3=e3,
         E1=frame(prec, "E1"),
         axis=opt_vec("axis"),
         incline=opt_float("incline"),
         twist=opt_float("twist"),
         rotation=opt_vec("rotation"),
     )
+
+
+def _checked_ribbon(i: int, rib: Any, default_thickness: Any) -> Ribbon:
+    """_ribbon, with any malformed value (a number where a list belongs, a
+    string for an index) turned into a DocumentError naming the ribbon: the
+    document is user input, and a lookup on a wrong type is its fault."""
+    if not isinstance(rib, dict):
+        raise DocumentError(f"ribbons[{i}] must be an object, got {type(rib).__name__}")
+    try:
+        return _ribbon(rib, default_thickness)
+    except DocumentError:
+        raise
+    except (KeyError, TypeError, AttributeError, IndexError, ValueError) as exc:
+        detail = f"missing {exc.args[0]}" if isinstance(exc, KeyError) else str(exc)
+        raise DocumentError(f"ribbons[{i}] is malformed: {detail.splitlines()[0]}") from None
 
 
 def _ribbon(rib: dict[str, Any], default_thickness: float | None) -> Ribbon:
@@ -241,12 +272,18 @@ def _ribbon(rib: dict[str, Any], default_thickness: float | None) -> Ribbon:
     if len(S) != len(centroid):
         raise DocumentError(f"{what}: S and precursor points differ in length")
     length = float(rib.get("length", S[-1] - S[0]))
+    if len(S) < 2 or not np.all(np.diff(S) > 0):
+        raise DocumentError(f"{what}: S must increase along the ribbon")
     if "E2" in prec:
         E2 = _yz(prec["E2"], f"{what} E2")
-        E2 = E2 / np.linalg.norm(E2, axis=1, keepdims=True)
     else:
         t = np.gradient(centroid, S, axis=0)
-        E2 = np.column_stack([-t[:, 1], t[:, 0]]) / np.linalg.norm(t, axis=1, keepdims=True)
+        E2 = np.column_stack([-t[:, 1], t[:, 0]])
+    norms = np.linalg.norm(E2, axis=1, keepdims=True)
+    if not np.all(norms > 1e-12):
+        raise DocumentError(f"{what}: the width direction E2 vanishes at node "
+                            f"{int(np.argmin(norms))} (repeated precursor points?)")
+    E2 = E2 / norms
     if "width" in rib and np.size(rib["width"]) == len(S):
         width = _arr(rib["width"], f"{what} width")
     else:
@@ -321,7 +358,7 @@ def load_design(document: dict[str, Any]) -> Design:
     """Parse a design, solve or optimize document into a :class:`Design`."""
     doc, history = unwrap(document)
     default_t = doc.get("thickness")
-    ribbons = tuple(_ribbon(r, default_t) for r in doc["ribbons"])
+    ribbons = tuple(_checked_ribbon(i, r, default_t) for i, r in enumerate(doc["ribbons"]))
     surface = doc.get("surface")
     if isinstance(surface, dict):
         name = str(surface.get("name") or surface.get("preset") or surface.get("kind") or "design")

@@ -207,6 +207,16 @@ def _add_segments(msp, segs: list[Segment], layer: str) -> None:
         msp.add_arc(tuple(s.centre), s.radius, float(a0), float(a1), dxfattribs={"layer": layer})
 
 
+def _add_lwpolyline(msp, points: np.ndarray, close: bool, layer: str) -> None:
+    """An LWPOLYLINE of ``points`` (n, 2), in time linear in n: ezdxf's
+    add_lwpolyline appends vertex by vertex, copying its array each time
+    (quadratic: 40 s for the 90,000 vertices of one long outline)."""
+    pl = msp.add_lwpolyline([], close=close, dxfattribs={"layer": layer})
+    pts = np.asarray(points, dtype=float)
+    # the vertex format is (x, y, start width, end width, bulge)
+    pl.lwpoints.set(np.column_stack([pts[:, :2], np.zeros((len(pts), 3))]))
+
+
 def write_dxf(
     drawing: Drawing,
     path: Path,
@@ -230,7 +240,7 @@ def write_dxf(
             if lines_arcs:
                 _add_segments(msp, drawing.segments(name, i, tol), name)
             else:
-                msp.add_lwpolyline(ring.tolist(), close=True, dxfattribs={"layer": name})
+                _add_lwpolyline(msp, ring, True, name)
     for name, paths in drawing.paths.items():
         if not want(name):
             continue
@@ -240,7 +250,7 @@ def write_dxf(
                 for a, b in zip(p[:-1], p[1:], strict=True):
                     msp.add_line(tuple(a), tuple(b), dxfattribs={"layer": name})
             else:
-                msp.add_lwpolyline(p.tolist(), close=False, dxfattribs={"layer": name})
+                _add_lwpolyline(msp, p, False, name)
     if not lines_arcs:
         for t in drawing.texts:
             if not want(t.layer):
