@@ -404,6 +404,11 @@ def integrate_centroid(
     if psi0 is None:
         e3 = local_geometry(field, path, [u0], [X0]).e3[0]
         psi0 = float(np.arctan2(e3[2], e3[1]))
+    if not math.isfinite(psi0):
+        raise DesignError(
+            f"the surface has no normal over the centre point ({y0:g}, {z0:g}) mm: its gradient "
+            "is not finite there (an overflow, 0/0 or inf - inf)"
+        )
     if symmetric and method in ("auto", "spectral"):
         inner = path.breaks[(path.breaks > u0 + 1e-9 * U) & (path.breaks < U * (1 - 1e-9))]
         if not len(inner):  # one cubic piece: analytic, collocation converges fast

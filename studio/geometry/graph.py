@@ -33,8 +33,13 @@ def unit_normals(g: np.ndarray) -> np.ndarray:
     inf = np.isinf(g)
     rows = np.any(inf, axis=-1, keepdims=True)
     g = np.where(rows, np.where(inf, np.sign(g), 0.0), g)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(all="ignore"):
         n = np.linalg.norm(g, axis=-1, keepdims=True)
+        huge = np.isinf(n) & np.all(np.isfinite(g), axis=-1, keepdims=True)
+        if huge.any():  # |g| beyond 1e154 overflows its square: scale those rows first
+            m = np.max(np.abs(g), axis=-1, keepdims=True)
+            g = np.where(huge, g / np.where(huge, m, 1.0), g)
+            n = np.where(huge, np.linalg.norm(g, axis=-1, keepdims=True), n)
         out = -g / n
     return np.where(n > 0, out, np.nan)
 
@@ -450,7 +455,8 @@ def nan_safe(fn, x, y, z, rel: float = 1e-6):
     for axis in range(3):
         plus = [v + h if i == axis else v for i, v in enumerate(p)]
         minus = [v - h if i == axis else v for i, v in enumerate(p)]
-        pair = 0.5 * (np.asarray(fn(*plus)) + np.asarray(fn(*minus)))
+        with np.errstate(all="ignore"):  # inf + -inf is one more pair to drop
+            pair = 0.5 * (np.asarray(fn(*plus)) + np.asarray(fn(*minus)))
         ok = np.isfinite(pair)
         total = total + np.where(ok, pair, 0.0)
         count = count + ok

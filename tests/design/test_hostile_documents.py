@@ -209,3 +209,28 @@ def test_a_surface_that_wiggles_too_fast_is_refused_not_integrated_forever(F):
     design = CentralDesign(surface={"kind": "implicit", "F": F}, elements=40)
     with pytest.raises(DesignError, match="needs more than 5000 integration steps"):
         build_central(design)
+
+
+@pytest.mark.timeout(30)
+@pytest.mark.parametrize(
+    "F", ["x*exp(y^2+z^2) - 1", "(x^2 + y^2 + z^2 - 1)*cosh(1000*x)", "x - 1 + 1e-6*log(y^2+z^2)"]
+)
+def test_overflowing_gradients_build_or_are_refused_never_warn_or_leak(F):
+    # pytest turns numpy RuntimeWarnings into errors: none may escape, and no
+    # scipy ValueError either (a NaN normal used to reach solve_ivp)
+    design = CentralDesign(surface={"kind": "implicit", "F": F}, elements=20)
+    try:
+        problems = check_design(design)
+        if not problems:
+            build_central(design)
+    except StudioInputError as exc:
+        problems = [str(exc)]
+    assert all("\n" not in p for p in problems)
+
+
+def test_a_normal_that_is_not_finite_at_the_centre_is_named():
+    design = CentralDesign(
+        surface={"kind": "implicit", "F": "(x^2 + y^2 + z^2 - 1)*cosh(1000*x)"}, elements=20
+    )
+    with pytest.raises(DesignError, match=r"no normal over the centre point \(0, 0\) mm"):
+        build_central(design)
