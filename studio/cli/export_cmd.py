@@ -57,33 +57,37 @@ def _read(source: str) -> dict:
     return doc
 
 
+def _flag(exc) -> str:
+    """An ExportOptions refusal in the words of the command line (--kerf for kerf)."""
+    return str(exc).replace(exc.field, "--" + exc.field.replace("_", "-"), 1)
+
+
 def run(args: argparse.Namespace) -> int:
     from studio.export import DocumentError, ExportOptions, export_all
+    from studio.export.bundle import OptionError
 
-    for name in ("kerf", "min_thickness"):
-        v = getattr(args, name)
-        if not math.isfinite(v) or v < 0:
-            raise UserError(f"--{name.replace('_', '-')} must be a non-negative number of mm")
-    if not (math.isfinite(args.bonding_length) and args.bonding_length > 0):
-        raise UserError("--bonding-length must be a positive number of mm")
     if not (0 < args.max_wedge_angle <= 180):
-        raise UserError("--max-wedge-angle must be in (0, 180] degrees")
-    if not (args.tolerance > 0):
-        raise UserError("--tolerance must be positive")
-    opts = ExportOptions(
-        kerf=args.kerf,
-        lines_arcs=args.lines_arcs,
-        tolerance=args.tolerance,
-        bonding_length=args.bonding_length,
-        min_thickness=args.min_thickness,
-        max_wedge_angle=math.radians(args.max_wedge_angle),
-        figure=not args.no_figure,
-    )
+        raise UserError("--max-wedge-angle must be in (0, 180] degrees, "
+                        f"got {args.max_wedge_angle}")
+    try:
+        opts = ExportOptions(
+            kerf=args.kerf,
+            lines_arcs=args.lines_arcs,
+            tolerance=args.tolerance,
+            bonding_length=args.bonding_length,
+            min_thickness=args.min_thickness,
+            max_wedge_angle=math.radians(args.max_wedge_angle),
+            figure=not args.no_figure,
+        )
+    except OptionError as exc:
+        raise UserError(_flag(exc)) from None
     if not args.out.strip():
         raise UserError("--out is empty: name the output folder (. for this one)")
     doc = _read(args.document)
     try:
         summary = export_all(doc, Path(args.out), opts)
+    except OptionError as exc:  # an option that does not fit this design
+        raise UserError(f"{args.document}: {_flag(exc)}") from None
     except DocumentError as exc:
         raise UserError(f"{args.document}: {exc}") from exc
     except ValueError as exc:  # geometry export cannot draw, e.g. an outline crossing itself

@@ -30,6 +30,7 @@ from studio.export.wedges import (
     overlaps,
     write_wedges,
 )
+from studio.geometry.errors import StudioInputError
 
 SUMMARY_FORMAT = "buckle-studio-export"
 SUMMARY_VERSION = 1
@@ -48,6 +49,37 @@ class ExportOptions:
     max_wedge_angle: float = float(np.radians(85.0))  # steeper faces are flagged
     bed_spacing: float = 5.0  # between wedges on the print bed
     figure: bool = True  # draw the report PNG
+
+    def __post_init__(self) -> None:
+        for name, (lo, hi, lo_open) in OPTION_BOUNDS.items():
+            v = getattr(self, name)
+            ok = (isinstance(v, (int, float)) and not isinstance(v, bool)
+                  and (lo < v if lo_open else lo <= v) and v <= hi)
+            if not ok:
+                left = "(" if lo_open else "["
+                raise OptionError(name, f"{name} must be in {left}{lo:g}, {hi:g}], got {v!r}")
+
+
+class OptionError(StudioInputError, ValueError):
+    """An export option out of its range; ``field`` names it."""
+
+    def __init__(self, field: str, message: str):
+        super().__init__(message)
+        self.field = field
+
+
+#: field -> (low, high, low excluded); beyond these the cut or the wedges are
+#: meaningless, and a tiny tolerance multiplies the vertices without bound
+#: (1e-5 mm: 12 MB of DXF for the hemisphere; 1e-12 mm ran out of memory)
+OPTION_BOUNDS = {
+    "kerf": (0.0, 5.0, False),  # mm; a laser's kerf is 0.05-0.5 mm
+    "tolerance": (1e-5, 1.0, False),  # mm
+    "bonding_length": (0.0, 1000.0, True),  # mm; also < half of every ribbon
+    "wedge_margin": (0.0, 100.0, False),  # mm
+    "min_thickness": (0.0, 1000.0, False),  # mm
+    "max_wedge_angle": (0.0, float(np.pi), True),  # rad
+    "bed_spacing": (0.0, 1000.0, False),  # mm
+}
 
 
 @dataclass
@@ -101,6 +133,11 @@ def export_all(
         raise DocumentError("the output folder path is empty")
     out_dir = Path(out_dir)
     design: Design = load_design(document)  # refuse a bad document before touching the disk
+    shortest = min(design.ribbons, key=lambda r: r.length)
+    if not 2.0 * opt.bonding_length < shortest.length:
+        raise OptionError("bonding_length",
+                          f"bonding_length {opt.bonding_length:g} mm at each end leaves "
+                          f"nothing of ribbon {shortest.index} ({shortest.length:.4g} mm long)")
     created = _make_folders(out_dir)
     staging = Path(tempfile.mkdtemp(prefix=".studio-export-", dir=out_dir))
     try:

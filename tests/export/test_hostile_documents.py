@@ -95,3 +95,39 @@ def test_a_long_outline_is_written_in_linear_time(tmp_path):
     pl = ezdxf.readfile(path).modelspace().query("LWPOLYLINE")[0]
     assert pl.closed and pl.dxf.layer == "CUT"
     assert np.array_equal(np.array(pl.get_points("xy")), ring)
+
+
+@pytest.mark.parametrize(
+    "argv, expect",
+    [
+        (["--tolerance", "1e-12"], "--tolerance must be in [1e-05, 1], got 1e-12"),
+        (["--tolerance", "nan"], "--tolerance must be in [1e-05, 1], got nan"),
+        (["--kerf", "1e6"], "--kerf must be in [0, 5], got 1000000.0"),
+        (["--kerf", "inf"], "--kerf must be in [0, 5], got inf"),
+        (["--kerf", "-1"], "--kerf must be in [0, 5], got -1.0"),
+        (["--min-thickness", "1e9"], "--min-thickness must be in [0, 1000]"),
+        (["--bonding-length", "0"], "--bonding-length must be in (0, 1000]"),
+        (["--bonding-length", "500"], "--bonding-length 500 mm at each end leaves nothing of "
+                                      "ribbon"),
+        (["--max-wedge-angle", "nan"], "--max-wedge-angle must be in (0, 180] degrees"),
+    ],
+)
+def test_cli_export_options_are_bounded(tmp_path, capsys, design, argv, expect):
+    src = tmp_path / "d.json"
+    src.write_text(json.dumps(design))
+    t0 = time.perf_counter()
+    assert main(["export", str(src), "--out", str(tmp_path / "o"), "--no-figure", *argv]) == 2
+    assert time.perf_counter() - t0 < 20.0
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and expect in err, err
+    assert not (tmp_path / "o").exists()
+
+
+def test_export_options_refuse_out_of_range_values_for_every_caller():
+    from studio.export.bundle import OptionError
+
+    with pytest.raises(OptionError, match=r"wedge_margin must be in \[0, 100\]") as err:
+        ExportOptions(wedge_margin=-0.5)
+    assert err.value.field == "wedge_margin"
+    with pytest.raises(OptionError, match="bed_spacing"):
+        ExportOptions(bed_spacing=float("nan"))
