@@ -74,8 +74,8 @@ def _cases():
 
 def run_solve(args: argparse.Namespace) -> dict:
     """Time every case; returns the figures (also printed unless --json -)."""
-    if args.repeat < 1:
-        raise UserError("--repeat must be at least 1")
+    if not 1 <= args.repeat <= 1000:
+        raise UserError(f"--repeat must be in [1, 1000], got {args.repeat}")
     t0 = time.perf_counter()
     cases = _cases()
     for _, fn in cases.values():  # warm-up: numba compilation / cache load

@@ -24,6 +24,15 @@ ALGORITHM_FIELDS = (
 )
 
 
+#: upper bounds: each keeps a run's memory and process count sane (a
+#: population is held with its evaluation cache; every worker is a process
+#: of ~150 MB with the solver loaded). The paper's run is 50 x 50 on 2 workers.
+MAX_POPULATION = 10_000
+MAX_GENERATIONS = 100_000
+MAX_WORKERS = 256
+MAX_REFINE_BUDGET = 100_000
+
+
 @dataclass(frozen=True)
 class AGASettings:
     """Parameters of the adaptive GA; the defaults are the paper's (50 x 50)."""
@@ -62,8 +71,19 @@ class AGASettings:
     def __post_init__(self) -> None:
         if self.population < 2:
             raise ValueError("population must be at least 2")
+        if self.population > MAX_POPULATION:
+            raise ValueError(f"population must be at most {MAX_POPULATION}, got {self.population}")
         if self.generations < 0:
             raise ValueError("generations must be >= 0")
+        if self.generations > MAX_GENERATIONS:
+            raise ValueError(
+                f"generations must be at most {MAX_GENERATIONS}, got {self.generations}")
+        if self.workers is not None and self.workers > MAX_WORKERS:
+            raise ValueError(f"workers must be at most {MAX_WORKERS}, got {self.workers}")
+        if not 0 <= self.refine_budget <= MAX_REFINE_BUDGET:
+            raise ValueError(f"refine_budget must be in [0, {MAX_REFINE_BUDGET}]")
+        if self.chunk is not None and self.chunk < 1:
+            raise ValueError("chunk must be >= 1")
         if not 0 <= self.elite < self.population:
             raise ValueError("elite must be in [0, population)")
         if self.init_resample < 0:
