@@ -19,7 +19,7 @@ import traceback
 from pathlib import Path
 
 from studio import __version__
-from studio.design.fileio import FileError, atomic_write
+from studio.design.fileio import FileError, atomic_write, check_output_path
 from studio.geometry.errors import StudioInputError
 
 #: subcommand name -> module under studio.cli
@@ -64,6 +64,20 @@ def write_json(target: str, data, command: str, indent: int | None = None) -> No
     except OSError as exc:
         raise UserError(f"cannot write {target}: {exc.strerror or exc}") from None
     print(f"studio {command}: wrote {target}", file=sys.stderr)
+
+
+def check_output(target: str | None, option: str) -> None:
+    """Refuse, before any long work, an output path that write_json or a
+    checkpoint could not write: empty, a FIFO/device/folder, or in a missing folder."""
+    if target is None or target == "-":
+        return
+    try:
+        path = check_output_path(target, f"{option} output")
+    except FileError as exc:
+        raise UserError(str(exc)) from None
+    folder = path.parent
+    if option != "--checkpoint" and not folder.is_dir():  # checkpoints create theirs
+        raise UserError(f"cannot write {option} output {target}: no folder {folder}")
 
 
 def one_line(exc: BaseException) -> str:

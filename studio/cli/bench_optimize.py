@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from studio.cli import UserError, write_json
+from studio.cli import UserError, check_output, write_json
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -34,6 +34,7 @@ def run_bench(args: argparse.Namespace) -> int:
 
     central = _load_central()
     get = lambda name, default: getattr(args, name, default)  # noqa: E731 - bench_cmd may omit some
+    check_output(get("json", None), "--json")
     try:
         settings = AGASettings(
             population=get("population", 50),

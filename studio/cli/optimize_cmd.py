@@ -18,7 +18,7 @@ import signal
 import sys
 from typing import TextIO
 
-from studio.cli import UserError, write_json
+from studio.cli import UserError, check_output, write_json
 
 
 def add_parser(subparsers) -> None:
@@ -190,6 +190,9 @@ def run(args: argparse.Namespace) -> int:
     from studio.optimize import run as optimize
 
     central = _load_central()
+    # a bad output path is refused now, not after the run it would lose
+    check_output(args.json, "--json")
+    check_output(args.checkpoint, "--checkpoint")
     settings = _settings(args)
     if args.verbose:
         logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")

@@ -1,6 +1,7 @@
 """Run sizes are bounded, so a typo cannot start a billion evaluations or a
 hundred thousand worker processes; each refusal is one line naming the option."""
 
+import os
 import time
 
 import pytest
@@ -41,3 +42,24 @@ def test_bench_solve_repeat_is_bounded(capsys):
     assert main(["bench", "solve", "--repeat", "100000"]) == 2
     assert capsys.readouterr().err.strip() == (
         "studio bench: --repeat must be in [1, 1000], got 100000")
+
+
+@pytest.mark.parametrize(
+    "make, option, expect",
+    [
+        (lambda d: "", "--json", "the --json output path is empty"),
+        (lambda d: "", "--checkpoint", "the --checkpoint output path is empty"),
+        (lambda d: (os.mkfifo(d / "p"), d / "p")[1], "--json", "is a FIFO (named pipe)"),
+        (lambda d: "/dev/null", "--checkpoint", "it is a device, not a regular file"),
+        (lambda d: d, "--checkpoint", "it is a folder, not a regular file"),
+        (lambda d: d / "none" / "out.json", "--json", "no folder"),
+    ],
+)
+def test_output_paths_are_refused_before_the_run(tmp_path, capsys, make, option, expect):
+    """A result or checkpoint the run could not write is refused before any evaluation."""
+    target = str(make(tmp_path))
+    t0 = time.perf_counter()
+    assert main(["optimize", "hemisphere", "--quiet", "--workers", "1", option, target]) == 2
+    assert time.perf_counter() - t0 < 10.0
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith("studio optimize: ") and expect in err, err
