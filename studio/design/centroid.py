@@ -30,6 +30,7 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import make_interp_spline
 
 from studio.design.errors import DesignError
+from studio.geometry.expr import EvaluationLimit, evaluation_budget
 
 #: integration tolerance (relative; absolute is RTOL times the curve's size): 1e-11
 #: keeps Ls to ~1e-10 relative at ~2x the speed of 1e-12
@@ -44,6 +45,12 @@ HORIZONTAL_RIM = 0.9
 #: integrator can follow (1e-3 sin(1e4 (y^2 + z^2)) on the sphere) took
 #: 20,000 in 20 s without reaching the rim, and would go on for minutes
 MAX_RHS_CALLS = 5000
+#: expression evaluations one centroid integration may take: the cost of one
+#: right-hand side depends on the surface (a parametric one inverts (y, z) by
+#: Newton steps): 24-136 for the implicit and explicit presets, 2203 for a
+#: parametric paraboloid, 445,874 (57 s) for the parametric hemisphere
+#: x = sqrt(1 - alpha^2), whose tangent is infinite on the rim
+MAX_EVALUATIONS = 50_000
 
 
 @dataclass(frozen=True)
@@ -366,6 +373,28 @@ def _end_event(field: SurfaceField, path: ProjectionPath, u_end: float, x_end: f
 
 
 def integrate_centroid(
+    surface,
+    path: ProjectionPath,
+    start_knot: int,
+    psi0: float | None = None,
+    symmetric: bool = False,
+    rtol: float = RTOL,
+    method: str = "rk",
+) -> CentroidLine:
+    """The centroid line of ``_integrate_centroid`` (mm, rad), its work bounded
+    by MAX_RHS_CALLS steps and MAX_EVALUATIONS expression evaluations."""
+    try:
+        with evaluation_budget(MAX_EVALUATIONS):
+            return _integrate_centroid(surface, path, start_knot, psi0, symmetric, rtol, method)
+    except EvaluationLimit:
+        raise DesignError(
+            f"the centroid line needs more than {MAX_EVALUATIONS} evaluations of the surface: "
+            "its normal is too costly to follow there (a vertical or infinite tangent inside "
+            "D, a fast wave); smooth the surface or write it in another form"
+        ) from None
+
+
+def _integrate_centroid(
     surface,
     path: ProjectionPath,
     start_knot: int,

@@ -27,6 +27,7 @@ function ``sign`` (from ``abs``), which users cannot call.
 from __future__ import annotations
 
 import ast
+import contextlib
 import functools
 import math
 import threading
@@ -139,6 +140,29 @@ def _spend(nodes: int) -> None:
         _BUDGET.left = left
         if left < 0:
             raise _TooComplex
+
+
+class EvaluationLimit(Exception):
+    """An ``evaluation_budget`` ran out; the caller turns it into its own refusal."""
+
+
+# evaluations left in the innermost evaluation_budget of this thread (None: no budget)
+_EVALS = threading.local()
+
+
+@contextlib.contextmanager
+def evaluation_budget(calls: int):
+    """Allow at most ``calls`` expression evaluations in the block, then raise
+    EvaluationLimit: a bound on work that is the same on every machine (a
+    wall-clock limit is not), for loops whose cost depends on the surface."""
+    outer = getattr(_EVALS, "left", None)
+    start = calls if outer is None else min(calls, outer)
+    _EVALS.left = start
+    try:
+        yield
+    finally:
+        used = start - _EVALS.left
+        _EVALS.left = None if outer is None else outer - used
 
 
 class Node:
@@ -582,6 +606,11 @@ class Expression:
         missing = self._root.free - set(values)
         if missing:
             raise TypeError(f"missing value(s) for {sorted(missing)}")
+        left = getattr(_EVALS, "left", None)
+        if left is not None:
+            if left <= 0:
+                raise EvaluationLimit
+            _EVALS.left = left - 1
         env = {k: np.asarray(v, dtype=float) for k, v in values.items()}
         shape = np.broadcast_shapes(*(a.shape for a in env.values())) if env else ()
         with np.errstate(all="ignore"):

@@ -14,7 +14,13 @@ import math
 
 import numpy as np
 
-from studio.geometry.expr import Expression, ExpressionError, compile_expression, constant_value
+from studio.geometry.expr import (
+    MAX_NUMBER,
+    Expression,
+    ExpressionError,
+    compile_expression,
+    constant_value,
+)
 from studio.geometry.surface import Domain, Surface, SurfaceError
 
 BOUNDARY_POINTS = 400  #: rim points of the first pass of the boundary polyline
@@ -385,6 +391,11 @@ class GraphSurface(Surface):
             )
         boundary = refine_boundary(self.rim_distances, c)
         reach = float(np.max(np.hypot(boundary[:, 0] - c[0], boundary[:, 1] - c[1])))
+        if reach > MAX_NUMBER * self.scale:
+            raise SurfaceError(
+                f"{self.name}: D reaches {reach / self.scale:.3g} equation units from its centre, "
+                f"beyond {MAX_NUMBER:g}: restrict it with a region"
+            )
         y, z = boundary[:, 0], boundary[:, 1]
         area = 0.5 * abs(float(np.dot(y, np.roll(z, -1)) - np.dot(z, np.roll(y, -1))))
         if not area > MIN_AREA_FRACTION * math.pi * reach**2:

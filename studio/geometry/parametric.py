@@ -23,7 +23,7 @@ import functools
 
 import numpy as np
 
-from studio.geometry.expr import ExpressionError
+from studio.geometry.expr import MAX_NUMBER, ExpressionError
 from studio.geometry.graph import (
     as_pair,
     as_point,
@@ -153,6 +153,14 @@ class ParametricSurface(Surface):
             raise SurfaceError(
                 f"{self.name}: the surface is not defined at {pa} = {A[tuple(i)]:.4g}, "
                 f"{pb} = {B[tuple(i)]:.4g} (inside the parameter ranges)"
+            )
+        big = float(np.max(np.abs(P)))
+        if big > MAX_NUMBER:
+            i = np.unravel_index(np.argmax(np.max(np.abs(P), axis=-1)), P.shape[:2])
+            pa, pb = self.parameters
+            raise SurfaceError(
+                f"{self.name}: the surface reaches a coordinate of {big:.3g} at {pa} = "
+                f"{A[i]:.4g}, {pb} = {B[i]:.4g}, beyond {MAX_NUMBER:g} equation units"
             )
         ta, tb = self._xyz(self._dPa, A, B), self._xyz(self._dPb, A, B)
         det = ta[..., 1] * tb[..., 2] - ta[..., 2] * tb[..., 1]

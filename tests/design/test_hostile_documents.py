@@ -186,7 +186,7 @@ SPHERE = "x^2 + y^2 + z^2 - 1"
         ({"kind": "implicit", "F": SPHERE, "side": "x < 0"}, "not above the platform"),
         ({"kind": "implicit", "F": SPHERE, "side": "x < 0", "scale": 20}, "not above the platform"),
         ({"kind": "implicit", "F": "x^2 + y^2 + z^2 - 1e-20"}, "must lie in [0.0001, 10] mm"),
-        ({"kind": "implicit", "F": "x^2 + y^2 + z^2 - 1e12"}, "must lie in [0.0001, 10] mm"),
+        ({"kind": "implicit", "F": "x^2 + y^2 + z^2 - 1e10"}, "must lie in [0.0001, 10] mm"),
         ({"kind": "implicit", "F": SPHERE, "scale": 1e-4}, "must lie in [0.0001, 10] mm"),
     ],
 )
@@ -234,3 +234,22 @@ def test_a_normal_that_is_not_finite_at_the_centre_is_named():
     )
     with pytest.raises(DesignError, match=r"no normal over the centre point \(0, 0\) mm"):
         build_central(design)
+
+
+def _parametric(x: str) -> dict:
+    return {"kind": "parametric", "x": x, "y": "alpha*cos(beta)", "z": "alpha*sin(beta)",
+            "alpha_range": [0, 1], "beta_range": [0, "2*pi"]}
+
+
+@pytest.mark.timeout(30)
+@pytest.mark.parametrize("x", ["sqrt(1 - alpha^2)", "sin(1e6*alpha)"])
+def test_a_surface_too_costly_to_follow_is_refused_by_a_work_budget(x):
+    # the parametric hemisphere took 57 s (445,874 evaluations) before the budget
+    design = CentralDesign(surface=_parametric(x), elements=20)
+    with pytest.raises(DesignError, match="needs more than 50000 evaluations of the surface"):
+        build_central(design)
+
+
+def test_the_work_budget_leaves_healthy_parametric_surfaces_alone():
+    build = build_central(CentralDesign(surface=_parametric("1 - alpha^2"), elements=20))
+    assert len(build.ribbons) == 8

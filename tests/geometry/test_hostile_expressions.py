@@ -164,6 +164,10 @@ BAD_SPECS = [
      "at most 1000"),
     ({"kind": "parametric", "x": "1 - alpha^2", "y": "alpha*cos(beta)", "z": "alpha*sin(beta)",
       "alpha_range": [0, 1e308], "beta_range": [0, "2*pi"]}, "alpha_range[1] must lie in"),
+    ({"kind": "parametric", "x": "1 - alpha^2", "y": "1e300*alpha*cos(beta)",
+      "z": "alpha*sin(beta)", "alpha_range": [0, 1], "beta_range": [0, "2*pi"]},
+     "reaches a coordinate of 1e+300"),
+    ({"kind": "implicit", "F": "x^2 + 1e-20*(y^2 + z^2) - 1"}, "D reaches 1e+10 equation units"),
 ]
 
 
@@ -238,3 +242,18 @@ def test_an_expression_error_keeps_its_field_and_column():
     err = info.value
     assert err.field == "region" and err.column == 7
     assert str(err) == "region: unknown name 'open' at column 7"
+
+
+def test_evaluation_budgets_nest_and_are_released():
+    from studio.geometry.expr import EvaluationLimit, evaluation_budget
+
+    e = compile_expression("x + y")
+    with evaluation_budget(5):
+        for _ in range(3):
+            e(x=1.0, y=2.0)
+        with pytest.raises(EvaluationLimit):
+            with evaluation_budget(100):  # an inner budget cannot exceed the outer one
+                for _ in range(3):
+                    e(x=1.0, y=2.0)
+    for _ in range(10):  # no budget left behind
+        e(x=1.0, y=2.0)
