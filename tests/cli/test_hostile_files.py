@@ -216,3 +216,26 @@ def test_debug_prints_the_traceback(tmp_path):
     assert "Traceback (most recent call last)" in res.stderr
     assert res.stderr.strip().splitlines()[-1].startswith("studio design: internal error")
     assert not list(tmp_path.glob("studio-crash-*"))
+
+
+# -- command-line syntax ------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "argv, expect",
+    [
+        (["design", "hemisphere", "--elements", "abc"],
+         "studio design: argument --elements: invalid int value: 'abc' "
+         "(see studio design --help)"),
+        (["nope"], "studio: argument COMMAND: invalid choice: 'nope'"),
+        (["design"], "studio design: the following arguments are required: PRESET_OR_PROJECT"),
+        (["bench", "solve", "--repeat", "x"], "studio bench solve: argument --repeat"),
+        (["export", "d.json"], "studio export: the following arguments are required: --out"),
+    ],
+)
+def test_argument_errors_are_one_line(capsys, argv, expect):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(expect), err
