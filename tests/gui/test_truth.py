@@ -157,3 +157,29 @@ def test_a_slow_solve_shows_the_busy_indicator(make_window, qtbot):
     qtbot.waitUntil(lambda: not w.live.busy, timeout=60_000)
     assert not w.busy_bar.isVisible()
     assert w.shown_document is w.state.document
+
+
+def test_sample_point_typed_in_mm_is_one_undo_step_and_outside_d_is_refused(
+        make_window, qtbot):
+    w = make_window("hemisphere", solve=False)
+    _, ybox, zbox = w.point_editor.rows[1]
+    messages = []
+    w.statusBar().messageChanged.connect(messages.append)
+
+    def type_into(box, text):
+        box.setFocus()
+        box.lineEdit().selectAll()
+        qtbot.keyClicks(box.lineEdit(), text)
+        qtbot.keyClick(box.lineEdit(), Qt.Key.Key_Return)
+
+    type_into(ybox, "30")  # the rim is at 25 mm
+    assert any("A = (30.00, -12.50) mm is outside the domain D" in m for m in messages)
+    assert w.undo_stack.count() == 0 and abs(ybox.value()) < 1e-9
+    type_into(ybox, "3.5")
+    assert w.undo_stack.count() == 1 and w.undo_stack.undoText() == "Move A"
+    np.testing.assert_allclose(_points(w.state.document)[1], (3.5, -12.5))
+    np.testing.assert_allclose(w.layout_view.handles[1].yz, (3.5, -12.5))
+    type_into(zbox, "-10")
+    assert w.undo_stack.count() == 2  # each typed value is its own step, unlike a drag
+    w.undo_action.trigger()
+    assert abs(zbox.value() + 12.5) < 1e-9 and abs(ybox.value() - 3.5) < 1e-9
