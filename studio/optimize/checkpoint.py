@@ -190,7 +190,10 @@ def save_checkpoint(path: str | os.PathLike, checkpoint: Checkpoint) -> None:
     folder = os.path.dirname(os.fspath(path))
     if folder:
         os.makedirs(folder, exist_ok=True)
-    text = json.dumps(checkpoint_data(checkpoint), allow_nan=True, separators=(",", ":"))
+    # default=repr: an evaluation's free-form ``extra`` may hold an object JSON
+    # has no form for; it is informative only, and must not stop a long run
+    text = json.dumps(checkpoint_data(checkpoint), allow_nan=True, separators=(",", ":"),
+                      default=repr)
     atomic_write(path, text + "\n", "checkpoint")
 
 

@@ -305,3 +305,34 @@ def test_loading_a_checkpoint_never_imports_pickle_machinery_for_the_file(ckpt):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, timeout=120)
     assert out.stdout.split() == ["2", "0"]
+
+
+class _OddExtra:
+    """A problem whose evaluations carry an object JSON cannot hold in ``extra``."""
+
+    def __init__(self):
+        self.inner = AnalyticProblem(n=2)
+        self.names, self.lower, self.upper = self.inner.names, self.inner.lower, self.inner.upper
+        self.penalty = self.inner.penalty
+
+    def repair(self, x):
+        return self.inner.repair(x)
+
+    def evaluate(self, x):
+        import dataclasses
+
+        return dataclasses.replace(self.inner.evaluate(x), extra={"when": complex(1, 2)})
+
+    def describe(self, x):
+        return self.inner.describe(x)
+
+
+def test_an_unserialisable_extra_does_not_stop_the_run(tmp_path):
+    problem = _OddExtra()
+    straight = run(problem, small(generations=3))
+    path = tmp_path / "odd.ckpt"
+    run(problem, small(generations=1, checkpoint=str(path)))
+    ck = load_checkpoint(path)
+    assert next(iter(ck.cache.values())).extra == {"when": "(1+2j)"}
+    resumed = run(problem, small(generations=3), resume=str(path))
+    assert deterministic(resumed.history) == deterministic(straight.history)
