@@ -123,6 +123,7 @@ def show_problem(window, target: str, problem: str) -> None:
 
     window.load_initial(None)
     window.state.status(f"cannot open {target}: {problem}", 0)
+    window.messages.add("error", "file", f"cannot open {target}", [problem])
     QTimer.singleShot(0, window, lambda: QMessageBox.warning(
         window, APP_NAME, f"Cannot open {target}:\n{problem}\n\n"
         f"The {DEFAULT_TARGET} is open instead."))

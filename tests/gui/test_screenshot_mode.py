@@ -120,3 +120,5 @@ def test_a_bad_file_in_the_window_opens_the_hemisphere_behind_one_message(
     from PySide6.QtCore import QCoreApplication
     QCoreApplication.processEvents()
     assert len(shown) == 1 and bad.name in shown[0] and problem in shown[0]
+    kept = [e for e in w.messages.entries if e.level == "error" and bad.name in e.text]
+    assert kept and problem in kept[0].details, "the problem is not kept in Messages"
