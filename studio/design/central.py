@@ -21,6 +21,7 @@ from studio.design.limits import (
     DIVISOR,
     ELEMENTS,
     MAX_POINTS,
+    MAX_RIBBON_ELEMENTS,
     N_RIBBONS,
     PHI0,
     THICKNESS_MM,
@@ -85,6 +86,12 @@ class CentralDesign:
             raise DesignError(
                 f"elements must lie in {ELEMENTS[0]}..{ELEMENTS[1]} (a solve at the maximum "
                 f"takes ~10 s), got {self.elements}"
+            )
+        if self.n_ribbons * self.elements > MAX_RIBBON_ELEMENTS:
+            raise DesignError(
+                f"n_ribbons x elements must be at most {MAX_RIBBON_ELEMENTS} (the documents "
+                f"stay under the 16 MiB the studio reads back), got {self.n_ribbons} x "
+                f"{self.elements} = {self.n_ribbons * self.elements}"
             )
         if self.points is not None:
             try:

@@ -16,6 +16,10 @@ N_RIBBONS = (1, 64)
 #: elements per ribbon: a hemisphere solve took 3.3/3.6/6.0/11.7 s at
 #: 60/120/240/480 elements and did not finish in 300 s at 1000 (2 shared cores)
 ELEMENTS = (4, 480)
+#: ribbons x elements of one design: its design and solve documents grow with
+#: the product (64 x 480 wrote 77 and 86 MB, 7 and 11 s, 0.75 GB); 4800
+#: keeps them near 12 and 13.5 MB, under the 16 MiB the studio reads back
+MAX_RIBBON_ELEMENTS = 4800
 #: sample points A1..Ak of the L half: a design took 0.25 s at 4 points,
 #: 0.8 s at 16 and 3.5 s at 32 (the centroid integration grows with k)
 MAX_POINTS = 16

@@ -253,3 +253,16 @@ def test_a_surface_too_costly_to_follow_is_refused_by_a_work_budget(x):
 def test_the_work_budget_leaves_healthy_parametric_surfaces_alone():
     build = build_central(CentralDesign(surface=_parametric("1 - alpha^2"), elements=20))
     assert len(build.ribbons) == 8
+
+
+@pytest.mark.parametrize("n, elements", [(64, 480), (11, 480), (64, 76)])
+def test_the_product_of_ribbons_and_elements_is_bounded(n, elements):
+    data = _doc("strategy.n_ribbons", n)
+    data["mesh"]["elements"] = elements
+    msg = _refusal(data)
+    assert "n_ribbons x elements must be at most 4800" in msg and str(n * elements) in msg
+
+
+@pytest.mark.parametrize("n, elements", [(8, 480), (10, 480), (64, 75)])
+def test_designs_up_to_the_product_are_taken(n, elements):
+    assert CentralDesign(n_ribbons=n, elements=elements).elements == elements
