@@ -138,13 +138,17 @@ def export_all(
         raise OptionError("bonding_length",
                           f"bonding_length {opt.bonding_length:g} mm at each end leaves "
                           f"nothing of ribbon {shortest.index} ({shortest.length:.4g} mm long)")
-    created = _make_folders(out_dir)
-    staging = Path(tempfile.mkdtemp(prefix=".studio-export-", dir=out_dir))
+    created: list[Path] = []
+    staging: Path | None = None
     try:
+        created.extend(_missing_folders(out_dir))
+        out_dir.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=".studio-export-", dir=out_dir))
         summary = _export_into(design, staging, opt)
         moved = _move_in(staging, out_dir, created)
     except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
         for folder in reversed(created):
             with contextlib.suppress(OSError):
                 folder.rmdir()  # only if empty: never a file that was there before
@@ -155,16 +159,15 @@ def export_all(
     return summary
 
 
-def _make_folders(folder: Path) -> list[Path]:
-    """mkdir -p, returning the folders it created (outermost first)."""
+def _missing_folders(folder: Path) -> list[Path]:
+    """The folders ``mkdir -p folder`` would create, outermost first."""
     missing = []
     p = folder
-    while not p.exists():
+    while not p.exists() and not p.is_symlink():
         missing.append(p)
         if p.parent == p:
             break
         p = p.parent
-    folder.mkdir(parents=True, exist_ok=True)
     return list(reversed(missing))
 
 
@@ -177,7 +180,8 @@ def _move_in(staging: Path, out_dir: Path, created: list[Path]) -> dict[Path, Pa
     for src in staged:
         dst = out_dir / src.relative_to(staging)
         if not dst.parent.exists():
-            created.extend(_make_folders(dst.parent))
+            created.extend(_missing_folders(dst.parent))
+            dst.parent.mkdir(parents=True, exist_ok=True)
         os.replace(src, dst)
         moved[src] = dst
     for folder in {out_dir, *(moved[p].parent for p in moved)}:

@@ -193,3 +193,17 @@ def test_write_dxf_is_atomic(tmp_path, monkeypatch):
     with pytest.raises(OSError):
         write_dxf(d, path, lines_arcs=True)
     assert path.read_bytes() == good
+
+
+def test_a_folder_it_cannot_write_leaves_no_folders(tmp_path, monkeypatch, doc):
+    """The staging folder cannot be made (a read-only parent, a full disk):
+    the folders the export had just created are removed again."""
+    import tempfile
+
+    def refuse(*a, **k):
+        raise OSError(errno.EROFS, os.strerror(errno.EROFS))
+
+    monkeypatch.setattr(tempfile, "mkdtemp", refuse)
+    with pytest.raises(OSError):
+        export_all(doc, tmp_path / "a" / "b", OPTS)
+    assert list(tmp_path.iterdir()) == []
