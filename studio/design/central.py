@@ -30,6 +30,7 @@ from studio.design.limits import (
 )
 from studio.design.material import Material
 from studio.design.surfaces import rim_point
+from studio.geometry.errors import shown
 
 #: normalised width bounds (Sec. 2.5.1)
 WIDTH_MIN, WIDTH_MAX = 0.05, 1.0
@@ -72,7 +73,7 @@ class CentralDesign:
     def __post_init__(self) -> None:
         if not isinstance(self.surface, (str, dict)) or not self.surface:
             raise DesignError(
-                f"surface must be a preset name or a spec object, got {self.surface!r}"
+                f"surface must be a preset name or a spec object, got {shown(self.surface)}"
             )
         if isinstance(self.n_ribbons, bool) or not isinstance(self.n_ribbons, int):
             raise DesignError(f"n_ribbons must be an integer, got {self.n_ribbons!r}")
@@ -105,9 +106,11 @@ class CentralDesign:
                     if len(p) == 2
                 )
             except TypeError as exc:
-                raise DesignError(f"points must be (y, z) pairs, got {self.points!r}") from exc
+                raise DesignError(f"points must be (y, z) pairs, got {shown(self.points)}") from exc
             if len(pts) != len(self.points) or not pts:
-                raise DesignError(f"points must be one or more (y, z) pairs, got {self.points!r}")
+                raise DesignError(
+                    f"points must be one or more (y, z) pairs, got {shown(self.points)}"
+                )
             object.__setattr__(self, "points", pts)
         phi0 = _number(self.phi0, "phi0")
         object.__setattr__(self, "phi0", in_range(phi0, PHI0, "phi0", "rad (-2 pi to 2 pi)"))
@@ -120,14 +123,14 @@ class CentralDesign:
             try:
                 w = tuple(_number(v, "a width variable") for v in self.widths)
             except TypeError as exc:
-                raise DesignError(f"widths must be (w1, w2), got {self.widths!r}") from exc
+                raise DesignError(f"widths must be (w1, w2), got {shown(self.widths)}") from exc
             if len(w) != 2 or not all(WIDTH_MIN <= v <= WIDTH_MAX for v in w):
-                raise DesignError(f"widths must be (w1, w2) in [0.05, 1], got {self.widths!r}")
+                raise DesignError(f"widths must be (w1, w2) in [0.05, 1], got {shown(self.widths)}")
             object.__setattr__(self, "widths", w)
         if self.release not in ("radial", "frame"):
-            raise DesignError(f"release must be 'radial' or 'frame', got {self.release!r}")
+            raise DesignError(f"release must be 'radial' or 'frame', got {shown(self.release)}")
         if not isinstance(self.material, Material):
-            raise DesignError(f"material must be a Material, got {self.material!r}")
+            raise DesignError(f"material must be a Material, got {shown(self.material)}")
 
     def __hash__(self) -> int:
         surface = self.surface if isinstance(self.surface, str) else json.dumps(
@@ -156,7 +159,7 @@ def thickness_of(rule: str | float, Ls: float) -> float:
         m = _RULE.match(rule)
         if not m or float(m.group(1)) <= 0.0:
             raise DesignError(
-                f"thickness must be 'Ls/<number>' or a value in mm, got {rule!r}"[:200]
+                f"thickness must be 'Ls/<number>' or a value in mm, got {shown(rule)}"
             )
         divisor = float(m.group(1))
         if not DIVISOR[0] <= divisor <= DIVISOR[1]:
@@ -167,7 +170,7 @@ def thickness_of(rule: str | float, Ls: float) -> float:
         return Ls / divisor
     t = _number(rule, "thickness")
     if t <= 0.0:
-        raise DesignError(f"thickness must be positive (mm), got {rule!r}")
+        raise DesignError(f"thickness must be positive (mm), got {shown(rule)}")
     return in_range(t, THICKNESS_MM, "thickness", "mm")
 
 

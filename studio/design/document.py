@@ -28,6 +28,7 @@ from studio.design.fileio import FileError, decode_text, parse_json, read_json
 from studio.design.limits import ELASTIC_STRAIN, MAX_POINTS, finite_number
 from studio.design.material import Material
 from studio.design.surfaces import resolve_surface
+from studio.geometry.errors import shown
 
 PROJECT_FORMAT = "buckle-studio-project"
 PROJECT_VERSION = 1
@@ -88,10 +89,10 @@ class DesignDocument:
             raise DesignError("project file: the top level must be a JSON object")
         fmt = data.get("format")
         if fmt != PROJECT_FORMAT:
-            raise DesignError(f"project file: format must be {PROJECT_FORMAT!r}, got {fmt!r}")
+            raise DesignError(f"project file: format must be {PROJECT_FORMAT!r}, got {shown(fmt)}")
         version = data.get("version")
         if isinstance(version, bool) or not isinstance(version, int):
-            raise DesignError(f"project file: version must be an integer, got {version!r}")
+            raise DesignError(f"project file: version must be an integer, got {shown(version)}")
         if version > PROJECT_VERSION:
             raise DesignError(
                 f"project file: version {version} is newer than this studio reads "
@@ -107,7 +108,9 @@ class DesignDocument:
         strategy = _field(data, "strategy", dict, "strategy")
         name = _field(strategy, "name", str, "strategy.name")
         if name != "central":
-            raise DesignError(f"project file: strategy.name {name!r} is not supported (central)")
+            raise DesignError(
+                f"project file: strategy.name {shown(name)} is not supported (central)"
+            )
         material = _field(data, "material", dict, "material")
         mesh = _field(data, "mesh", dict, "mesh")
         try:
@@ -177,7 +180,7 @@ def _field(obj: dict, key: str, types, path: str):
         kinds = types if isinstance(types, tuple) else (types,)
         names = " or ".join({str: "a string", dict: "an object", list: "a list"}.get(t, t.__name__)
                             for t in kinds)
-        raise DesignError(f"project file: {path} must be {names}, got {value!r}")
+        raise DesignError(f"project file: {path} must be {names}, got {shown(value)}")
     return value
 
 
@@ -189,7 +192,7 @@ def _num(obj: dict, key: str, path: str) -> float:
 
 def _number(value, path: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise DesignError(f"project file: {path} must be a finite number, got {value!r}"[:240])
+        raise DesignError(f"project file: {path} must be a finite number, got {shown(value)}")
     try:
         return finite_number(value, path)
     except DesignError as exc:
@@ -202,7 +205,7 @@ def _int(obj: dict, key: str, path: str) -> int:
         raise DesignError(f"project file: missing field {path}")
     value = obj[key]
     if isinstance(value, bool) or not isinstance(value, int):
-        raise DesignError(f"project file: {path} must be an integer, got {value!r}"[:240])
+        raise DesignError(f"project file: {path} must be an integer, got {shown(value)}")
     if abs(value) > _MAX_INT:
         raise DesignError(f"project file: {path} must be a small integer, got one of "
                           f"{value.bit_length()} bits")
@@ -214,7 +217,7 @@ def _points(value, path: str):
         return None
     if not isinstance(value, list) or not value:
         raise DesignError(
-            f"project file: {path} must be a list of [y, z] or null, got {value!r}"[:240]
+            f"project file: {path} must be a list of [y, z] or null, got {shown(value)}"
         )
     if len(value) > MAX_POINTS:
         raise DesignError(
@@ -223,7 +226,7 @@ def _points(value, path: str):
     out = []
     for i, p in enumerate(value):
         if not isinstance(p, list) or len(p) != 2:
-            raise DesignError(f"project file: {path}[{i}] must be [y, z], got {p!r}")
+            raise DesignError(f"project file: {path}[{i}] must be [y, z], got {shown(p)}")
         out.append((_number(p[0], f"{path}[{i}][0]"), _number(p[1], f"{path}[{i}][1]")))
     return tuple(out)
 
@@ -241,13 +244,13 @@ def _widths(value, path: str):
     if value is None:
         return None
     if not isinstance(value, list) or len(value) != 2:
-        raise DesignError(f"project file: {path} must be [w1, w2] or null, got {value!r}")
+        raise DesignError(f"project file: {path} must be [w1, w2] or null, got {shown(value)}")
     return (_number(value[0], f"{path}[0]"), _number(value[1], f"{path}[1]"))
 
 
 def _weights(value, path: str) -> dict:
     if not isinstance(value, dict):
-        raise DesignError(f"project file: {path} must be an object, got {value!r}")
+        raise DesignError(f"project file: {path} must be an object, got {shown(value)}")
     unknown = set(value) - set(DEFAULT_WEIGHTS)
     if unknown:
         raise DesignError(f"project file: {path} has unknown keys {sorted(unknown)}")
@@ -255,7 +258,7 @@ def _weights(value, path: str) -> dict:
     for k, v in value.items():
         out[k] = _number(v, f"{path}.{k}")
         if out[k] < 0.0:
-            raise DesignError(f"project file: {path}.{k} must be >= 0, got {v!r}")
+            raise DesignError(f"project file: {path}.{k} must be >= 0, got {shown(v)}")
     if not sum(out.values()) > 0.0:
         raise DesignError(f"project file: {path} must not all be zero (delta-bar would be 0)")
     return out

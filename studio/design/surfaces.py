@@ -10,6 +10,7 @@ import weakref
 import numpy as np
 
 from studio.design.errors import DesignError
+from studio.geometry.errors import shown
 
 
 def resolve_surface(spec):
@@ -27,7 +28,7 @@ def resolve_surface(spec):
             surface = presets.surface_from_spec(spec)
         else:
             raise DesignError(
-                f"surface must be a preset name or a spec object, got {spec!r}"[:240]
+                f"surface must be a preset name or a spec object, got {shown(spec)}"
             )
         surface.domain  # noqa: B018 - finds D now (cached on the surface)
     except DesignError:

@@ -11,3 +11,10 @@ bug, not the user's input.
 
 class StudioInputError(Exception):
     """The user's input cannot be used; ``str(err)`` is one line naming the field or token."""
+
+
+def shown(value, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters, for quoting user input in a
+    one-line message (a 100,000-character name must not become the message)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from studio.geometry.errors import shown
 from studio.geometry.graph import (
     GraphSurface,
     as_pair,
@@ -71,7 +72,7 @@ class ExplicitSurface(GraphSurface):
         f0 = float(self._f(y=y, z=z))
         if not math.isfinite(f0):
             where = f"(y, z) = ({y:g}, {z:g}), the centre of D"
-            return f"f = {self.f_text!r} {nonfinite_reason(f0, where)}"
+            return f"f = {shown(self.f_text)} {nonfinite_reason(f0, where)}"
         return super()._centre_problem(y, z)
 
     def _outside_hint(self) -> str:

@@ -34,6 +34,7 @@ import threading
 
 import numpy as np
 
+from studio.geometry.errors import shown
 from studio.geometry.surface import SurfaceError
 
 MAX_LENGTH = 2000  #: characters
@@ -622,7 +623,9 @@ class Expression:
     def diff(self, var: str) -> Expression:
         """The symbolic partial derivative with respect to ``var``."""
         if var not in self.variables:
-            raise ValueError(f"{var!r} is not a variable of {self.text!r} ({list(self.variables)})")
+            raise ValueError(
+                f"{var!r} is not a variable of {shown(self.text)} ({list(self.variables)})"
+            )
         if var not in self._diffs:
             order = self.order + 1
             _BUDGET.left = MAX_DIFF_WORK
@@ -1042,7 +1045,7 @@ def compile_expression(text: str, variables: tuple[str, ...] = ("x", "y", "z")) 
     variables = tuple(variables)
     for v in variables:
         if not v.isidentifier() or v in FUNCTIONS or v in ALIASES or v in CONSTANTS:
-            raise ValueError(f"{v!r} cannot be a variable name")
+            raise ValueError(f"{shown(v)} cannot be a variable name")
     return _compile(text, variables)
 
 
@@ -1050,7 +1053,7 @@ def constant_value(value, what: str = "value") -> float:
     """A number given as a number or as constant text such as ``"-pi/3"``,
     at most MAX_NUMBER in magnitude."""
     if isinstance(value, bool):
-        raise SurfaceError(f"{what} must be a number, got {value!r}")
+        raise SurfaceError(f"{what} must be a number, got {shown(value)}")
     if isinstance(value, int | float):
         try:
             out = float(value)
@@ -1065,10 +1068,10 @@ def constant_value(value, what: str = "value") -> float:
             raise ExpressionError(f"{what}: {exc.message}", exc.column, exc.token) from None
     else:
         raise SurfaceError(
-            f"{what} must be a number or constant text like 'pi/3', got {value!r}"[:240]
+            f"{what} must be a number or constant text like 'pi/3', got {shown(value)}"
         )
     if not math.isfinite(out):
-        raise SurfaceError(f"{what} must be finite, got {value!r}")
+        raise SurfaceError(f"{what} must be finite, got {shown(value)}")
     if abs(out) > MAX_NUMBER:
         raise SurfaceError(f"{what} must lie in [-{MAX_NUMBER:g}, {MAX_NUMBER:g}], got {out:g}")
     return out

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from studio.geometry.errors import shown
 from studio.geometry.expr import (
     MAX_NUMBER,
     Expression,
@@ -149,10 +150,10 @@ def as_pair(value, what: str) -> tuple[float, float]:
     try:
         a, b = value
     except (TypeError, ValueError):
-        raise SurfaceError(f"{what} must be a pair [low, high], got {value!r}") from None
+        raise SurfaceError(f"{what} must be a pair [low, high], got {shown(value)}") from None
     lo, hi = constant_value(a, f"{what}[0]"), constant_value(b, f"{what}[1]")
     if not lo < hi:
-        raise SurfaceError(f"{what} must have low < high, got {value!r}")
+        raise SurfaceError(f"{what} must have low < high, got {shown(value)}")
     return lo, hi
 
 
@@ -167,7 +168,7 @@ MAX_REGION = 16
 def positive(value, what: str) -> float:
     v = constant_value(value, what)
     if not v > 0:
-        raise SurfaceError(f"{what} must be positive, got {value!r}")
+        raise SurfaceError(f"{what} must be positive, got {shown(value)}")
     if v < MIN_POSITIVE:
         raise SurfaceError(f"{what} must be at least {MIN_POSITIVE:g}, got {v:g}")
     return v
@@ -229,7 +230,7 @@ def compile_inequalities(text: str, variables: tuple[str, ...]) -> list[Expressi
     """Compile 'lhs <= rhs' (or a chain 'a <= b <= c', or a bare expression
     meaning 'expr <= 0') into expressions G with G <= 0 where it holds."""
     if not isinstance(text, str):
-        raise SurfaceError(f"a region must be text like 'y^2 + z^2 <= 1', got {text!r}")
+        raise SurfaceError(f"a region must be text like 'y^2 + z^2 <= 1', got {shown(text)}")
     try:
         parts, ops = _split_comparisons(text)
         exprs = [compile_expression(_padded(text, s, p), variables) for s, p in parts]
@@ -249,10 +250,12 @@ def parse_side(text: str) -> tuple[str, str, float]:
     """'x > 0' (or '0 < x', 'x >= -1.5', 'x < 0') -> (variable, op, value),
     normalised so the variable is on the left."""
     if not isinstance(text, str):
-        raise SurfaceError(f"the side condition must be text like 'x > 0', got {text!r}")
+        raise SurfaceError(f"the side condition must be text like 'x > 0', got {shown(text)}")
     parts, ops = _split_comparisons(text)
     if len(ops) != 1:
-        raise SurfaceError(f"the side condition must be one comparison like 'x > 0', got {text!r}")
+        raise SurfaceError(
+            f"the side condition must be one comparison like 'x > 0', got {shown(text)}"
+        )
     (s0, left), (s1, right) = parts
     op = ops[0]
     flip = {"<": ">", ">": "<", "<=": ">=", ">=": "<="}
@@ -263,14 +266,15 @@ def parse_side(text: str) -> tuple[str, str, float]:
         var, num, op = right, left, flip[op]
     else:
         raise SurfaceError(
-            f"the side condition {text!r} must compare a variable (x) with a number, like 'x > 0'"
+            f"the side condition {shown(text)} must compare a variable (x) with a number, "
+            "like 'x > 0'"
         )
     if var != "x":
         raise SurfaceError(
-            f"the side condition {text!r} must bound x, the out-of-plane coordinate "
+            f"the side condition {shown(text)} must bound x, the out-of-plane coordinate "
             "(put conditions on y and z into the region)"
         )
-    return var, op, constant_value(num, f"side condition {text!r}")
+    return var, op, constant_value(num, f"side condition {shown(text)}")
 
 
 class GraphSurface(Surface):
@@ -291,7 +295,7 @@ class GraphSurface(Surface):
         if not SCALE_RANGE[0] <= self.scale <= SCALE_RANGE[1]:
             raise SurfaceError(
                 f"scale must lie in [{SCALE_RANGE[0]:g}, {SCALE_RANGE[1]:g}] mm per unit, "
-                f"got {scale!r}"
+                f"got {shown(scale)}"
             )
         if name is not None:
             self.name = surface_name(name)
@@ -305,7 +309,7 @@ class GraphSurface(Surface):
         else:
             raise SurfaceError(
                 f"region must be an inequality like 'y^2 + z^2 <= 1' or a list of them, "
-                f"got {region!r}"
+                f"got {shown(region)}"
             )
         if len(texts) > MAX_REGION:
             raise SurfaceError(f"region: at most {MAX_REGION} inequalities, got {len(texts)}")
@@ -355,7 +359,7 @@ class GraphSurface(Surface):
         for text, g in self._region_named:
             v = float(g(y=y, z=z))
             if not math.isfinite(v):
-                return f"region {text!r} {nonfinite_reason(v, f'(y, z) = ({y:g}, {z:g})')}"
+                return f"region {shown(text)} {nonfinite_reason(v, f'(y, z) = ({y:g}, {z:g})')}"
         return None
 
     def inside(self, y, z) -> np.ndarray:
@@ -434,7 +438,7 @@ def as_point(value, what: str) -> tuple[float, float]:
     try:
         a, b = value
     except (TypeError, ValueError):
-        raise SurfaceError(f"{what} must be a pair [y, z], got {value!r}") from None
+        raise SurfaceError(f"{what} must be a pair [y, z], got {shown(value)}") from None
     return constant_value(a, f"{what}[0]"), constant_value(b, f"{what}[1]")
 
 

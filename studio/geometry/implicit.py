@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from studio.geometry.errors import shown
 from studio.geometry.graph import (
     GraphSurface,
     field_expression,
@@ -70,7 +71,7 @@ class ImplicitSurface(GraphSurface):
         self._dF = tuple(self._F.diff(v) for v in _XYZ)
         self._height_given = None if height is None else positive(height, "height")
         if not self._F.names & {"x"}:
-            raise SurfaceError(f"{self.name}: F = {F_text!r} does not depend on x")
+            raise SurfaceError(f"{self.name}: F = {shown(F_text)} does not depend on x")
         self._center_eq  # noqa: B018 - validates the centre (and the sign of F) now
 
     # -- the implicit form -------------------------------------------------
@@ -125,7 +126,7 @@ class ImplicitSurface(GraphSurface):
         f0 = float(self._F(x=self._x0, y=y, z=z))
         if not math.isfinite(f0):
             where = f"(x, y, z) = ({self._x0:g}, {y:g}, {z:g}), the centre of D on the platform"
-            return f"F = {self.F_text!r} {nonfinite_reason(f0, where)}"
+            return f"F = {shown(self.F_text)} {nonfinite_reason(f0, where)}"
         return super()._centre_problem(y, z)
 
     def _outside_hint(self) -> str:
@@ -174,13 +175,14 @@ class ImplicitSurface(GraphSurface):
             if nan.any():
                 k = int(np.argmax(nan))
                 where = f"(x, y, z) = ({self._x0 + self._dir * h:.4g}, {ys[k]:.4g}, {zs[k]:.4g})"
+                reason = nonfinite_reason(float(top[k]), where)
                 raise SurfaceError(
-                    f"{self.name}: F = {self.F_text!r} {nonfinite_reason(float(top[k]), where)}, "
-                    "above D: it must turn positive outside the body"
+                    f"{self.name}: F = {shown(self.F_text)} {reason}, above D: it must turn "
+                    "positive outside the body"
                 )
             h *= 2.0
         raise SurfaceError(
-            f"{self.name}: F = {self.F_text!r} does not turn positive above D "
+            f"{self.name}: F = {shown(self.F_text)} does not turn positive above D "
             "(it must be < 0 inside the body and > 0 outside)"
         )
 

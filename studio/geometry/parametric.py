@@ -23,6 +23,7 @@ import functools
 
 import numpy as np
 
+from studio.geometry.errors import shown
 from studio.geometry.expr import MAX_NUMBER, ExpressionError
 from studio.geometry.graph import (
     as_pair,
@@ -61,9 +62,9 @@ class ParametricSurface(Surface):
         try:
             pa, pb = (str(p) for p in parameters)
         except (TypeError, ValueError):
-            raise SurfaceError(f"parameters must be two names, got {parameters!r}") from None
+            raise SurfaceError(f"parameters must be two names, got {shown(parameters)}") from None
         if pa == pb or not (pa.isidentifier() and pb.isidentifier()):
-            raise SurfaceError(f"parameters must be two different names, got {parameters!r}")
+            raise SurfaceError(f"parameters must be two different names, got {shown(parameters)}")
         self.parameters = (pa, pb)
         self.texts = (x_text, y_text, z_text)
         self.scale = positive(scale, "scale")

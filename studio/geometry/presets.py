@@ -22,6 +22,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from studio.geometry.errors import shown
 from studio.geometry.spec import surface_from_spec
 from studio.geometry.surface import Surface, SurfaceError
 
@@ -139,7 +140,7 @@ def preset_info(name: str) -> PresetInfo:
     """The metadata of one preset; PresetError listing the known names if unknown."""
     presets = _all()
     if name not in presets:
-        raise PresetError(f"unknown preset {name!r} (known: {', '.join(presets)})")
+        raise PresetError(f"unknown preset {shown(name)} (known: {', '.join(presets)})")
     return presets[name]
 
 

@@ -266,3 +266,27 @@ def test_the_product_of_ribbons_and_elements_is_bounded(n, elements):
 @pytest.mark.parametrize("n, elements", [(8, 480), (10, 480), (64, 75)])
 def test_designs_up_to_the_product_are_taken(n, elements):
     assert CentralDesign(n_ribbons=n, elements=elements).elements == elements
+
+
+LONG = "a" * 100_000
+
+
+@pytest.mark.timeout(10)
+@pytest.mark.parametrize(
+    "path, value",
+    [
+        ("surface", LONG),
+        ("strategy.release", LONG),
+        ("strategy.name", LONG),
+        ("strategy.thickness", LONG),
+        ("strategy.points", [[LONG, 0.0]]),
+        ("material.E", LONG),
+        ("strategy.widths", [LONG]),
+        ("surface", {"kind": "implicit", "F": "x - 0/0 + " + "+".join(["y"] * 990)}),
+        ("surface", {"kind": "implicit", "F": "x^2 + y^2 + z^2 - 1", "side": LONG}),
+        ("surface", {"kind": "implicit", "F": "x^2 + y^2 + z^2 - 1", "scale": LONG}),
+    ],
+)
+def test_long_user_values_are_quoted_short(path, value):
+    msg = _refusal(_doc(path, value))
+    assert len(msg) < 400 and "a" * 100 not in msg, msg
