@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib
 
+from studio.geometry.errors import shown
 from studio.geometry.surface import Surface, SurfaceError
 
 #: kind -> (module, class, required keys, optional keys, {spec key: constructor argument})
@@ -57,7 +58,7 @@ def surface_from_spec(spec: dict) -> Surface:
     kind = spec.get("kind")
     if kind not in KINDS:
         raise SurfaceError(
-            f"unknown surface kind {kind!r} (known: {', '.join(KINDS)})"
+            f"unknown surface kind {shown(kind)} (known: {', '.join(KINDS)})"
             if kind is not None
             else f"a surface spec needs a 'kind' ({', '.join(KINDS)})"
         )
@@ -68,9 +69,11 @@ def surface_from_spec(spec: dict) -> Surface:
     unknown = sorted(set(spec) - set(required) - set(optional) - {"kind"})
     if unknown:
         allowed = ", ".join(required + optional)
+        names = ", ".join(shown(k, 30) for k in unknown[:5])
+        if len(unknown) > 5:
+            names += f", ... ({len(unknown)} in all)"
         raise SurfaceError(
-            f"unknown key(s) {', '.join(repr(k) for k in unknown)} in {kind} surface spec "
-            f"(allowed: {allowed})"
+            f"unknown key(s) {names} in {kind} surface spec (allowed: {allowed})"
         )
     cls = getattr(importlib.import_module(modname), clsname)
     kwargs = {rename.get(k, k): v for k, v in spec.items() if k != "kind"}
