@@ -185,15 +185,24 @@ def checkpoint_data(ck: Checkpoint) -> dict:
     }
 
 
+def checkpoint_checksum(data: dict) -> str:
+    """sha256 of the canonical JSON of a checkpoint's data without its checksum:
+    a file edited or damaged after it was written is told apart from one that
+    merely parses. default=repr: an evaluation's free-form ``extra`` may hold an
+    object JSON has no form for; it is informative only and must not stop a run."""
+    body = {k: v for k, v in data.items() if k != "checksum"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=True, default=repr)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
 def save_checkpoint(path: str | os.PathLike, checkpoint: Checkpoint) -> None:
     """Write ``checkpoint`` to ``path`` atomically (the folder is created)."""
     folder = os.path.dirname(os.fspath(path))
     if folder:
         os.makedirs(folder, exist_ok=True)
-    # default=repr: an evaluation's free-form ``extra`` may hold an object JSON
-    # has no form for; it is informative only, and must not stop a long run
-    text = json.dumps(checkpoint_data(checkpoint), allow_nan=True, separators=(",", ":"),
-                      default=repr)
+    data = checkpoint_data(checkpoint)
+    data["checksum"] = checkpoint_checksum(data)
+    text = json.dumps(data, allow_nan=True, separators=(",", ":"), default=repr)
     atomic_write(path, text + "\n", "checkpoint")
 
 
@@ -234,10 +243,11 @@ class _Reader:
         ind = creator.Individual(self.floats(self.get(item, "x", list, f"{where}.x"),
                                              f"{where}.x", n))
         fit = self.floats(self.get(item, "fitness", list, f"{where}.fitness"), f"{where}.fitness")
-        if len(fit) > 1:
-            raise self.bad(f"{where}.fitness", "must hold at most one value")
-        if fit:
-            ind.fitness.values = tuple(fit)
+        # a checkpoint is written after a complete generation: every individual
+        # has been evaluated
+        if len(fit) != 1:
+            raise self.bad(f"{where}.fitness", "must hold one value")
+        ind.fitness.values = tuple(fit)
         return ind
 
 
@@ -297,6 +307,8 @@ def load_checkpoint(path: str | os.PathLike) -> Checkpoint:
     stored = r.get(prob, "fingerprint", str, "problem.fingerprint")
     if fingerprint(identity) != stored:
         raise r.bad("problem.fingerprint", "does not match its problem (edited by hand?)")
+    if r.get(data, "checksum", str, "checksum") != checkpoint_checksum(data):
+        raise r.bad("checksum", "does not match its contents (edited or corrupted)")
     names = tuple(str(n) for n in r.get(data, "names", list, "names"))
     n = len(names)
     lower = tuple(r.floats(r.get(data, "lower", list, "lower"), "lower", n))
@@ -307,8 +319,6 @@ def load_checkpoint(path: str | os.PathLike) -> Checkpoint:
     hof = tools.HallOfFame(r.get(hof_data, "maxsize", int, "hall_of_fame.maxsize"))
     hof.items = [r.individual(item, f"hall_of_fame.items[{i}]", n)
                  for i, item in enumerate(r.get(hof_data, "items", list, "hall_of_fame.items"))]
-    if any(not ind.fitness.valid for ind in hof.items):
-        raise r.bad("hall_of_fame.items", "must all have a fitness")
     # HallOfFame keeps its keys (the fitnesses) in ascending order, items best first
     hof.keys = [ind.fitness for ind in reversed(hof.items)]
 
@@ -345,9 +355,14 @@ def load_checkpoint(path: str | os.PathLike) -> Checkpoint:
     r.get(data, "generation", int, "generation")
     settings = r.get(data, "settings", dict, "settings")
     try:
-        AGASettings.from_dict(settings)
+        stored = AGASettings.from_dict(settings)
     except (TypeError, ValueError) as exc:
         raise r.bad("settings", f"are not AGA settings ({exc})") from None
+    if len(population) != stored.population:
+        raise r.bad("population", f"holds {len(population)} individuals, not the "
+                    f"{stored.population} of its settings")
+    if population and not hof.items:
+        raise r.bad("hall_of_fame.items", "is empty")
     counters = r.get(data, "counters", dict, "counters")
     failures = r.get(data, "failure_messages", dict, "failure_messages")
     for where, d in (("counters", counters), ("failure_messages", failures)):
@@ -371,7 +386,7 @@ def load_checkpoint(path: str | os.PathLike) -> Checkpoint:
         problem=identity,
     )
     # the run looks every individual of the population and the hall of fame up
-    missing = [k for ind in [*population, *hof.items] if ind.fitness.valid
+    missing = [k for ind in [*population, *hof.items]
                for k in [tuple(float(v) for v in ind)] if k not in cache]
     if missing:
         raise r.bad("cache", f"lacks the evaluation of individual {missing[0]}")

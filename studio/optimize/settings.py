@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import asdict, dataclass, fields, replace
 
@@ -31,6 +32,14 @@ MAX_POPULATION = 10_000
 MAX_GENERATIONS = 100_000
 MAX_WORKERS = 256
 MAX_REFINE_BUDGET = 100_000
+
+
+_OPTIONAL_INT = ("workers", "chunk")
+_OPTIONAL_BOOL = ("in_process",)
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
 
 
 @dataclass(frozen=True)
@@ -69,6 +78,13 @@ class AGASettings:
     mp_context: str = "spawn"  # or "forkserver"; never "fork" (a GUI parent's Qt)
 
     def __post_init__(self) -> None:
+        self._check_types()
+        for name in ("k1", "k2", "k3", "k4", "pm_floor", "converged_tol"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)!r}")
+        for name in ("eta_crossover", "eta_mutation"):
+            if not 0.0 < getattr(self, name) <= 1000.0:
+                raise ValueError(f"{name} must be in (0, 1000], got {getattr(self, name)!r}")
         if self.population < 2:
             raise ValueError("population must be at least 2")
         if self.population > MAX_POPULATION:
@@ -98,6 +114,29 @@ class AGASettings:
             raise ValueError("refine_method must be 'Nelder-Mead' or 'Powell'")
         if self.mp_context not in ("spawn", "forkserver"):
             raise ValueError("mp_context must be 'spawn' or 'forkserver'")
+
+    def _check_types(self) -> None:
+        """Every field of the kind its default has: settings also come from
+        checkpoint files, and a string where a number belongs would fail
+        deep inside the run instead of here."""
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in _OPTIONAL_INT:
+                ok = v is None or _is_int(v)
+            elif f.name in _OPTIONAL_BOOL:
+                ok = v is None or isinstance(v, bool)
+            elif f.name == "checkpoint":
+                ok = v is None or isinstance(v, str)
+            elif isinstance(f.default, bool):
+                ok = isinstance(v, bool)
+            elif isinstance(f.default, int):
+                ok = _is_int(v)
+            elif isinstance(f.default, float):
+                ok = (_is_int(v) or isinstance(v, float)) and math.isfinite(v)
+            else:
+                ok = isinstance(v, type(f.default))
+            if not ok:
+                raise ValueError(f"{f.name} has the wrong type or value: {v!r}")
 
     @property
     def n_workers(self) -> int:

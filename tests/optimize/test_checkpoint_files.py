@@ -21,6 +21,7 @@ from studio.optimize.checkpoint import (
     CHECKPOINT_VERSION,
     CheckpointError,
     check_problem,
+    checkpoint_checksum,
     fingerprint,
     problem_identity,
 )
@@ -196,6 +197,13 @@ def _hostile(path, kind, good: bytes):
             del data["hall_of_fame"]
         elif kind == "bool-generation":
             data["generation"] = True
+        if kind == "edited-fitness":
+            data["population"][0]["fitness"] = [0.0]  # the checksum is left as it was
+        elif kind == "no-checksum":
+            del data["checksum"]
+        elif kind != "edited-identity":
+            # a consistent file from another writer: its fields are checked one by one
+            data["checksum"] = checkpoint_checksum(data)
         path.write_text(json.dumps(data))
     return path
 
@@ -224,6 +232,8 @@ KINDS = {
     "history": "history[0] is not a generation record",
     "missing-field": "hall_of_fame is missing",
     "bool-generation": "generation has the wrong type (bool)",
+    "edited-fitness": "checksum does not match its contents (edited or corrupted)",
+    "no-checksum": "checksum is missing",
 }
 
 

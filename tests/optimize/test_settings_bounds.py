@@ -63,3 +63,25 @@ def test_output_paths_are_refused_before_the_run(tmp_path, capsys, make, option,
     assert time.perf_counter() - t0 < 10.0
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and err.startswith("studio optimize: ") and expect in err, err
+
+
+@pytest.mark.parametrize(
+    "field, value, expect",
+    [
+        ("k1", "x", "k1 has the wrong type or value: 'x'"),
+        ("k3", None, "k3 has the wrong type or value: None"),
+        ("eta_mutation", -1e308, "eta_mutation must be in (0, 1000], got -1e+308"),
+        ("pm_floor", float("nan"), "pm_floor has the wrong type or value: nan"),
+        ("seed", {}, "seed has the wrong type or value: {}"),
+        ("population", 50.0, "population has the wrong type or value: 50.0"),
+        ("refine", 1, "refine has the wrong type or value: 1"),
+        ("workers", "2", "workers has the wrong type or value: '2'"),
+        ("k2", 1.5, "k2 must be in [0, 1], got 1.5"),
+    ],
+)
+def test_settings_of_the_wrong_type_are_refused(field, value, expect):
+    """Settings also come from checkpoint files: a wrong type is refused by name
+    here instead of failing deep inside the run."""
+    with pytest.raises(ValueError) as err:
+        AGASettings(**{field: value})
+    assert str(err.value) == expect
