@@ -15,12 +15,14 @@ import time
 import numpy as np
 import pytest
 from gui_helpers import ARTIFACTS, drag
-from PySide6.QtCore import QPoint
+from PySide6.QtCore import QEvent, QObject, QPoint
 from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import QApplication, QMessageBox, QWidget
 
-xlib_display = pytest.importorskip("Xlib.display")
+# a hard import: python-xlib is in the test extra, and a missing one must not
+# quietly skip the only tests that look at the screen
 from Xlib import X  # noqa: E402
+from Xlib import display as xlib_display  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -175,16 +177,34 @@ def test_screenshot_file_shows_what_the_screen_shows(make_window, qtbot, tmp_pat
     assert changed_share(whole, shot) < 0.01, "the screenshot differs from the screen"
 
 
+class _PaintCounter(QObject):
+    def __init__(self) -> None:
+        super().__init__()
+        self.count = 0
+
+    def eventFilter(self, obj, event) -> bool:  # noqa: N802 -- Qt's name
+        if event.type() == QEvent.Type.Paint:
+            self.count += 1
+        return False
+
+
 def _label_repaint_ms(w, qtbot) -> float:
-    """Median wall time of one synchronous repaint of a readout label (ms)."""
-    qtbot.wait(300)  # let start-up paints settle
+    """Median wall time of a readout label's repaint and its flush to the window (ms)."""
+    qtbot.wait(1000)  # start-up paints settled: a repaint() then paints at once
     label = w.readout.labels["rate"]
+    assert not label.visibleRegion().isEmpty(), "the label is not on screen"
+    counter = _PaintCounter()
+    label.installEventFilter(counter)
     times = []
-    for k in range(30):
+    for k in range(20):
         label.setText(f"{k} /s")
         t0 = time.perf_counter()
-        label.repaint()  # paints and flushes to the window now
+        label.repaint()
+        QApplication.processEvents()
         times.append(time.perf_counter() - t0)
+    label.removeEventFilter(counter)
+    # a repaint that painted nothing measures nothing: make sure they painted
+    assert counter.count >= 15, f"only {counter.count} of 20 repaints painted the label"
     return 1000 * float(np.median(times))
 
 
