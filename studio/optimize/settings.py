@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import math
+import numbers
 import os
 from dataclasses import asdict, dataclass, fields, replace
+
+import numpy as np
 
 #: the fields that shape the search itself; a resumed run takes these from its
 #: checkpoint so that it continues exactly the run that wrote it
@@ -39,7 +42,8 @@ _OPTIONAL_BOOL = ("in_process",)
 
 
 def _is_int(v) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
+    # numbers.Integral: numpy integers too; bool is an int to Python, not here
+    return isinstance(v, numbers.Integral) and not isinstance(v, (bool, np.bool_))
 
 
 @dataclass(frozen=True)
@@ -124,15 +128,16 @@ class AGASettings:
             if f.name in _OPTIONAL_INT:
                 ok = v is None or _is_int(v)
             elif f.name in _OPTIONAL_BOOL:
-                ok = v is None or isinstance(v, bool)
+                ok = v is None or isinstance(v, (bool, np.bool_))
             elif f.name == "checkpoint":
                 ok = v is None or isinstance(v, str)
             elif isinstance(f.default, bool):
-                ok = isinstance(v, bool)
+                ok = isinstance(v, (bool, np.bool_))
             elif isinstance(f.default, int):
                 ok = _is_int(v)
             elif isinstance(f.default, float):
-                ok = (_is_int(v) or isinstance(v, float)) and math.isfinite(v)
+                ok = (isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+                      and math.isfinite(v))
             else:
                 ok = isinstance(v, type(f.default))
             if not ok:
