@@ -4,6 +4,7 @@ ribbons as its rotations about the X axis through O by k pi / n."""
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -72,6 +73,29 @@ def _below_platform(surface) -> str | None:
     )
 
 
+def _sequence_labels(k: int) -> list[str]:
+    """L, A1..Ak, O, -Ak..-A1, R: the names of the projection's points."""
+    a = [f"A{i + 1}" if k > 1 else "A" for i in range(k)]
+    return ["L", *a, "O", *(f"-{n}" for n in reversed(a)), "R"]
+
+
+def _named_coincidence(problem: str, k: int) -> str:
+    """'sample points 1 and 2 ... coincide' said with the points' names (A and O)."""
+    m = re.match(r"sample points (\d+) and (\d+) of the centroid line coincide$", problem)
+    if not m:
+        return problem
+    labels = _sequence_labels(k)
+    i, j = int(m.group(1)), int(m.group(2))
+    if i > k:  # the mirrored half repeats the first: name the points the user gave
+        i, j = len(labels) - 1 - j, len(labels) - 1 - i
+    if labels[i] == "L":  # the user's point is the later one of the pair
+        i, j = j, i
+    return (
+        f"sample point {labels[i]} coincides with {labels[j]} (the centroid line runs "
+        f"{', '.join(labels)}): move it apart"
+    )
+
+
 def check_design(design: CentralDesign, surface=None) -> list[str]:
     """Every reason the design cannot be built (empty when it can)."""
     if surface is None:
@@ -90,6 +114,7 @@ def check_design(design: CentralDesign, surface=None) -> list[str]:
         # a surface query the user's surface cannot answer (its lift finds no
         # root, a rim point is missing) is a reason, like any other problem
         return [str(exc)]
+    problems = [_named_coincidence(p, k) for p in problems]
     if any("cusp" in p or "crosses" in p for p in problems):
         # the commonest slip: A placed on the R half, so the line doubles back
         center, A, R = seq[k + 1], seq[1], seq[-1]

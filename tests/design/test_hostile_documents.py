@@ -290,3 +290,17 @@ LONG = "a" * 100_000
 def test_long_user_values_are_quoted_short(path, value):
     msg = _refusal(_doc(path, value))
     assert len(msg) < 400 and "a" * 100 not in msg, msg
+
+
+@pytest.mark.parametrize(
+    "points, words",
+    [
+        (((0.0, -1e-300),), "sample point A coincides with O"),
+        (((0.0, 0.0),), "sample point A coincides with O"),
+        (((0.0, -10.0), (0.0, -10.0)), "sample point A1 coincides with A2"),
+        (((0.0, -25.0 + 1e-12),), "sample point A coincides with L"),
+    ],
+)
+def test_coinciding_points_are_named(points, words):
+    (problem,) = check_design(CentralDesign(points=points))
+    assert problem.startswith(words) and "L, A" in problem
