@@ -51,7 +51,14 @@ def unit_normals(g: np.ndarray) -> np.ndarray:
     return np.where(n > 0, out, np.nan)
 
 
-def ray_exit(inside, center, angles, start: float, what: str = "surface"):
+def ray_exit(
+    inside,
+    center,
+    angles,
+    start: float,
+    what: str = "surface",
+    unbounded: str = "is the domain unbounded? restrict it with a region",
+):
     """Distance along each ray from ``center`` at ``angles`` to where the
     membership test ``inside(y, z) -> bool array`` first turns false (after
     first turning true, if the centre lies outside). Returns (distances,
@@ -75,8 +82,7 @@ def ray_exit(inside, center, angles, start: float, what: str = "surface"):
     else:
         bad = float(angles[np.argmin(out)])
         raise SurfaceError(
-            f"{what}: the ray from the centre at angle {bad:.4g} rad never leaves D "
-            "(is the domain unbounded? restrict it with a region)"
+            f"{what}: the ray from the centre at angle {bad:.4g} rad never leaves D ({unbounded})"
         )
     steps = np.linspace(0.0, 1.0, _MARCH + 1)
     t = far[:, None] * steps[None, :]
@@ -354,6 +360,9 @@ class GraphSurface(Surface):
     def _outside_hint(self) -> str:
         return ""
 
+    def _unbounded_hint(self) -> str:
+        return "is the domain unbounded? restrict it with a region"
+
     def _centre_problem(self, y: float, z: float) -> str | None:
         """Why the expressions cannot be evaluated at the centre (y, z), equation units."""
         for text, g in self._region_named:
@@ -369,7 +378,9 @@ class GraphSurface(Surface):
 
     def rim_distances(self, angles) -> np.ndarray:
         c = self._center_eq * self.scale
-        d, _ = ray_exit(self.inside, c, angles, self._extent * self.scale, self.name)
+        d, _ = ray_exit(
+            self.inside, c, angles, self._extent * self.scale, self.name, self._unbounded_hint()
+        )
         return d
 
     def rim_points(self, angles) -> np.ndarray:
@@ -385,7 +396,9 @@ class GraphSurface(Surface):
     def domain(self) -> Domain:
         c = self._center_eq * self.scale
         angles = np.linspace(0.0, 2.0 * np.pi, 64, endpoint=False)
-        _, star = ray_exit(self.inside, c, angles, self._extent * self.scale, self.name)
+        _, star = ray_exit(
+            self.inside, c, angles, self._extent * self.scale, self.name, self._unbounded_hint()
+        )
         if not star.all():
             bad = float(angles[np.argmin(star)])
             raise SurfaceError(

@@ -129,6 +129,12 @@ class ImplicitSurface(GraphSurface):
             return f"F = {shown(self.F_text)} {nonfinite_reason(f0, where)}"
         return super()._centre_problem(y, z)
 
+    def _unbounded_hint(self) -> str:
+        return (
+            f"F = {shown(self.F_text)} stays <= 0 on the platform x = {self._x0:g} all along "
+            "it, so D is unbounded: restrict it with a region"
+        )
+
     def _outside_hint(self) -> str:
         c = self._center_given if self._center_given is not None else (0.0, 0.0)
         f0 = float(self._F(x=self._x0, y=c[0], z=c[1]))
