@@ -23,6 +23,7 @@ from studio.geometry.graph import (
     nonfinite_reason,
     split_points,
 )
+from studio.geometry.surface import SurfaceError
 
 _YZ = ("y", "z")
 
@@ -50,7 +51,12 @@ class ExplicitSurface(GraphSurface):
         self.z_range = as_pair(z_range, "z_range")
         super().__init__(scale=scale, center=center, name=name, region=region, extent=extent)
         self.f_text = f_text
-        self.clip_to_platform = bool(clip_to_platform)
+        if not isinstance(clip_to_platform, bool):
+            # bool("false") is True: a string must not silently mean yes
+            raise SurfaceError(
+                f"clip_to_platform must be true or false, got {shown(clip_to_platform)}"
+            )
+        self.clip_to_platform = clip_to_platform
         self._f = field_expression(f_text, _YZ, "f", order=2)
         self._df = tuple(self._f.diff(v) for v in _YZ)
         self._center_eq  # noqa: B018 - validates the centre now

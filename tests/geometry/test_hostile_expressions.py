@@ -155,6 +155,8 @@ BAD_SPECS = [
     ({"kind": "implicit", "F": SPHERE, "name": "n" * 100_000}, "name must be at most 80"),
     ({"kind": "implicit", "F": SPHERE, "name": "two\nlines"}, "name must be at most 80"),
     ({"kind": "k" * 10_000, "F": SPHERE}, "unknown surface kind"),
+    ({"kind": "explicit", "f": "1 - y^2 - z^2", "y_range": [-1, 1], "z_range": [-1, 1],
+      "clip_to_platform": "false"}, "clip_to_platform must be true or false"),
     (dict({"kind": "implicit", "F": SPHERE}, **{f"key{i}" * 40: 1 for i in range(1000)}),
      "(1000 in all)"),
     ({"kind": "explicit", "f": "1 - y^2 - z^2", "y_range": [-1e308, 1e308], "z_range": [-1, 1]},
