@@ -113,6 +113,10 @@ class DesignDocument:
             )
         material = _field(data, "material", dict, "material")
         mesh = _field(data, "mesh", dict, "mesh")
+        # a misspelt optional key (elastic_strian) would silently keep its default
+        _known_keys(strategy, _STRATEGY_KEYS, "strategy")
+        _known_keys(material, ("E", "nu", "elastic_strain"), "material")
+        _known_keys(mesh, ("elements",), "mesh")
         try:
             design = CentralDesign(
                 surface=surface,
@@ -162,6 +166,20 @@ _MAX_INT = 2**31
 _PATHS = {k: "strategy." for k in (
     "n_ribbons", "points", "phi0", "central_fraction", "thickness", "widths", "release")}
 _PATHS["elements"] = "mesh."
+
+
+_STRATEGY_KEYS = (
+    "name", "n_ribbons", "points", "phi0", "central_fraction", "thickness", "widths", "release")
+
+
+def _known_keys(obj: dict, known, path: str) -> None:
+    unknown = sorted(str(k) for k in set(obj) - set(known))
+    if unknown:
+        names = ", ".join(shown(k, 30) for k in unknown[:5])
+        more = f", ... ({len(unknown)} in all)" if len(unknown) > 5 else ""
+        raise DesignError(
+            f"project file: {path} has unknown key(s) {names}{more} (known: {', '.join(known)})"
+        )
 
 
 def _material_dict(m: Material) -> dict:

@@ -304,3 +304,15 @@ def test_long_user_values_are_quoted_short(path, value):
 def test_coinciding_points_are_named(points, words):
     (problem,) = check_design(CentralDesign(points=points))
     assert problem.startswith(words) and "L, A" in problem
+
+
+@pytest.mark.parametrize(
+    "section, key",
+    [("material", "elastic_strian"), ("strategy", "thicknes"), ("mesh", "element"),
+     ("strategy", "__class__")],
+)
+def test_a_misspelt_key_is_refused_not_ignored(section, key):
+    data = copy.deepcopy(BASE)
+    data[section][key] = 0.05
+    msg = _refusal(data)
+    assert f"{section} has unknown key(s) '{key}'" in msg
