@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 from PySide6.QtCore import QSettings, Qt, QTimer, Signal
-from PySide6.QtGui import QAction, QCloseEvent, QKeySequence, QUndoStack
+from PySide6.QtGui import QAction, QCloseEvent, QGuiApplication, QKeySequence, QUndoStack
 from PySide6.QtWidgets import (
     QApplication,
     QCheckBox,
@@ -247,7 +247,7 @@ class MainWindow(QMainWindow):
         super().__init__()
         self._solve = solve  # False: draw target and precursor only (tests of files etc.)
         self.setWindowTitle(f"untitled[*] — {APP_NAME}")
-        self.resize(1500, 920)
+        self._fit_to_screen(1500, 920)
         self.settings = settings if settings is not None else QSettings()
         self.recent = RecentFiles(self.settings)
         self.state = AppState(self)
@@ -330,6 +330,21 @@ class MainWindow(QMainWindow):
         self._offer_recovery = offer_recovery
 
     # -- construction --------------------------------------------------------
+    def _fit_to_screen(self, width: int, height: int) -> None:
+        """Open at ``width`` x ``height`` px, or at the screen's available size when
+        that is smaller: a 1500 x 920 window on a 1280 x 720 screen (no window manager
+        to shrink it, as under Xvfb or a bare VNC session) hid the Optimize and
+        Errors docks past the screen's edge."""
+        screen = self.screen() or QGuiApplication.primaryScreen()
+        if screen is None:
+            self.resize(width, height)
+            return
+        room = screen.availableGeometry()
+        fits = width <= room.width() and height <= room.height()
+        self.resize(min(width, room.width()), min(height, room.height()))
+        if not fits:  # a window manager also takes its frame off the available size
+            self.setWindowState(self.windowState() | Qt.WindowState.WindowMaximized)
+
     def _dock(self, title: str, widget: QWidget, area: Qt.DockWidgetArea) -> QDockWidget:
         dock = QDockWidget(title, self)
         dock.setObjectName(title)
