@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from studio.gui import core
-from studio.gui.lifeline import die_with_parent
 from studio.gui.model import RibbonDraw, WedgeDraw
+from studio.lifeline import die_with_parent
 
 
 @dataclass(frozen=True)

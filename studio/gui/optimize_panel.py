@@ -18,7 +18,7 @@ from collections.abc import Callable
 from typing import Any
 
 from PySide6.QtCharts import QChart, QChartView, QLineSeries, QValueAxis
-from PySide6.QtCore import QObject, Qt, Signal
+from PySide6.QtCore import QObject, Qt, QTimer, Signal
 from PySide6.QtGui import QPainter
 from PySide6.QtWidgets import (
     QCheckBox,
@@ -116,8 +116,11 @@ def run_in_processes(run, problem, settings: AGASettings, state: RunState):
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
+    from studio.lifeline import die_with_parent
+
     with ProcessPoolExecutor(
-        max_workers=1, mp_context=multiprocessing.get_context(settings.mp_context)
+        max_workers=1, mp_context=multiprocessing.get_context(settings.mp_context),
+        initializer=die_with_parent,  # a killed studio must not leave its worker running
     ) as pool:
         return run(problem, settings, state, map_fn=pool.map)
 
@@ -217,6 +220,10 @@ class OptimizePanel(QWidget):
         self._reporter.failure.connect(self._on_failure)
         self._failure_handler = _FailureHandler(self._reporter)
         self._paused_shown = False
+        # a pause takes effect only when the evaluations under way are done: poll
+        # the run's "holding" flag so the panel says "paused" only once it is true
+        self._hold_poll = QTimer(self, interval=100)
+        self._hold_poll.timeout.connect(self._show_pause)
 
         self.best_series = QLineSeries(name="best δ̄ (%)")
         self.mean_series = QLineSeries(name="mean δ̄ (%)")
@@ -314,14 +321,29 @@ class OptimizePanel(QWidget):
             self._state.request_pause()
             self._paused_shown = True
             self._eta_before_pause = self.eta_label.text()
-            self.eta_label.setText("paused")
-            self.activity.setText("paused: the run holds after the evaluations under way")
+            self.eta_label.setText("pausing…")
+            self.activity.setText("pause requested: the run holds when the evaluations "
+                                  "under way are done")
+            self._hold_poll.start()
+            self._show_pause()
             self._update_buttons()
+
+    def _show_pause(self) -> None:
+        """Say "paused" only while the run is really held (RunState.holding)."""
+        state = self._state
+        if state is None or not self._paused_shown:
+            self._hold_poll.stop()
+            return
+        holding = getattr(state, "holding", None)
+        if holding is not None and holding.is_set():
+            self.eta_label.setText("paused")
+            self.activity.setText("paused: no evaluations run until Resume")
 
     def resume(self) -> None:
         if self._state is not None:
             self._state.resume()
             self._paused_shown = False
+            self._hold_poll.stop()
             self.eta_label.setText(getattr(self, "_eta_before_pause", "ETA –"))
             self.activity.setText("resumed")
             self._update_buttons()
@@ -350,6 +372,13 @@ class OptimizePanel(QWidget):
         self.progress.setValue(int(round(100 * report.progress)))
         if self._paused_shown:  # paused: the estimate waits for the run to resume
             self._eta_before_pause = format_eta(report.eta)
+            holding = getattr(self._state, "holding", None)
+            if holding is None or not holding.is_set():
+                # the run has not reached a hold yet: a generation of already
+                # evaluated (cached) designs or the chunk under way still ends
+                self.activity.setText(
+                    f"pause requested: generation {report.generation} finished meanwhile; "
+                    "the run holds before its next evaluations")
         else:
             self.eta_label.setText(format_eta(report.eta))
             nxt = report.generation + 1
@@ -409,6 +438,7 @@ class OptimizePanel(QWidget):
     def _on_done(self, outcome: Outcome) -> None:
         self.progress.setRange(0, 100)
         self._paused_shown = False
+        self._hold_poll.stop()
         if outcome.ok:
             r = outcome.result
             self.result = r

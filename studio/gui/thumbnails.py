@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from studio.gui import core
-from studio.gui.lifeline import die_with_parent
+from studio.lifeline import die_with_parent
 
 THUMB = 64
 

@@ -20,6 +20,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 
+from studio.lifeline import die_with_parent
 from studio.optimize.problem import Evaluation, Problem, failed
 
 log = logging.getLogger(__name__)
@@ -60,6 +61,7 @@ class EvaluateTask:
 
 def _init_worker(problem_bytes: bytes) -> None:
     global _WORKER_PROBLEM
+    die_with_parent()  # a killed studio or CLI must not leave its workers running
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _WORKER_PROBLEM = pickle.loads(problem_bytes)
 

@@ -79,38 +79,60 @@ def _alive(pid: int) -> bool:
     return state != "Z"  # a zombie has ended; only its parent's wait is missing
 
 
-@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc (Linux)")
-def test_children_end_when_the_studio_is_killed(tmp_path):
-    """SIGKILL the studio: its live-solve child and the resource tracker go too."""
+def _kill_and_watch_children(tmp_path: Path, argv: list[str], ready) -> None:
+    """Run ``argv``; once ``ready(children)``, SIGKILL it: its children must end in 5 s."""
     env = dict(os.environ, QT_QPA_PLATFORM="xcb", XDG_CONFIG_HOME=str(tmp_path / "config"),
                XDG_DATA_HOME=str(tmp_path / "data"), XDG_CACHE_HOME=str(tmp_path / "cache"))
-    log = (tmp_path / "studio.log").open("wb")
-    studio = subprocess.Popen([sys.executable, "-m", "studio", "gui", "hemisphere"], env=env,
-                              stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    log_path = tmp_path / "process.log"
+    log = log_path.open("wb")
+    proc = subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT,
+                            stdin=subprocess.DEVNULL)
     children: dict[int, str] = {}
     try:
         deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and studio.poll() is None:
-            children = _children(studio.pid)
-            if any("spawn_main" in c for c in children.values()) and \
-                    any("resource_tracker" in c for c in children.values()):
+        while time.monotonic() < deadline and proc.poll() is None:
+            children = _children(proc.pid)
+            if ready(children):
                 break
             time.sleep(0.2)
-        assert studio.poll() is None, (tmp_path / "studio.log").read_text()
-        assert any("spawn_main" in c for c in children.values()), \
-            f"no live-solve child started in 120 s: {children}"
-        studio.send_signal(signal.SIGKILL)
-        studio.wait(10)
+        assert proc.poll() is None, log_path.read_text()
+        assert ready(children), f"the expected children did not start in 120 s: {children}"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(10)
         deadline = time.monotonic() + 5
         while time.monotonic() < deadline and any(_alive(p) for p in children):
             time.sleep(0.1)
         left = {p: c for p, c in children.items() if _alive(p)}
-        assert not left, f"still running 5 s after the studio was killed: {left}"
+        assert not left, f"still running 5 s after {argv[2:4]} was killed: {left}"
     finally:
-        if studio.poll() is None:
-            studio.kill()
-            studio.wait(10)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(10)
         for pid in children:  # never leave them to the next test, whatever failed
             if _alive(pid):
                 os.kill(pid, signal.SIGKILL)
         log.close()
+
+
+def _spawned(children: dict[int, str]) -> int:
+    return sum("spawn_main" in c for c in children.values())
+
+
+needs_proc = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+
+
+@needs_proc
+def test_children_end_when_the_studio_is_killed(tmp_path):
+    """SIGKILL the studio: its live-solve child and the resource tracker go too."""
+    _kill_and_watch_children(
+        tmp_path, [sys.executable, "-m", "studio", "gui", "hemisphere"],
+        lambda ch: _spawned(ch) >= 1 and any("resource_tracker" in c for c in ch.values()))
+
+
+@needs_proc
+def test_optimizer_workers_end_when_the_optimizer_is_killed(tmp_path):
+    """SIGKILL ``studio optimize --workers 2`` mid-run: both workers go too."""
+    _kill_and_watch_children(
+        tmp_path, [sys.executable, "-m", "studio", "optimize", "hemisphere", "--workers", "2",
+                   "--population", "12", "--generations", "50", "--quiet"],
+        lambda ch: _spawned(ch) >= 2)
