@@ -140,9 +140,18 @@ def test_eta_is_frozen_while_paused(make_window, qtbot):
         assert panel.eta_label.text().startswith("ETA ")
         panel.pause_button.click()
         n = len(reports)
-        assert panel.eta_label.text() == "paused"
-        qtbot.wait(1500)  # generations under way still report: the ETA stays frozen
-        assert panel.eta_label.text() == "paused"
+        state = panel._state
+        # "paused" only once the run is really held: until the evaluations under way
+        # are done it says "pausing…", and the ETA no longer counts in either case
+        if not state.holding.is_set():
+            assert panel.eta_label.text() == "pausing…"
+            assert "pause requested" in panel.activity.text()
+        qtbot.waitUntil(state.holding.is_set, timeout=60_000)
+        qtbot.waitUntil(lambda: panel.eta_label.text() == "paused", timeout=1000)
+        assert "Resume" in panel.activity.text()
+        held = len(reports)
+        qtbot.wait(1500)  # held: no generation ends and the ETA stays frozen
+        assert len(reports) == held and panel.eta_label.text() == "paused"
         panel.resume_button.click()
         assert panel.eta_label.text().startswith("ETA ")
         qtbot.waitUntil(lambda: len(reports) >= n + 2, timeout=120_000)
