@@ -98,6 +98,10 @@ class SettingsDialog(QDialog):
         self.weights_message = QLabel("")
         self.weights_message.setObjectName("weightsMessage")
         self.weights_message.setWordWrap(True)
+        # room for two lines from the start: a message that appeared later wrapped
+        # into a row one line high and its second line was cut in half
+        self._two_lines = 2 * self.weights_message.fontMetrics().lineSpacing() + 2
+        self.weights_message.setMinimumHeight(self._two_lines)
         self.normalise = QPushButton("Make them add up to 100 %")
         self.normalise.setToolTip("scale the three weights in proportion so that they add "
                                   "up to 100 %")
@@ -143,9 +147,16 @@ class SettingsDialog(QDialog):
         self.normalise.setEnabled(problem is not None
                                   and self.w_C.value() + self.w_e3.value() + self.w_e1.value() > 0)
         if problem is not None:
-            self.weights_message.setText(f"<span style='color:#b00000'>{problem}</span>")
+            self._say(f"<span style='color:#b00000'>{problem}</span>")
         elif not self.weights_message.text().startswith("scaled"):
-            self.weights_message.setText("")
+            self._say("")
+
+    def _say(self, text: str) -> None:
+        """Show ``text`` under the weights, tall enough for all its wrapped lines."""
+        label = self.weights_message
+        label.setText(text)
+        need = label.heightForWidth(max(1, label.contentsRect().width()))
+        label.setMinimumHeight(max(self._two_lines, need + 2))
 
     def normalise_weights(self) -> None:
         """Scale the weights to add up to 100 %, and say from what."""
@@ -160,7 +171,7 @@ class SettingsDialog(QDialog):
             box.blockSignals(True)
             box.setValue(v)
             box.blockSignals(False)
-        self.weights_message.setText(
+        self._say(
             "scaled from " + " / ".join(f"{v:g}" for v in values)
             + " % to " + " / ".join(f"{v:g}" for v in scaled) + " %"
         )

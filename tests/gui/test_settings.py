@@ -107,3 +107,25 @@ def test_weights_problem_refuses_negative_and_every_field_is_bounded_with_units(
             assert box.toolTip()
     finally:
         dialog.deleteLater()
+
+
+def test_weights_message_is_shown_whole(qtbot):
+    """The refusal wrapped to two lines in a dialog that did not grow: its second
+    line ("not 100 %") was cut in half on screen."""
+    from studio.gui.model import DesignSettings
+
+    dialog = SettingsDialog(DesignSettings())
+    qtbot.addWidget(dialog)
+    dialog.show()
+    qtbot.waitExposed(dialog)
+    for value in (90.0, 0.0):  # the refusal, then "scaled from … to …" after normalising
+        dialog.w_C.setValue(value if value else 90.0)
+        if not value:
+            dialog.normalise.click()
+        qtbot.wait(50)  # let the layout settle as on screen
+        label = dialog.weights_message
+        text = label.text()
+        assert text
+        need = label.heightForWidth(label.contentsRect().width())
+        assert label.contentsRect().height() >= need, (text, label.height(), need)
+        assert label.visibleRegion().boundingRect().height() >= need
