@@ -481,6 +481,9 @@ class MainWindow(QMainWindow):
         self.state.set_path(path)
         self.undo_stack.setClean()
         self.setWindowModified(False)
+        # the same surface as before emits no surfaceChanged: the gallery must still
+        # mark this document's preset and drop a refusal of an earlier double-click
+        self.surface_panel.show_document_surface(core.surface_spec_of(doc))
 
     def _document_changed(self, doc: Any) -> None:
         self._pending_doc = doc
@@ -745,6 +748,8 @@ class MainWindow(QMainWindow):
             text = f"{label} is {reason}"  # "preset arch is not designable yet: needs …"
             self.state.status(text, 0)
             self.messages.add("warning", "surface", text)
+            # the refused preset must not stay marked as if it were the one loaded
+            self.surface_panel.mark_document_surface(core.surface_spec_of(self.state.document))
             self.surface_panel.show_refusal(text)
             return
         try:

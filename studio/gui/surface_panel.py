@@ -359,6 +359,13 @@ class SurfacePanel(QWidget):
         item = self.preset_item(name)
         return item is not None and item.data(Qt.ItemDataRole.UserRole + 1) is None
 
+    def mark_document_surface(self, spec: Any) -> None:
+        """Mark the loaded document's preset in the gallery, or none for a typed one."""
+        if isinstance(spec, str):
+            self.select_preset(spec)
+        else:
+            self.gallery.clearSelection()
+
     def show_document_surface(self, spec: Any) -> None:
         """The loaded document's surface: mark its preset, show its expression."""
         if isinstance(spec, str):

@@ -164,6 +164,30 @@ def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
     assert "not designable" not in panel.gallery_message.text()
 
 
+def test_a_refused_preset_does_not_stay_marked_as_loaded(make_window, qtbot, tmp_path):
+    """Double-clicking ellipsoid left it highlighted over the hemisphere still
+    loaded, and opening a hemisphere project kept the refusal on screen."""
+    w = make_window("hemisphere", solve=False)
+    panel = w.surface_panel
+    gallery = panel.gallery
+    w.save_to(tmp_path / "hemi.json")
+    item = panel.preset_item("ellipsoid")
+    gallery.doItemsLayout()
+    gallery.scrollToItem(item)
+    rect = gallery.visualItemRect(item)
+    qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+    qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+    assert core.surface_key(w.state.document) == "hemisphere"
+    assert "ellipsoid is not designable yet" in panel.gallery_message.text()
+    marked = [i.data(Qt.ItemDataRole.UserRole) for i in gallery.selectedItems()]
+    assert marked == ["hemisphere"]
+    assert gallery.currentItem().data(Qt.ItemDataRole.UserRole) == "hemisphere"
+
+    assert w.open_path(tmp_path / "hemi.json")
+    assert "not designable" not in panel.gallery_message.text()
+    assert [i.data(Qt.ItemDataRole.UserRole) for i in gallery.selectedItems()] == ["hemisphere"]
+
+
 def test_expression_message_wraps_and_keeps_its_full_text(make_window, qtbot):
     w = make_window("hemisphere", solve=False)
     panel = w.surface_panel
