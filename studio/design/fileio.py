@@ -149,8 +149,9 @@ def parse_json(text: str, what: str = "file", max_depth: int = MAX_DEPTH,
             return json.loads(text)
         return json.loads(text, parse_constant=_refuse_constant)
     except json.JSONDecodeError as exc:
-        raise FileError(f"{what} is not valid JSON: {exc.msg} at line {exc.lineno}, "
-                        f"column {exc.colno}") from None
+        # json's messages may end in "at" ("Unterminated string starting at")
+        raise FileError(f"{what} is not valid JSON: {exc.msg} (line {exc.lineno}, "
+                        f"column {exc.colno})") from None
     except RecursionError:
         raise FileError(f"{what} is nested deeper than the {max_depth} levels allowed") from None
     except ValueError as exc:  # NaN/Infinity, or an integer of more than 4300 digits

@@ -49,7 +49,7 @@ def _write(path, data: bytes):
         (lambda p: _write(p, b'{"format": -Infinity}'), "-Infinity is not a JSON number"),
         (lambda p: _write(p, b'{"v": ' + b"9" * 5000 + b"}"), "not valid JSON: Exceeds the limit"),
         (lambda p: _write(p, b'{"format": "buckle'), "not valid JSON: Unterminated string"),
-        (lambda p: _write(p, b""), "not valid JSON: Expecting value at line 1, column 1"),
+        (lambda p: _write(p, b""), "not valid JSON: Expecting value (line 1, column 1)"),
         (lambda p: _write(p, b"[1, 2]"), "top level must be a JSON object"),
     ],
     ids=["deep-100000", "deep-objects", "utf16le", "utf16be", "utf32", "random-bytes",
