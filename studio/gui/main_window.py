@@ -270,7 +270,9 @@ class MainWindow(QMainWindow):
         self._closing = False
         #: the document the layout, 3D view and Errors panel describe (None: nothing yet)
         self.shown_document: Any = None
-        self._logged_failure: tuple[int, str] | None = None  # one log entry per drag
+        # the failures this drag has logged: a drag along the rim alternating between
+        # two reasons logged each again at every switch
+        self._logged_failures: tuple[int, set[str]] = (-1, set())
         self.messages = MessageLog(self)
         install_log(self.messages, self._notify_unexpected)
 
@@ -619,9 +621,12 @@ class MainWindow(QMainWindow):
         self.view3d.render()
         self.readout.show_failure(message)
         self.state.report_solve_failure(message)
-        key = (self._drag_id, message)
-        if key != self._logged_failure:  # a drag along the rim logs its failure once
-            self._logged_failure = key
+        drag, logged = self._logged_failures
+        if drag != self._drag_id:
+            drag, logged = self._drag_id, set()
+            self._logged_failures = (drag, logged)
+        if message not in logged:  # each reason once per drag
+            logged.add(message)
             details = []
             if doc is not None:
                 details.append(f"surface: {core.surface_key(doc)}")
@@ -711,6 +716,9 @@ class MainWindow(QMainWindow):
         if self._pending_doc is not None and not self.throttle.isActive():
             self.throttle.start()  # the released design is solved as it is
         self._drag_id += 1  # the next drag is a new undo step
+        if self._logged_failures[0] == self._drag_id - 1:
+            # the released design's own solve is still this drag's: logged already
+            self._logged_failures = (self._drag_id, self._logged_failures[1])
         self._sync_points(self.state.document)
         if self.shown_document is not self.state.document and not self.readout.failed:
             self.readout.set_stale(True)

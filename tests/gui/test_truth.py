@@ -68,6 +68,8 @@ def test_drag_to_failure_undo_redo_save_reopen_is_what_was_on_screen(
     _settle(qtbot, w)
     assert w.readout.failed, w.readout.status.text()
     _assert_screen_is_document(w)
+    # one drag, one failure in Messages: the released design's re-solve logged it twice
+    assert len([e for e in w.messages.find("solve") if "leaves D" in e.text]) == 1
 
     ctrl, shift = Qt.KeyboardModifier.ControlModifier, Qt.KeyboardModifier.ShiftModifier
     _keys(qtbot, w, Qt.Key.Key_Z, ctrl)
@@ -183,3 +185,22 @@ def test_sample_point_typed_in_mm_is_one_undo_step_and_outside_d_is_refused(
     assert w.undo_stack.count() == 2  # each typed value is its own step, unlike a drag
     w.undo_action.trigger()
     assert abs(zbox.value() + 12.5) < 1e-9 and abs(ybox.value() - 3.5) < 1e-9
+
+
+def test_a_drag_logs_each_failure_once_even_when_the_reasons_alternate(make_window):
+    """Along the rim the reason switched between 'the flat ribbon's inner edge …'
+    and 'centroid line leaves D …': every switch back logged the same one again."""
+    w = make_window("hemisphere")
+    inner_edge = (11.889, -18.479)  # the ribbon's inner edge fails here, not the line
+    w._drag_started(1)
+    for yz in (inner_edge, FAIL_AT, inner_edge, FAIL_AT):
+        w._point_moved(1, *yz)
+    w._drag_finished(1)
+    texts = [e.text for e in w.messages.find("solve")]
+    assert len(texts) == len(set(texts)) == 2, texts
+    assert any("leaves D" in t for t in texts) and any("inner edge" in t for t in texts)
+    # a new drag to the same place is a new edit: its failure is logged again
+    w._drag_started(1)
+    w._point_moved(1, *inner_edge)
+    w._drag_finished(1)
+    assert len(w.messages.find("solve")) == 3
