@@ -131,6 +131,7 @@ class ExpressionEditor(QWidget):
                 self.fields[key][name] = edit
             self.stack.addWidget(page)
         self.stack.setSizePolicy(QSizePolicy.Policy.Preferred, QSizePolicy.Policy.Maximum)
+        self.stack.currentChanged.connect(self._fit_page)
         self.form.currentIndexChanged.connect(self._form_changed)
         self.message = QLabel("")
         self.message.setWordWrap(True)
@@ -148,7 +149,17 @@ class ExpressionEditor(QWidget):
         layout.addWidget(self.stack)
         layout.addWidget(self.message)
         layout.addStretch(1)
+        self._fit_page(self.stack.currentIndex())
         self.last_error: core.SurfaceProblem | None = None
+
+    def _fit_page(self, index: int) -> None:
+        """The stack as tall as the page shown: sized for the five-row parametric
+        page, it pushed the implicit form's message to the dock's bottom edge."""
+        for i in range(self.stack.count()):
+            policy = (QSizePolicy.Policy.Preferred if i == index
+                      else QSizePolicy.Policy.Ignored)
+            self.stack.widget(i).setSizePolicy(policy, policy)
+        self.stack.updateGeometry()
 
     @property
     def kind(self) -> str:

@@ -207,3 +207,29 @@ def test_expression_message_wraps_and_keeps_its_full_text(make_window, qtbot):
     fm = label.fontMetrics()
     assert fm.horizontalAdvance(label.toolTip()) > label.width()  # long enough to need a wrap
     assert label.height() >= 2 * fm.height()  # and it did wrap onto more lines
+
+
+def test_expression_message_sits_under_the_fields_of_the_form_shown(make_window, qtbot):
+    """The stack kept the height of its five-row parametric page: under the two
+    implicit fields the message sat at the dock's bottom edge, half hidden."""
+    w = make_window("hemisphere", solve=False)
+    w.resize(1280, 720)
+    panel = w.surface_panel
+    panel.tabs.setCurrentIndex(1)
+    editor = panel.expression
+    qtbot.waitUntil(editor.isVisible, timeout=5000)
+    for form in ("implicit", "explicit", "parametric", "implicit"):
+        editor.form.setCurrentIndex(list(editor.FORMS).index(form))
+        qtbot.wait(50)
+        fields = list(editor.fields[form].values())
+        last = fields[-1]
+        bottom = last.mapTo(editor, last.rect().bottomLeft()).y()
+        gap = editor.message.y() - bottom
+        assert 0 <= gap <= 3 * editor.layout().spacing() + 12, (form, gap)
+        # the message is inside the dock, or the tab scrolls to it (five parametric rows)
+        area = panel.tabs.currentWidget()
+        top = editor.message.mapTo(area, editor.message.rect().topLeft()).y()
+        fits = top + editor.message.fontMetrics().height() <= area.height()
+        assert fits or area.verticalScrollBar().maximum() > 0, (form, top)
+        if form != "parametric":
+            assert fits, (form, top, area.height())
