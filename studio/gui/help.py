@@ -12,6 +12,7 @@ import platform
 from pathlib import Path
 
 from PySide6.QtCore import Qt, qVersion
+from PySide6.QtGui import QImageReader, QTextCursor, QTextImageFormat
 from PySide6.QtWidgets import QDialog, QDialogButtonBox, QTextBrowser, QVBoxLayout, QWidget
 
 from studio.gui.resources import resource_root
@@ -63,12 +64,65 @@ class HelpWindow(QDialog):
         if path is not None:
             self.browser.setSearchPaths([str(path.parent)])  # images next to the guide
         self.browser.setMarkdown(guide_markdown())
+        self._images = self._image_sizes(path.parent if path is not None else None)
         buttons = QDialogButtonBox(QDialogButtonBox.StandardButton.Close)
         buttons.rejected.connect(self.close)
         layout = QVBoxLayout(self)
         layout.addWidget(self.browser, 1)
         layout.addWidget(buttons)
         self.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
+
+    def _image_sizes(self, folder: Path | None) -> dict[str, tuple[int, int]]:
+        """Natural pixel sizes of the guide's images, by their name in the text."""
+        sizes: dict[str, tuple[int, int]] = {}
+        if folder is None:
+            return sizes
+        block = self.browser.document().begin()
+        while block.isValid():
+            it = block.begin()
+            while not it.atEnd():
+                fmt = it.fragment().charFormat()
+                if fmt.isImageFormat():
+                    name = fmt.toImageFormat().name()
+                    size = QImageReader(str(folder / name)).size()
+                    if size.isValid():
+                        sizes[name] = (size.width(), size.height())
+                it += 1
+            block = block.next()
+        return sizes
+
+    def fit_images(self) -> None:
+        """Scale the guide's screenshots to the window's width: at their natural
+        1920 px they made the guide scroll sideways to be read."""
+        room = max(100, self.browser.viewport().width() - 24)
+        doc = self.browser.document()
+        found = []  # collected first: re-formatting while iterating moves fragments
+        block = doc.begin()
+        while block.isValid():
+            it = block.begin()
+            while not it.atEnd():
+                frag = it.fragment()
+                if frag.charFormat().isImageFormat():
+                    found.append((frag.position(), frag.length(),
+                                  QTextImageFormat(frag.charFormat().toImageFormat())))
+                it += 1
+            block = block.next()
+        for position, length, image in found:
+            natural = self._images.get(image.name())
+            if natural is None:
+                continue
+            w, h = natural
+            scale = min(1.0, room / w)
+            image.setWidth(w * scale)
+            image.setHeight(h * scale)
+            cursor = QTextCursor(doc)
+            cursor.setPosition(position)
+            cursor.setPosition(position + length, QTextCursor.MoveMode.KeepAnchor)
+            cursor.setCharFormat(image)
+
+    def resizeEvent(self, event) -> None:  # noqa: N802
+        super().resizeEvent(event)
+        self.fit_images()
 
 
 def show_help(parent: QWidget) -> HelpWindow:

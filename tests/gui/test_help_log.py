@@ -91,3 +91,20 @@ def test_an_unexpected_failure_of_the_live_solve_keeps_its_traceback(make_window
     assert any("Traceback" in line for line in entry.details)
     assert any("AttributeError" in line for line in entry.details)
     assert w.readout.failed and "design failed" in w.readout.status.text()
+
+
+def test_the_guide_screenshots_fit_the_help_window(qtbot):
+    """The 1920 px screenshots made the guide scroll sideways to be read."""
+    window = HelpWindow()
+    qtbot.addWidget(window)
+    window.resize(820, 640)
+    window.show()
+    qtbot.waitExposed(window)
+    qtbot.wait(50)
+    browser = window.browser
+    assert "<img" in browser.document().toHtml(), "the guide shows screenshots"
+    assert browser.horizontalScrollBar().maximum() == 0
+    assert browser.document().idealWidth() <= browser.viewport().width()
+    window.resize(1200, 800)  # wider: the images grow with it, never past natural size
+    qtbot.wait(50)
+    assert browser.horizontalScrollBar().maximum() == 0
