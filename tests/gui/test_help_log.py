@@ -4,6 +4,7 @@ traceback of anything unexpected, while the window shows one plain line."""
 from __future__ import annotations
 
 import logging
+import re
 
 import pytest
 from PySide6.QtCore import Qt, QTimer
@@ -105,6 +106,10 @@ def test_the_guide_screenshots_fit_the_help_window(qtbot):
     assert "<img" in browser.document().toHtml(), "the guide shows screenshots"
     assert browser.horizontalScrollBar().maximum() == 0
     assert browser.document().idealWidth() <= browser.viewport().width()
+    room = browser.viewport().width()
+    html = browser.document().toHtml()
+    widths = [float(w) for w in re.findall(r'<img[^>]*width="([0-9.]+)"', html)]
+    assert widths and max(widths) > 0.8 * room  # fitted to the window, not to a guess
     window.resize(1200, 800)  # wider: the images grow with it, never past natural size
     qtbot.wait(50)
     assert browser.horizontalScrollBar().maximum() == 0
