@@ -164,6 +164,10 @@ class OptimizePanel(QWidget):
         self.workers = QSpinBox(minimum=1, maximum=256, value=max(1, os.cpu_count() or 1))
         self.population.setSuffix(" designs")
         self.workers.setSuffix(" processes")
+        # "1 processes" read as a typo on screen
+        self.workers.valueChanged.connect(
+            lambda n: self.workers.setSuffix(" process" if n == 1 else " processes"))
+        self.workers.setSuffix(" process" if self.workers.value() == 1 else " processes")
         self.width_variables = QCheckBox("width variables w̄1, w̄2")
         self.refine = QCheckBox("refine the best locally")
         form = QFormLayout()
@@ -220,6 +224,7 @@ class OptimizePanel(QWidget):
         self._reporter.failure.connect(self._on_failure)
         self._failure_handler = _FailureHandler(self._reporter)
         self._paused_shown = False
+        self._busy_before_pause = False
         # a pause takes effect only when the evaluations under way are done: poll
         # the run's "holding" flag so the panel says "paused" only once it is true
         self._hold_poll = QTimer(self, interval=100)
@@ -338,6 +343,11 @@ class OptimizePanel(QWidget):
         if holding is not None and holding.is_set():
             self.eta_label.setText("paused")
             self.activity.setText("paused: no evaluations run until Resume")
+            if self.progress.maximum() == 0:
+                # the busy bar's animation says "working": held, it stands still
+                self.progress.setRange(0, 100)
+                self.progress.setValue(0)
+                self._busy_before_pause = True
 
     def resume(self) -> None:
         if self._state is not None:
@@ -346,6 +356,9 @@ class OptimizePanel(QWidget):
             self._hold_poll.stop()
             self.eta_label.setText(getattr(self, "_eta_before_pause", "ETA –"))
             self.activity.setText("resumed")
+            if self._busy_before_pause and self.best_series.count() == 0:
+                self.progress.setRange(0, 0)  # still no generation reported: busy again
+            self._busy_before_pause = False
             self._update_buttons()
 
     def stop(self) -> None:

@@ -157,3 +157,27 @@ def test_eta_is_frozen_while_paused(make_window, qtbot):
         qtbot.waitUntil(lambda: len(reports) >= n + 2, timeout=120_000)
         assert panel.eta_label.text().startswith("ETA ")
         panel.stop_button.click()
+
+
+def test_a_pause_during_the_initial_population_stops_the_busy_bar(make_window, qtbot):
+    """Held before generation 0, the bar kept its busy animation under 'paused'."""
+    w = make_window("hemisphere", solve=False)
+    _cheap(w)
+    panel = w.optimize_panel
+    panel.population.setValue(8)
+    panel.generations.setValue(5)
+    panel.workers.setValue(1)
+    assert panel.workers.text() == "1 process"  # not "1 processes"
+    with qtbot.waitSignal(panel.runFinished, timeout=240_000):
+        panel.start_button.click()
+        assert panel.progress.maximum() == 0  # busy: no generation yet
+        panel.pause_button.click()
+        state = panel._state
+        qtbot.waitUntil(state.holding.is_set, timeout=60_000)
+        qtbot.waitUntil(lambda: panel.eta_label.text() == "paused", timeout=1000)
+        assert panel.progress.maximum() == 100  # held: a still bar, not an animation
+        panel.resume_button.click()
+        assert panel.progress.maximum() == (0 if panel.best_series.count() == 0 else 100)
+        panel.stop_button.click()
+    panel.workers.setValue(2)
+    assert panel.workers.text() == "2 processes"
