@@ -83,6 +83,29 @@ def _argb_image(argb: np.ndarray) -> QImage:
     return QImage(argb.data, w, h, 4 * w, QImage.Format.Format_ARGB32).copy()
 
 
+class _WrappedLabel(QLabel):
+    """A word-wrapped label that keeps the height of all its lines: in a tight
+    dock a plain one was squeezed to fewer lines and its first line cut."""
+
+    def __init__(self, text: str = "", parent: QWidget | None = None) -> None:
+        super().__init__(text, parent)
+        self.setWordWrap(True)
+        self.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Minimum)
+
+    def _fit(self) -> None:
+        need = self.heightForWidth(max(1, self.width())) if self.text() else 0
+        if need != self.minimumHeight():
+            self.setMinimumHeight(max(0, need))
+
+    def setText(self, text: str) -> None:  # noqa: N802
+        super().setText(text)
+        self._fit()
+
+    def resizeEvent(self, event) -> None:  # noqa: N802
+        super().resizeEvent(event)
+        self._fit()
+
+
 class _Gallery(QListWidget):
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -275,16 +298,12 @@ class SurfacePanel(QWidget):
         self.profile.profileChanged.connect(self._profile_preview)
         self.apply_profile = QPushButton("Use this generatrix")
         self.apply_profile.clicked.connect(self._profile_apply)
-        self.profile_message = QLabel("")
-        self.profile_message.setWordWrap(True)
-        self.profile_message.setSizePolicy(QSizePolicy.Policy.Ignored,
-                                           QSizePolicy.Policy.Preferred)
+        self.profile_message = _WrappedLabel("")
         draw = QWidget()
         dl = QVBoxLayout(draw)
-        hint = QLabel("ρ → (mm), x ↑ (mm). Double-click adds, drag moves, "
-                      "right-click or Delete removes a point.")
-        hint.setWordWrap(True)
-        hint.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
+        hint = _WrappedLabel("ρ → (mm), x ↑ (mm). Double-click adds, drag moves, "
+                             "right-click or Delete removes a point.")
+        hint.setObjectName("drawHint")
         dl.addWidget(hint)
         dl.addWidget(self.profile, 1)
         dl.addWidget(self.apply_profile)

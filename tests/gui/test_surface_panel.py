@@ -233,3 +233,24 @@ def test_expression_message_sits_under_the_fields_of_the_form_shown(make_window,
         assert fits or area.verticalScrollBar().maximum() > 0, (form, top)
         if form != "parametric":
             assert fits, (form, top, area.height())
+
+
+def test_draw_tab_hint_is_not_cut_at_1280_x_720(make_window, qtbot):
+    """The Draw tab's two-line hint was squeezed into one line's height: its
+    first line was cut off at the top of the tab."""
+    from PySide6.QtWidgets import QLabel
+
+    w = make_window("hemisphere", solve=False)
+    w.resize(1280, 720)
+    qtbot.waitUntil(lambda: (w.width(), w.height()) == (1280, 720), timeout=5000)
+    panel = w.surface_panel
+    panel.tabs.setCurrentIndex(2)
+    hint = panel.findChild(QLabel, "drawHint")
+    qtbot.waitUntil(hint.isVisible, timeout=5000)
+    qtbot.wait(100)
+    need = hint.heightForWidth(hint.width())
+    assert need > hint.fontMetrics().height()  # two lines in this dock
+    assert hint.height() >= need, (hint.height(), need)
+    assert hint.y() >= 0
+    # and the generatrix editor still has room under it
+    assert panel.profile.isVisible() and panel.profile.height() >= 100
