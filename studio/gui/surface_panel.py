@@ -308,11 +308,8 @@ class SurfacePanel(QWidget):
         dl.addWidget(self.profile, 1)
         dl.addWidget(self.apply_profile)
         dl.addWidget(self.profile_message)
-        self.gallery_message = QLabel(GALLERY_HINT)
+        self.gallery_message = _WrappedLabel(GALLERY_HINT)
         self.gallery_message.setObjectName("galleryMessage")
-        self.gallery_message.setWordWrap(True)
-        self.gallery_message.setSizePolicy(QSizePolicy.Policy.Ignored,
-                                           QSizePolicy.Policy.Preferred)
         presets = QWidget()
         pl = QVBoxLayout(presets)
         pl.setContentsMargins(0, 0, 0, 0)

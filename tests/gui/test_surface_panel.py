@@ -179,6 +179,10 @@ def test_a_refused_preset_does_not_stay_marked_as_loaded(make_window, qtbot, tmp
     qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
     assert core.surface_key(w.state.document) == "hemisphere"
     assert "ellipsoid is not designable yet" in panel.gallery_message.text()
+    w.resize(1280, 720)
+    qtbot.wait(100)
+    label = panel.gallery_message  # two wrapped lines, both whole
+    assert label.height() >= label.heightForWidth(label.width()) > label.fontMetrics().height()
     marked = [i.data(Qt.ItemDataRole.UserRole) for i in gallery.selectedItems()]
     assert marked == ["hemisphere"]
     assert gallery.currentItem().data(Qt.ItemDataRole.UserRole) == "hemisphere"
