@@ -426,15 +426,21 @@ class OptimizePanel(QWidget):
             return
         span = max(1, int(generations))
         self.x_axis.setRange(0, span)
-        self.x_axis.setTickCount(self._x_ticks(span))
+        self._x_ticks(span)
 
-    def _x_ticks(self, span: int) -> int:
-        """Ticks on the generation axis: at most one per label's width, so that a
-        narrow dock or 1000 generations never elide the labels to '…'."""
+    def _x_ticks(self, span: int) -> None:
+        """Ticks on whole generations, at most one per label's width: a tick count
+        put them at 5.6, 11.1, … labelled "5", "11" (and too many elided the
+        labels to "…" in a narrow dock)."""
         label_px = self.fontMetrics().horizontalAdvance(str(span)) + 14
         room = max(2, (self.chart_view.width() - 60) // label_px) if hasattr(
             self, "chart_view") else 10
-        return min(span, 10, room) + 1
+        room = min(room, 10)
+        step = next(m * 10 ** e for e in range(0, 8) for m in (1, 2, 5)
+                    if m * 10 ** e * room >= span)
+        self.x_axis.setTickType(QValueAxis.TickType.TicksDynamic)
+        self.x_axis.setTickAnchor(0.0)
+        self.x_axis.setTickInterval(float(step))
 
     def _rescale(self) -> None:
         ys = [p.y() for s in (self.best_series, self.mean_series) for p in s.points()]
@@ -443,7 +449,7 @@ class OptimizePanel(QWidget):
             return
         span = max(1, int(max(xs)), self._planned_generations)
         self.x_axis.setRange(0, span)
-        self.x_axis.setTickCount(self._x_ticks(span))
+        self._x_ticks(span)
         top, low = max(ys), min(ys)
         pad = 0.1 * (top - low) if top > low else 0.1 * abs(top) or 1.0
         self.y_axis.setRange(max(0.0, low - pad), top + pad)

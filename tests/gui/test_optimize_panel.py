@@ -181,3 +181,34 @@ def test_a_pause_during_the_initial_population_stops_the_busy_bar(make_window, q
         panel.stop_button.click()
     panel.workers.setValue(2)
     assert panel.workers.text() == "2 processes"
+
+
+def _tick_positions(axis):
+    from PySide6.QtCharts import QValueAxis
+
+    lo, hi = axis.min(), axis.max()
+    if axis.tickType() == QValueAxis.TickType.TicksDynamic:
+        out, t = [], axis.tickAnchor()
+        while t <= hi + 1e-9:
+            if t >= lo - 1e-9:
+                out.append(t)
+            t += axis.tickInterval()
+        return out
+    n = axis.tickCount()
+    return [lo + (hi - lo) * k / (n - 1) for k in range(n)]
+
+
+def test_generation_ticks_are_whole_generations_in_a_narrow_dock(make_window):
+    """With 9 ticks over 50 generations the labels read 0, 5, 11, 16, … at 5.6,
+    11.1, …: the chart placed generation 11 where 11.1 was."""
+    w = make_window("hemisphere", solve=False)
+    panel = w.optimize_panel
+    for width in (300, 420, 900):
+        panel.chart_view.setFixedWidth(width)
+        for generations in (3, 7, 50, 137, 1000):
+            panel.generations.setValue(generations)
+            ticks = _tick_positions(panel.x_axis)
+            assert all(abs(t - round(t)) < 1e-9 for t in ticks), (width, generations, ticks)
+            assert 2 <= len(ticks) <= 11, (width, generations, ticks)
+            label_px = panel.fontMetrics().horizontalAdvance(str(generations)) + 14
+            assert len(ticks) * label_px <= width, (width, generations, ticks)
