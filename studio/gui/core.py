@@ -640,6 +640,15 @@ def plain_message(message: str) -> str:
     )
 
 
+def refusal_text(error: str) -> str:
+    """A worker's error line without the module path of the studio's own problem
+    class ("studio.design.errors.DesignProblem: …" -> "…"): a refusal is one plain
+    line; an unexpected exception keeps its type name."""
+    import re
+
+    return plain_message(re.sub(r"^studio(?:\.\w+)+:\s*", "", error.strip()))
+
+
 def flag_summary(flags: list[str]) -> str:
     """'16 steep wedges, 16 overlaps' from export flags (each names its wedges)."""
     counts: dict[str, int] = {}

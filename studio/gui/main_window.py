@@ -161,6 +161,7 @@ class ErrorReadout(QWidget):
             form.addRow(name, label)
             self.labels[key] = label
         self.failed = False
+        self.failure_message = ""  # the failure shown in place of the numbers
         self.stale = False
         self._greyed = False
         self._status_shown = ("", "")
@@ -187,6 +188,7 @@ class ErrorReadout(QWidget):
                     "stable", "time"):
             self.labels[key].setText("–")
         self.failed = True
+        self.failure_message = message
         self.stale = False
         self._set_status(message, "#b00000")
         self._grey(False)
@@ -911,6 +913,13 @@ class MainWindow(QMainWindow):
         return core.document_to_json(self.state.document), self.state.path
 
     def file_export(self) -> None:
+        failure = self.readout.failure_message if self.readout.failed else ""
+        if self.shown_document is self.state.document and failure.startswith("design failed"):
+            # nothing to write: say so now, not after the user has picked a folder
+            text = f"cannot export: {failure}"
+            self.messages.add("error", "export", text)
+            self.state.status(text, 0)
+            return
         folder = QFileDialog.getExistingDirectory(self, "Export into folder")
         if folder:
             self.export_to(Path(folder))
@@ -925,6 +934,10 @@ class MainWindow(QMainWindow):
         self._export_thread = TaskThread(lambda: core.export(doc, folder), "export", self)
 
         def done(outcome: Outcome) -> None:
+            # reset() also stops the dialog's show-after-300-ms timer, so that nothing
+            # can show the window-modal progress again once the export is over (on a
+            # bare X screen it once stayed up over the error box and blocked it)
+            progress.reset()
             progress.close()
             progress.deleteLater()
             if self._export_thread is not None:
@@ -942,8 +955,9 @@ class MainWindow(QMainWindow):
                     self.messages.add("info", "export", text)
                 self.state.status(text, 0)
             else:
-                self.messages.add("error", "export", f"export to {folder} failed: {outcome.error}")
-                QMessageBox.critical(self, APP_NAME, f"Export failed:\n{outcome.error}")
+                error = core.refusal_text(outcome.error)
+                self.messages.add("error", "export", f"export to {folder} failed: {error}")
+                QMessageBox.critical(self, APP_NAME, f"Export failed:\n{error}")
             self.exportFinished.emit(outcome)
 
         self._export_thread.done.connect(done)

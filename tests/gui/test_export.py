@@ -43,3 +43,43 @@ def test_flag_summary_counts_each_kind():
     flags += [f"wedges {i}L and {i}R overlap by 0.50 mm^2 where they stand after release"
               for i in range(16)]
     assert core.flag_summary(flags) == "16 steep wedges, 16 overlaps"
+
+
+def test_a_failed_design_is_refused_before_the_folder_is_asked(make_window):
+    """The folder dialog opened for a design that does not exist, and the export
+    then failed with 'studio.design….DesignProblem: …' in a message box."""
+    w = make_window("hemisphere")
+    w.load_initial("ellipsoid")  # loaded by name: shown as failed
+    assert w.readout.failed and w.readout.failure_message.startswith("design failed")
+    # conftest fails the test if a folder dialog opens
+    w.export_action.trigger()
+    entry = w.messages.find("export")[-1]
+    assert entry.level == "error" and entry.text.startswith("cannot export: design failed:")
+    assert "\n" not in entry.text and "studio." not in entry.text
+    assert w.statusBar().currentMessage() == entry.text
+
+
+def test_an_export_failure_is_one_plain_line_and_no_progress_window_stays(
+        make_window, qtbot, tmp_path, monkeypatch):
+    """The box said 'studio.design.errors.DesignError: … use the general caged
+    strategy' (a class path, and a control the studio does not have); and no
+    window-modal progress may stay up over it while it is open."""
+    from PySide6.QtWidgets import QMessageBox, QProgressDialog
+
+    w = make_window("hemisphere")
+    w.load_initial("ellipsoid")  # its design fails at once: a quick failure
+    seen = {}
+
+    def critical(parent, title, text, *args, **kwargs):
+        qtbot.wait(700)  # the box's own event loop runs while it is open
+        seen["text"] = text
+        seen["progress"] = [d for d in w.findChildren(QProgressDialog) if d.isVisible()]
+        return QMessageBox.StandardButton.Ok
+
+    monkeypatch.setattr(QMessageBox, "critical", staticmethod(critical))
+    with qtbot.waitSignal(w.exportFinished, timeout=60_000) as done:
+        w.export_to(tmp_path / "out")
+    assert not done.args[0].ok
+    assert seen["progress"] == []
+    assert seen["text"].startswith("Export failed:\n")
+    assert "studio." not in seen["text"] and "use the general caged" not in seen["text"]
