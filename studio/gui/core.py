@@ -361,13 +361,14 @@ def settings_of(doc: Any) -> DesignSettings:
 
 
 def with_settings(doc: Any, s: DesignSettings) -> Any:
-    from studio.design.material import Material
-
     design = _design(doc)
     thickness = f"Ls/{s.thickness_ratio:g}" if s.thickness_rule == "ratio" else float(s.thickness)
     try:
         new = dataclasses.replace(
-            design, material=Material(E=s.E, nu=s.nu), thickness=thickness,
+            # replace, not rebuild: fields the dialog does not show (the elastic
+            # strain limit) keep the document's values
+            design, material=dataclasses.replace(design.material, E=s.E, nu=s.nu),
+            thickness=thickness,
             n_ribbons=int(s.n_ribbons), central_fraction=float(s.central_fraction),
             elements=int(s.elements),
         )
@@ -388,6 +389,18 @@ def document_from_json(text: str) -> Any:
 
     try:
         return DesignDocument.from_json(text)
+    except (_design_error(), ValueError, KeyError, TypeError) as exc:
+        raise DocumentProblem(str(exc)) from exc
+
+
+def read_document(path: Path) -> Any:
+    """The project file at ``path``, read as the command line reads it: a
+    regular file only (a FIFO or /dev/zero would block the window), bounded
+    in size and depth, strict UTF-8. DocumentProblem names what is wrong."""
+    from studio.design.document import read_project
+
+    try:
+        return read_project(path)
     except (_design_error(), ValueError, KeyError, TypeError) as exc:
         raise DocumentProblem(str(exc)) from exc
 

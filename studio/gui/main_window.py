@@ -856,9 +856,8 @@ class MainWindow(QMainWindow):
     def open_path(self, path: Path) -> bool:
         """Read a project; on any problem show it and change nothing."""
         try:
-            text = Path(path).read_text(encoding="utf-8")
-            doc = core.document_from_json(text)
-        except (OSError, UnicodeDecodeError, core.DocumentProblem) as exc:
+            doc = core.read_document(Path(path))
+        except core.DocumentProblem as exc:
             QMessageBox.critical(self, APP_NAME, f"Cannot open {Path(path).name}:\n{exc}")
             return False
         self._replace_document(doc, Path(path))
@@ -886,7 +885,7 @@ class MainWindow(QMainWindow):
     def save_to(self, path: Path) -> bool:
         try:
             atomic_write(Path(path), core.document_to_json(self.state.document))
-        except OSError as exc:
+        except (OSError, ValueError) as exc:  # ValueError: fileio refuses a FIFO/device/folder
             QMessageBox.critical(self, APP_NAME, f"Cannot save {path}:\n{exc}")
             return False
         self.state.set_path(Path(path))

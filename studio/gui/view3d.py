@@ -282,6 +282,8 @@ class View3D(QWidget):
         if self._ribbon_mesh is not None and new.n_points:
             u = new.point_data["U1 (mm)"]
             lo, hi = float(np.min(u)), float(np.max(u))
+            if -0.05 < lo < 0.0:
+                lo = 0.0  # a bonded end's round-off below the substrate reads "-0.0" at %.1f
             self.plotter.update_scalar_bar_range((lo, hi if hi > lo else lo + 1e-9))
         self._set_wedges(list(wedges))
         if render:

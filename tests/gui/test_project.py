@@ -136,3 +136,43 @@ def test_keyboard_undo_redo(make_window, qtbot):
     qtbot.keyClick(w.layout_view, Qt.Key.Key_Z,
                    Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier)
     assert w.state.document == after
+
+
+@pytest.mark.timeout(30)
+@pytest.mark.parametrize("kind", ["fifo", "device", "folder"])
+def test_open_a_path_that_is_not_a_regular_file_refuses_at_once(
+    make_window, tmp_path, monkeypatch, kind
+):
+    """File > Open reads through the core's reader: a FIFO or /dev/zero must
+    not block the window (read_text() would wait for a writer, or read forever)."""
+    import os
+
+    w = make_window("hemisphere", solve=False)
+    before = w.state.document
+    target = tmp_path / "design.json"
+    if kind == "fifo":
+        os.mkfifo(target)
+    elif kind == "device":
+        target.symlink_to("/dev/zero")
+    else:
+        target.mkdir()
+    shown = []
+    monkeypatch.setattr(QMessageBox, "critical",
+                        staticmethod(lambda parent, title, text, *a: shown.append(text)))
+    assert not w.open_path(target)
+    assert len(shown) == 1 and "design.json" in shown[0]
+    assert "regular file" in shown[0] or "folder" in shown[0] or "FIFO" in shown[0]
+    assert w.state.document is before and w.state.path is None
+
+
+def test_save_onto_a_folder_is_refused_with_a_message(make_window, tmp_path, monkeypatch):
+    w = make_window("hemisphere", solve=False)
+    _moved(w)
+    folder = tmp_path / "taken.json"
+    folder.mkdir()
+    shown = []
+    monkeypatch.setattr(QMessageBox, "critical",
+                        staticmethod(lambda parent, title, text, *a: shown.append(text)))
+    assert not w.save_to(folder)
+    assert len(shown) == 1 and "taken.json" in shown[0]
+    assert w.isWindowModified() and w.state.path is None and folder.is_dir()

@@ -129,3 +129,20 @@ def test_weights_message_is_shown_whole(qtbot):
         need = label.heightForWidth(label.contentsRect().width())
         assert label.contentsRect().height() >= need, (text, label.height(), need)
         assert label.visibleRegion().boundingRect().height() >= need
+
+
+def test_settings_keep_what_the_dialog_does_not_show(make_window):
+    """The elastic strain limit is a material field the dialog has no control
+    for: applying the dialog's settings must not reset it to the default."""
+    import dataclasses
+
+    w = make_window("hemisphere", solve=False)
+    doc = w.state.document
+    design = doc.design
+    custom = dataclasses.replace(design, material=dataclasses.replace(design.material,
+                                                                      elastic_strain=0.05))
+    doc = dataclasses.replace(doc, design=custom)
+    s = dataclasses.replace(core.settings_of(doc), E=3000.0)
+    out = core.with_settings(doc, s)
+    assert out.design.material.E == 3000.0
+    assert out.design.material.elastic_strain == 0.05
