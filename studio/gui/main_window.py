@@ -35,6 +35,7 @@ from PySide6.QtWidgets import (
 
 from studio.gui import core
 from studio.gui import help as studio_help
+from studio.gui.capture import screenshot
 from studio.gui.commands import SetDocumentCommand, move_point_command
 from studio.gui.layout_view import LayoutView
 from studio.gui.live import LiveRequest, LiveResult, LiveSolve, ProcessLiveSolve
@@ -965,8 +966,11 @@ class MainWindow(QMainWindow):
     def save_screenshot(self) -> None:
         path, _ = QFileDialog.getSaveFileName(self, "Save screenshot", "studio.png", "PNG (*.png)")
         if path:
-            self.grab().save(path)
-            self.state.status(f"screenshot saved to {path}")
+            # what the screen shows (a grab() would render offscreen)
+            if screenshot(self, Path(path)):
+                self.state.status(f"screenshot saved to {path}")
+            else:
+                self.state.status(f"cannot write the screenshot {path}")
 
     # -- closing -------------------------------------------------------------
     def closeEvent(self, event: QCloseEvent) -> None:  # noqa: N802

@@ -156,7 +156,7 @@ def test_a_dialog_closed_over_the_3d_pane_leaves_nothing_behind(make_window, qtb
 def test_screenshot_file_shows_what_the_screen_shows(make_window, qtbot, tmp_path):
     from PySide6.QtGui import QImage
 
-    from studio.gui.app import screenshot
+    from studio.gui.capture import screenshot
 
     w = make_window("hemisphere")
     on_screen = wait_for_screen(qtbot, w.view3d, drawn)
@@ -175,6 +175,25 @@ def test_screenshot_file_shows_what_the_screen_shows(make_window, qtbot, tmp_pat
     assert share < 0.01, f"the screenshot's 3D pane differs from the screen in {100 * share:.2f} %"
     whole = capture_widget(w)
     assert changed_share(whole, shot) < 0.01, "the screenshot differs from the screen"
+
+
+def test_view_menu_screenshot_is_the_screen_too(make_window, qtbot, tmp_path, monkeypatch):
+    """View > Save screenshot writes what the screen shows, as --screenshot does."""
+    from PySide6.QtGui import QImage
+    from PySide6.QtWidgets import QFileDialog
+
+    w = make_window("hemisphere")
+    wait_for_screen(qtbot, w.view3d, drawn)
+    path = tmp_path / "menu.png"
+    monkeypatch.setattr(QFileDialog, "getSaveFileName",
+                        staticmethod(lambda *a, **k: (str(path), "PNG (*.png)")))
+    w.save_screenshot()
+    image = QImage(str(path)).convertToFormat(QImage.Format.Format_RGB888)
+    assert (image.width(), image.height()) == (w.width(), w.height())
+    rows = np.frombuffer(image.constBits(), dtype=np.uint8).reshape(image.height(),
+                                                                    image.bytesPerLine())
+    shot = rows[:, : 3 * image.width()].reshape(image.height(), image.width(), 3)
+    assert changed_share(capture_widget(w), shot) < 0.01, "the saved screenshot is not the screen"
 
 
 class _PaintCounter(QObject):
