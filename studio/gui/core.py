@@ -603,9 +603,9 @@ def export(doc: Any, folder: Path):
 
 #: why a preset of another strategy cannot be designed yet (its paper section)
 STRATEGY_MISSING = {
-    "caged": "needs the caged strategy (Sec. 2.5.1): not a surface of revolution, "
+    "caged": "needs the general caged strategy (Sec. 2.5.2): not a surface of revolution, "
              "not built yet",
-    "general": "needs the general caged strategy (Sec. 2.5.2): not a surface of revolution, "
+    "general": "needs the sliced strategy for open surfaces (Sec. 3): no central point, "
                "not built yet",
 }
 

@@ -137,9 +137,10 @@ def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
             assert "(not yet)" in item.text()
             assert item.foreground().color().name() == "#808080"
             assert item.toolTip().startswith("not designable yet: needs the ")
-            assert "Sec. 2.5" in item.toolTip()
-    assert "Sec. 2.5.2" in panel.preset_item("general-27").toolTip()
-    assert "Sec. 2.5.1" in panel.preset_item("caged-24").toolTip()
+            assert "Sec. 2.5.2" in item.toolTip() or "Sec. 3" in item.toolTip()
+    assert "Sec. 3" in panel.preset_item("general-27").toolTip()
+    assert "Sec. 2.5.2" in panel.preset_item("caged-24").toolTip()
+    assert "Sec. 3" in panel.preset_item("arch").toolTip()
 
     # double-clicking one explains instead of half-loading it
     doc_before = w.state.document
@@ -153,7 +154,7 @@ def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
     qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
     qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
     assert w.state.document is doc_before and w.undo_stack.count() == 0
-    assert any("preset caged-24 is not designable yet: needs the caged strategy" in m
+    assert any("preset caged-24 is not designable yet: needs the general caged strategy" in m
                for m in messages)
     assert "caged-24 is not designable yet" in panel.gallery_message.text()
     assert not any("use the general caged strategy" in m for m in messages)
