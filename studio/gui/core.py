@@ -641,16 +641,7 @@ def central_problem(surface: Any, n_ribbons: int) -> str | None:
         return str(exc)
     except Exception as exc:  # a surface whose rim or lift cannot be evaluated
         return f"its rim or lift cannot be evaluated ({exc})"
-    return None if reason is None else plain_message(reason)
-
-
-def plain_message(message: str) -> str:
-    """A core message reworded where it names something the studio does not have."""
-    return message.replace(
-        "; use the general caged strategy",
-        ": not a surface of revolution; it needs the general caged strategy "
-        "(Sec. 2.5.2), which is not built yet",
-    )
+    return reason
 
 
 def refusal_text(error: str) -> str:
@@ -659,7 +650,7 @@ def refusal_text(error: str) -> str:
     line; an unexpected exception keeps its type name."""
     import re
 
-    return plain_message(re.sub(r"^studio(?:\.\w+)+:\s*", "", error.strip()))
+    return re.sub(r"^studio(?:\.\w+)+:\s*", "", error.strip())
 
 
 def flag_summary(flags: list[str]) -> str:

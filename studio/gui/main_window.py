@@ -575,12 +575,12 @@ class MainWindow(QMainWindow):
             return
         doc = getattr(outcome.request, "document", None)
         if not outcome.ok:  # the design itself could not be built: nothing of it to draw
-            self._show_failed(doc, f"design failed: {core.plain_message(outcome.error)}", None)
+            self._show_failed(doc, f"design failed: {outcome.error}", None)
         else:
             # results arrive in request order (one worker), so each is the newest computed
             result: LiveResult = outcome.result
             if result.solve_error:
-                self._show_failed(doc, f"solve failed: {core.plain_message(result.solve_error)}",
+                self._show_failed(doc, f"solve failed: {result.solve_error}",
                                   result)
             else:
                 self._draw(result)

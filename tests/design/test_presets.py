@@ -118,7 +118,7 @@ def test_central_strategy_needs_rotational_symmetry():
     surface = surface_from_spec(spec)
     for n in (2, 8):
         with pytest.raises(DesignError, match=f"symmetric under rotation by pi/{n} about X; "
-                                              "use the general caged strategy"):
+                                              "it is not a surface of revolution"):
             build_ribbon0(CentralDesign(surface=spec, n_ribbons=n), surface)
     # a half turn is a symmetry: one ribbon along the long axis builds
     assert build_ribbon0(CentralDesign(surface=spec, n_ribbons=1), surface).Ls > 0
