@@ -340,7 +340,10 @@ class MainWindow(QMainWindow):
         that is smaller: a 1500 x 920 window on a 1280 x 720 screen (no window manager
         to shrink it, as under Xvfb or a bare VNC session) hid the Optimize and
         Errors docks past the screen's edge."""
-        screen = self.screen() or QGuiApplication.primaryScreen()
+        # not self.screen(): PySide can end up owning the QScreen it returns and
+        # delete it at a later garbage collection, a crash far from here
+        # (pyvistaqt's rwi.py, invariant 4)
+        screen = QGuiApplication.primaryScreen()
         if screen is None:
             self.resize(width, height)
             return
