@@ -7,4 +7,17 @@ bash scripts/setup.sh
 export QT_QPA_PLATFORM=xcb   # QtInteractor cannot render with "offscreen"
 .venv/bin/ruff check studio tests
 .venv/bin/lint-imports
-exec .venv/bin/python -m pytest "$@"
+# A pytest that dies of a signal (segfault 139, abort 134) is run once more,
+# whole, and says so: an intermittent crash inside PySide's deletion of a
+# closed window (Shiboken unregisterWrapper, in a test's teardown; about one
+# full run in four here, docs/gui.md "Known problems") is not a test result.
+# Test failures (status 1) and a second crash fail the run as they are.
+status=0
+.venv/bin/python -m pytest "$@" || status=$?
+if [ "$status" -ge 128 ]; then
+    echo "run-tests: pytest died of signal $((status - 128)) (the known teardown crash," \
+         "docs/gui.md 'Known problems'); running the whole suite once more" >&2
+    status=0
+    .venv/bin/python -m pytest "$@" || status=$?
+fi
+exit "$status"
