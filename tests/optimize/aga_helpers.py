@@ -35,11 +35,10 @@ class RecordingMap:
         return [x for call in self.calls for x in call]
 
 
-class ModulesProblem:
-    """A sphere whose evaluations say which GUI modules their process has
-    loaded (importable in spawned workers: tests/optimize is on sys.path)."""
-
-    GUI = ("PySide6", "vtk", "vtkmodules", "pyvista", "pyvistaqt")
+class AnalyticWrapper:
+    """The two-variable sphere of studio.optimize.analytic, whose evaluations
+    carry ``extra(ev)`` (importable in spawned workers: tests/optimize is on
+    sys.path)."""
 
     def __init__(self):
         from studio.optimize.analytic import AnalyticProblem
@@ -51,14 +50,27 @@ class ModulesProblem:
     def repair(self, x):
         return self.inner.repair(x)
 
+    def extra(self, ev) -> dict:
+        raise NotImplementedError
+
     def evaluate(self, x):
         import dataclasses
-        import os
-        import sys
 
         ev = self.inner.evaluate(x)
-        loaded = sorted(m for m in self.GUI if m in sys.modules)
-        return dataclasses.replace(ev, extra={"gui_modules": loaded, "pid": os.getpid()})
+        return dataclasses.replace(ev, extra=self.extra(ev))
 
     def describe(self, x):
         return self.inner.describe(x)
+
+
+class ModulesProblem(AnalyticWrapper):
+    """A sphere whose evaluations say which GUI modules their process has loaded."""
+
+    GUI = ("PySide6", "vtk", "vtkmodules", "pyvista", "pyvistaqt")
+
+    def extra(self, ev) -> dict:
+        import os
+        import sys
+
+        loaded = sorted(m for m in self.GUI if m in sys.modules)
+        return {"gui_modules": loaded, "pid": os.getpid()}

@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 import pytest
-from aga_helpers import deterministic, small
+from aga_helpers import AnalyticWrapper, deterministic, small
 
 from studio.cli import main
 from studio.design.central import CentralDesign
@@ -317,24 +317,11 @@ def test_loading_a_checkpoint_never_imports_pickle_machinery_for_the_file(ckpt):
     assert out.stdout.split() == ["2", "0"]
 
 
-class _OddExtra:
+class _OddExtra(AnalyticWrapper):
     """A problem whose evaluations carry an object JSON cannot hold in ``extra``."""
 
-    def __init__(self):
-        self.inner = AnalyticProblem(n=2)
-        self.names, self.lower, self.upper = self.inner.names, self.inner.lower, self.inner.upper
-        self.penalty = self.inner.penalty
-
-    def repair(self, x):
-        return self.inner.repair(x)
-
-    def evaluate(self, x):
-        import dataclasses
-
-        return dataclasses.replace(self.inner.evaluate(x), extra={"when": complex(1, 2)})
-
-    def describe(self, x):
-        return self.inner.describe(x)
+    def extra(self, ev) -> dict:
+        return {"when": complex(1, 2)}
 
 
 def test_an_unserialisable_extra_does_not_stop_the_run(tmp_path):
