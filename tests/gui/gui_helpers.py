@@ -44,6 +44,14 @@ def save_shot(widget: QWidget, name: str) -> Path:
     return path
 
 
+def record_critical(monkeypatch) -> list[str]:
+    """Make QMessageBox.critical record its text instead of waiting for a click."""
+    shown: list[str] = []
+    monkeypatch.setattr(QMessageBox, "critical",
+                        staticmethod(lambda parent, title, text, *a: shown.append(text)))
+    return shown
+
+
 def answer_questions(monkeypatch, button, asked: list[str]) -> None:
     """Make QMessageBox.question answer ``button``, recording each question's text."""
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from gui_helpers import answer_questions
+from gui_helpers import answer_questions, record_critical
 from PySide6.QtWidgets import QFileDialog, QMessageBox
 
 from studio.gui import core
@@ -59,9 +59,7 @@ def test_corrupt_or_newer_file_shows_message_and_changes_nothing(
     before, depth = w.state.document, w.undo_stack.count()
     bad = tmp_path / "bad.json"
     bad.write_text(content)
-    shown = []
-    monkeypatch.setattr(QMessageBox, "critical",
-                        staticmethod(lambda parent, title, text, *a: shown.append(text)))
+    shown = record_critical(monkeypatch)
     assert not w.open_path(bad)
     assert len(shown) == 1 and "bad.json" in shown[0]
     assert expect.lower() in shown[0].lower()
@@ -156,9 +154,7 @@ def test_open_a_path_that_is_not_a_regular_file_refuses_at_once(
         target.symlink_to("/dev/zero")
     else:
         target.mkdir()
-    shown = []
-    monkeypatch.setattr(QMessageBox, "critical",
-                        staticmethod(lambda parent, title, text, *a: shown.append(text)))
+    shown = record_critical(monkeypatch)
     assert not w.open_path(target)
     assert len(shown) == 1 and "design.json" in shown[0]
     assert "regular file" in shown[0] or "folder" in shown[0] or "FIFO" in shown[0]
@@ -170,9 +166,7 @@ def test_save_onto_a_folder_is_refused_with_a_message(make_window, tmp_path, mon
     _moved(w)
     folder = tmp_path / "taken.json"
     folder.mkdir()
-    shown = []
-    monkeypatch.setattr(QMessageBox, "critical",
-                        staticmethod(lambda parent, title, text, *a: shown.append(text)))
+    shown = record_critical(monkeypatch)
     assert not w.save_to(folder)
     assert len(shown) == 1 and "taken.json" in shown[0]
     assert w.isWindowModified() and w.state.path is None and folder.is_dir()
