@@ -16,6 +16,17 @@ def _type(qtbot, edit, text):
     qtbot.keyClicks(edit, text)
 
 
+def _double_click_preset(qtbot, panel, name):
+    """Click, then double-click preset ``name``'s thumbnail in the gallery, as a user does."""
+    gallery = panel.gallery
+    item = panel.preset_item(name)
+    gallery.doItemsLayout()
+    gallery.scrollToItem(item)
+    rect = gallery.visualItemRect(item)
+    qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+    qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+
+
 def test_malformed_expression_shows_column_and_keeps_surface(make_window, qtbot):
     w = make_window("hemisphere", solve=False)
     panel = w.surface_panel
@@ -146,13 +157,7 @@ def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
     doc_before = w.state.document
     messages = []
     w.statusBar().messageChanged.connect(messages.append)
-    gallery = panel.gallery
-    item = panel.preset_item("caged-24")
-    gallery.doItemsLayout()
-    gallery.scrollToItem(item)
-    rect = gallery.visualItemRect(item)
-    qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
-    qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+    _double_click_preset(qtbot, panel, "caged-24")
     assert w.state.document is doc_before and w.undo_stack.count() == 0
     assert any("preset caged-24 is not designable yet: needs the general caged strategy" in m
                for m in messages)
@@ -172,12 +177,7 @@ def test_a_refused_preset_does_not_stay_marked_as_loaded(make_window, qtbot, tmp
     panel = w.surface_panel
     gallery = panel.gallery
     w.save_to(tmp_path / "hemi.json")
-    item = panel.preset_item("ellipsoid")
-    gallery.doItemsLayout()
-    gallery.scrollToItem(item)
-    rect = gallery.visualItemRect(item)
-    qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
-    qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+    _double_click_preset(qtbot, panel, "ellipsoid")
     assert core.surface_key(w.state.document) == "hemisphere"
     assert "ellipsoid is not designable yet" in panel.gallery_message.text()
     w.resize(1280, 720)
