@@ -86,14 +86,20 @@ def _cheap(w):
     w.apply_settings(replace(core.settings_of(w.state.document), elements=12))
 
 
-def test_failed_evaluations_are_explained_by_reason_and_progress_says_what_runs(
-        make_window, qtbot):
+def _small_run(make_window, population: int, generations: int):
+    """A hemisphere window on the coarse mesh with a one-process run of that size set up."""
     w = make_window("hemisphere", solve=False)
     _cheap(w)
     panel = w.optimize_panel
-    panel.population.setValue(8)
-    panel.generations.setValue(1)
+    panel.population.setValue(population)
+    panel.generations.setValue(generations)
     panel.workers.setValue(1)
+    return w, panel
+
+
+def test_failed_evaluations_are_explained_by_reason_and_progress_says_what_runs(
+        make_window, qtbot):
+    w, panel = _small_run(make_window, 8, 1)
     panel.seed.setValue(1)
     explained = []
     panel.failuresExplained.connect(lambda text, reasons: explained.append((text, reasons)))
@@ -126,12 +132,7 @@ def test_failed_evaluations_are_explained_by_reason_and_progress_says_what_runs(
 
 
 def test_eta_is_frozen_while_paused(make_window, qtbot):
-    w = make_window("hemisphere", solve=False)
-    _cheap(w)
-    panel = w.optimize_panel
-    panel.population.setValue(4)
-    panel.generations.setValue(50)
-    panel.workers.setValue(1)
+    w, panel = _small_run(make_window, 4, 50)
     reports = []
     panel.generationReported.connect(reports.append)
     with qtbot.waitSignal(panel.runFinished, timeout=240_000):
@@ -161,12 +162,7 @@ def test_eta_is_frozen_while_paused(make_window, qtbot):
 
 def test_a_pause_during_the_initial_population_stops_the_busy_bar(make_window, qtbot):
     """Held before generation 0, the bar kept its busy animation under 'paused'."""
-    w = make_window("hemisphere", solve=False)
-    _cheap(w)
-    panel = w.optimize_panel
-    panel.population.setValue(8)
-    panel.generations.setValue(5)
-    panel.workers.setValue(1)
+    w, panel = _small_run(make_window, 8, 5)
     assert panel.workers.text() == "1 process"  # not "1 processes"
     with qtbot.waitSignal(panel.runFinished, timeout=240_000):
         panel.start_button.click()
