@@ -1,9 +1,11 @@
 """Simulate the buckling assembly of a design and measure how well it hits the target.
 
 ``simulate(design)`` is the one pure function the CLI, the GUI's live solve and
-the optimizer's fitness all call: build the design (target ribbons, precursor,
-loads), solve ribbon 0 with the co-rotational solver, turn the result into
-the n assembled ribbons, and compute the errors of eqs. 9-12 at the nodes.
+the optimizer's fitness all call: build the design through its strategy
+(target ribbons, precursor, loads, joints), solve the framework's frame model
+with the co-rotational solver (the central strategy: ribbon 0 alone, the
+others its rotations), and compute the errors of eqs. 9-12 at the nodes of
+every ribbon and their mean over the ribbons (eq. 21).
 """
 
 from __future__ import annotations
@@ -13,12 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from studio.assembly.errors import PAPER_WEIGHTS, ShapeErrors, shape_errors
-from studio.assembly.frame import ribbon_model
+from studio.assembly.errors import PAPER_WEIGHTS, ShapeErrors, mean_errors, shape_errors
+from studio.assembly.framework import framework_model
 from studio.assembly.warm import transfer
-from studio.design.central import CentralDesign
 from studio.design.document import DesignDocument
-from studio.design.ribbons import DesignBuild, build_central
+from studio.design.strategy import FrameworkBuild, strategy_of
 from studio.design.surfaces import resolve_surface
 from studio.geometry.errors import StudioInputError
 from studio.mechanics.model import FrameModel
@@ -50,13 +51,15 @@ class AssembledRibbon:
 class Simulation:
     """A design, its frame model, the solver's answer and the shape errors."""
 
-    design: CentralDesign
-    build: DesignBuild
+    design: object  # a strategy's design (CentralDesign, CagedDesign)
+    build: FrameworkBuild
     model: FrameModel
     solution: Solution
     ribbons: tuple[AssembledRibbon, ...]
-    errors: ShapeErrors
+    errors: ShapeErrors  # mean over the ribbons (eq. 21)
     weights: tuple[float, float, float]
+    ribbon_errors: tuple[ShapeErrors, ...] = ()  # each ribbon's (same order as ribbons)
+    parts: tuple[np.ndarray, ...] = ()  # model node of each node of each solved ribbon
 
     @property
     def max_strain(self) -> float:
@@ -95,14 +98,52 @@ def _rotation_x(angle: float) -> np.ndarray:
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
-def _assembled(build: DesignBuild, sol: Solution) -> tuple[AssembledRibbon, ...]:
+def _joint_frame(points: np.ndarray, i: int) -> np.ndarray:
+    """Reference section frame [e1, e2, e3] of a flat ribbon at its node i: the
+    bisector of its two chords there, as a chain's own node would have it."""
+    t = np.zeros(3)
+    if i > 0:
+        d = points[i] - points[i - 1]
+        t += d / np.linalg.norm(d)
+    if i < len(points) - 1:
+        d = points[i + 1] - points[i]
+        t += d / np.linalg.norm(d)
+    e3 = t / np.linalg.norm(t)
+    e1 = np.array([-1.0, 0.0, 0.0])  # the flat precursor's section normal E1 = -X
+    e2 = np.cross(e3, e1)
+    return np.column_stack([e1, e2, e3])
+
+
+def ribbon_triads(build: FrameworkBuild, sol: Solution, parts) -> list[np.ndarray]:
+    """Section frames (N_k + 1, 3, 3) of each solved ribbon at its nodes.
+
+    A joint node has one triad in the model (the frame of its first
+    element); each ribbon's own section there is the joint's rotation applied
+    to that ribbon's reference frame at the node.
+    """
+    out = [sol.triads[nodes] for nodes in parts]
+    slot = {r: k for k, r in enumerate(build.solved)}
+    for joint in build.joints:
+        for r, i in joint.members:
+            k = slot[r]
+            out[k] = out[k].copy()
+            T = _joint_frame(build.ribbons[r].precursor.points, i)
+            out[k][i] = sol.rotations[parts[k][i]] @ T
+    return out
+
+
+def _assembled(build: FrameworkBuild, sol: Solution, parts, triads
+               ) -> tuple[AssembledRibbon, ...]:
     o = np.array([0.0, *build.center])
-    width = build.ribbons[0].precursor.width
+    slot = {r: k for k, r in enumerate(build.solved)}
     out = []
-    for rib in build.ribbons:
-        R = _rotation_x(rib.angle)
-        pts = (sol.positions - o) @ R.T + o
-        tri = np.einsum("ij,njk->nik", R, sol.triads)
+    for rib, copy in zip(build.ribbons, build.copies, strict=True):
+        nodes = parts[slot[copy.source]]
+        pts, tri = sol.positions[nodes], triads[slot[copy.source]]
+        R = _rotation_x(copy.angle)
+        pts = (pts - o) @ R.T + o
+        tri = np.einsum("ij,njk->nik", R, tri)
+        width = build.ribbons[copy.source].precursor.width
         out.append(AssembledRibbon(rib.index, pts, tri, width, pts[:, 0].copy()))
     return tuple(out)
 
@@ -114,16 +155,16 @@ def document_weights(doc: DesignDocument) -> tuple[float, float, float]:
 
 
 def simulate(
-    design: CentralDesign | DesignDocument,
+    design,
     *,
     surface=None,
     start: Simulation | Solution | None = None,
     options: Options | None = None,
     weights: tuple[float, float, float] | None = None,
 ) -> Simulation:
-    """Build, assemble and measure a central design (mm, MPa, rad).
+    """Build, assemble and measure a design of any strategy (mm, MPa, rad).
 
-    ``design``: the strategy design, or a whole project document (whose error
+    ``design``: the strategy's design, or a whole project document (whose error
     weights then apply unless ``weights`` is given; default the paper's).
     ``start``: a previous Simulation (best: its deformation is carried onto
     the new precursor, see studio.assembly.warm) or Solution of a nearby
@@ -140,11 +181,10 @@ def simulate(
     try:
         if surface is None:
             surface = resolve_surface(design.surface)
-        build = build_central(design, surface)
+        build = strategy_of(design).build(design, surface)
     except StudioInputError as exc:  # DesignError, or a SurfaceError from a lazy query
         raise SimulationError(str(exc), "design") from exc
-    rib0 = build.ribbons[0]
-    model = ribbon_model(rib0, design.material)
+    model, parts = framework_model(build, design.material)
     warm = start.solution if isinstance(start, Simulation) else start
     if isinstance(start, Simulation):
         # carry the last shape's local deformation onto the new precursor
@@ -156,11 +196,21 @@ def simulate(
     except SolverError as exc:
         raise SimulationError(f"the assembly did not converge: {exc}", "solver",
                               exc.load_fraction) from exc
-    t = rib0.target
-    errors = shape_errors(
-        t.S, t.points, t.e1, t.e3,
-        sol.positions, sol.triads[:, :, 0], sol.triads[:, :, 2],
-        center=np.array([0.0, *build.center]), weights=weights,
-        target_theta=t.theta, target_kappa_star=t.kappa1_star,
-    )
-    return Simulation(design, build, model, sol, _assembled(build, sol), errors, tuple(weights))
+    center = np.array([0.0, *build.center])
+    triads = ribbon_triads(build, sol, parts)
+    solved_errors = {}
+    for k, r in enumerate(build.solved):
+        t = build.ribbons[r].target
+        nodes = parts[k]
+        solved_errors[r] = shape_errors(
+            t.S, t.points, t.e1, t.e3,
+            sol.positions[nodes], triads[k][:, :, 0], triads[k][:, :, 2],
+            center=center, weights=weights,
+            target_theta=t.theta, target_kappa_star=t.kappa1_star,
+        )
+    # eq. 21: the mean over the ribbons; copies (the central strategy's
+    # rotations) have their source's errors, so the mean over the solved ones
+    errors = mean_errors([solved_errors[r] for r in build.solved])
+    per_ribbon = tuple(solved_errors[c.source] for c in build.copies)
+    return Simulation(design, build, model, sol, _assembled(build, sol, parts, triads), errors,
+                      tuple(weights), per_ribbon, parts)

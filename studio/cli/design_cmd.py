@@ -17,8 +17,9 @@ from studio.cli import UserError, write_json, write_stdout
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "design",
-        help="target ribbons, flat precursor and end loads of a central design",
-        description="Build a central design on a preset surface or from a project file "
+        help="target ribbons, flat precursor and end loads of a design",
+        description="Build a design (central or caged strategy) on a preset surface or "
+        "from a project file "
         "(see docs/design-json.md).",
     )
     add_design_arguments(p)
@@ -37,6 +38,11 @@ def add_design_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--central-fraction", type=float, metavar="a",
                    help="half length of the uniform centre, fraction of Ls (default 0.05)")
     p.add_argument("--thickness", metavar="t", help="thickness in mm, or a rule like Ls/900")
+    p.add_argument("--strategy", choices=("central", "caged"),
+                   help="discretization strategy on a preset (default: the preset's own)")
+    p.add_argument("--symmetry", metavar="MIRRORS",
+                   help="caged strategy: mirrors whose partners move together, 'y', 'z', "
+                   "'y,z' or 'none' (default: detected from the surface)")
     p.add_argument("--release", choices=("radial", "frame"),
                    help="bonding sites move radially (equal-biaxial release, default) or the "
                    "precursor is turned so the wedges impose the whole end frame")
@@ -65,22 +71,45 @@ def document_from_args(args):
     from studio.design.document import load_source
 
     doc = load_source(args.source)
-    over = _overrides(args)
+    strategy = getattr(args, "strategy", None)
+    if strategy and strategy != doc.design.strategy:
+        from studio.design.strategy import strategy_named
+
+        d = doc.design
+        fresh = strategy_named(strategy).default_design(d.surface)
+        common = {k: getattr(d, k) for k in ("material", "elements", "thickness", "release",
+                                             "central_fraction", "n_ribbons", "phi0")}
+        doc = dataclasses.replace(doc, design=dataclasses.replace(fresh, **common))
+    over = _overrides(args, doc.design)
     if over:
         doc = dataclasses.replace(doc, design=dataclasses.replace(doc.design, **over))
     return doc
 
 
-def _overrides(args) -> dict:
+def _overrides(args, design) -> dict:
     out = {}
+    caged = design.strategy == "caged"
     if args.point:
+        if caged:
+            raise UserError("--point sets the central strategy's sample points A1, A2, ...; a "
+                            "caged design's cutting lines are set in its project file or "
+                            "moved in the studio")
         out["points"] = tuple(_pair(p, "--point") for p in args.point)
     if args.ribbons is not None:
         out["n_ribbons"] = args.ribbons
     if args.elements is not None:
         out["elements"] = args.elements
     if args.widths is not None:
-        out["widths"] = _pair(args.widths, "--widths")
+        w = _pair(args.widths, "--widths")
+        # a caged framework has (w1, w2) per ribbon: the option sets them all
+        out["widths"] = (w,) * design.n_ribbons if caged else w
+    sym = getattr(args, "symmetry", None)
+    if sym is not None:
+        if not caged:
+            raise UserError("--symmetry applies to the caged strategy (the central strategy "
+                            "is n-fold symmetric by construction)")
+        out["symmetry"] = () if sym.strip() == "none" else tuple(
+            m.strip() for m in sym.split(",") if m.strip())
     if args.central_fraction is not None:
         out["central_fraction"] = args.central_fraction
     if args.release is not None:

@@ -38,6 +38,15 @@ def add_parser(subparsers) -> None:
     p.add_argument("--json", metavar="OUT", help="write the result here (- for stdout)")
     p.add_argument("--widths", action="store_true", help="also optimise the widths w1, w2")
     p.add_argument("--refine", action="store_true", help="polish the best by a local search")
+    p.add_argument(
+        "--method", choices=("aga", "cmaes"), default="aga",
+        help="aga: the paper's adaptive GA (default); cmaes: CMA-ES, for many variables",
+    )
+    p.add_argument(
+        "--restart-diversity", type=float, default=0.0, metavar="D",
+        help="restart (keep the best, reseed the rest about it) when a generation's spread "
+        "falls below D, a fraction of the box (e.g. 0.01; default 0: never)",
+    )
     p.add_argument("--checkpoint", metavar="PATH", help="write a checkpoint every generation")
     p.add_argument("--resume", metavar="PATH", help="continue the run of this checkpoint")
     p.add_argument("--elements", type=int, default=None, help="beam elements per ribbon")
@@ -46,13 +55,9 @@ def add_parser(subparsers) -> None:
 
 
 def _load_central():
-    try:
-        from studio.optimize import central_problem
-    except ModuleNotFoundError as exc:
-        if exc.name != "studio.optimize.central_problem":
-            raise
-        raise UserError("the central inverse-design problem is not available") from None
-    return central_problem
+    from studio.optimize import design_problem
+
+    return design_problem
 
 
 def _duration(seconds: float) -> str:
@@ -76,9 +81,12 @@ class ProgressLine:
     @staticmethod
     def text(r) -> str:
         mean = "--" if not math.isfinite(r.mean_fitness) else f"{100 * r.mean_fitness:.2f} %"
+        spread = r.diversity
+        div = "--" if not math.isfinite(spread) else f"{spread:.3f}"
         return (
             f"generation {r.generation}/{r.generations}  best {100 * r.best_fitness:.3f} %  "
-            f"mean {mean}  evals {r.evaluations}  failures {r.failures}  ETA {_duration(r.eta)}"
+            f"mean {mean}  evals {r.evaluations}  failures {r.failures}  "
+            f"diversity {div} ({r.distinct} distinct)  ETA {_duration(r.eta)}"
         )
 
     def __call__(self, report) -> None:
@@ -139,6 +147,8 @@ def _settings(args: argparse.Namespace):
             # a resumed run keeps writing to the checkpoint it came from
             checkpoint=args.checkpoint or args.resume,
             refine=args.refine,
+            method=args.method,
+            restart_diversity=args.restart_diversity,
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None

@@ -13,6 +13,7 @@ import json
 import math
 import re
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -69,6 +70,9 @@ class CentralDesign:
     material: Material = field(default_factory=Material)
     elements: int = 60
     release: str = "radial"
+
+    #: the strategy that builds this design (studio.design.strategy)
+    strategy: ClassVar[str] = "central"
 
     def __post_init__(self) -> None:
         if not isinstance(self.surface, (str, dict)) or not self.surface:

@@ -22,11 +22,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from studio.design.central import CentralDesign
 from studio.design.errors import DesignError
+from studio.design.fields import field as _field
+from studio.design.fields import int_field as _int
+from studio.design.fields import known_keys as _known_keys
+from studio.design.fields import num as _num
+from studio.design.fields import number as _number
 from studio.design.fileio import FileError, decode_text, parse_json, read_json
-from studio.design.limits import ELASTIC_STRAIN, MAX_POINTS, finite_number
+from studio.design.limits import ELASTIC_STRAIN
 from studio.design.material import Material
+from studio.design.strategy import strategies, strategy_named
 from studio.design.surfaces import resolve_surface
 from studio.geometry.errors import shown
 
@@ -40,12 +45,15 @@ class DesignDocument:
     """A project: the strategy design (with its surface, material and mesh) and
     the weights of the error measure (delta-bar = w_C dC + w_e3 de3* + w_e1 de1*)."""
 
-    design: CentralDesign
+    design: Any  # a strategy's design (CentralDesign, CagedDesign)
     weights: dict = field(default_factory=lambda: dict(DEFAULT_WEIGHTS))
 
     def __post_init__(self) -> None:
-        if not isinstance(self.design, CentralDesign):
-            raise DesignError(f"design must be a CentralDesign, got {type(self.design).__name__}")
+        if getattr(self.design, "strategy", None) not in strategies():
+            raise DesignError(
+                f"design must be a strategy's design ({', '.join(strategies())}), got "
+                f"{type(self.design).__name__}"
+            )
         object.__setattr__(self, "weights", _weights(self.weights, "weights"))
 
     def __hash__(self) -> int:
@@ -107,35 +115,27 @@ class DesignDocument:
             raise DesignError(f"project file: surface: {exc}") from None
         strategy = _field(data, "strategy", dict, "strategy")
         name = _field(strategy, "name", str, "strategy.name")
-        if name != "central":
-            raise DesignError(
-                f"project file: strategy.name {shown(name)} is not supported (central)"
-            )
+        try:
+            kind = strategy_named(name)
+        except DesignError as exc:
+            raise DesignError(f"project file: strategy.name: {exc}") from None
         material = _field(data, "material", dict, "material")
         mesh = _field(data, "mesh", dict, "mesh")
         # a misspelt optional key (elastic_strian) would silently keep its default
-        _known_keys(strategy, _STRATEGY_KEYS, "strategy")
         _known_keys(material, ("E", "nu", "elastic_strain"), "material")
         _known_keys(mesh, ("elements",), "mesh")
         try:
-            design = CentralDesign(
-                surface=surface,
-                n_ribbons=_int(strategy, "n_ribbons", "strategy.n_ribbons"),
-                points=_points(strategy.get("points", None), "strategy.points"),
-                phi0=_num(strategy, "phi0", "strategy.phi0"),
-                central_fraction=_num(strategy, "central_fraction", "strategy.central_fraction"),
-                thickness=_thickness(strategy, "strategy.thickness"),
-                widths=_widths(strategy.get("widths", None), "strategy.widths"),
-                material=Material(
+            common = {
+                "surface": surface,
+                "material": Material(
                     E=_num(material, "E", "material.E"),
                     nu=_num(material, "nu", "material.nu"),
                     elastic_strain=_num(material, "elastic_strain", "material.elastic_strain")
                     if "elastic_strain" in material else ELASTIC_STRAIN,
                 ),
-                elements=_int(mesh, "elements", "mesh.elements"),
-                release=_field(strategy, "release", str, "strategy.release")
-                if "release" in strategy else "radial",
-            )
+                "elements": _int(mesh, "elements", "mesh.elements"),
+            }
+            design = kind.design_from_dict(strategy, common)
         except DesignError as exc:
             msg = str(exc)
             if not msg.startswith("project file"):
@@ -160,26 +160,10 @@ class DesignDocument:
         return cls.from_dict(data)
 
 
-#: the largest integer a field may hold before its range is even checked
-_MAX_INT = 2**31
 #: a design's field -> the prefix that makes it the file's path
 _PATHS = {k: "strategy." for k in (
     "n_ribbons", "points", "phi0", "central_fraction", "thickness", "widths", "release")}
 _PATHS["elements"] = "mesh."
-
-
-_STRATEGY_KEYS = (
-    "name", "n_ribbons", "points", "phi0", "central_fraction", "thickness", "widths", "release")
-
-
-def _known_keys(obj: dict, known, path: str) -> None:
-    unknown = sorted(str(k) for k in set(obj) - set(known))
-    if unknown:
-        names = ", ".join(shown(k, 30) for k in unknown[:5])
-        more = f", ... ({len(unknown)} in all)" if len(unknown) > 5 else ""
-        raise DesignError(
-            f"project file: {path} has unknown key(s) {names}{more} (known: {', '.join(known)})"
-        )
 
 
 def _material_dict(m: Material) -> dict:
@@ -188,82 +172,6 @@ def _material_dict(m: Material) -> dict:
     if m.elastic_strain != ELASTIC_STRAIN:
         out["elastic_strain"] = m.elastic_strain
     return out
-
-
-def _field(obj: dict, key: str, types, path: str):
-    if key not in obj:
-        raise DesignError(f"project file: missing field {path}")
-    value = obj[key]
-    if not isinstance(value, types) or isinstance(value, bool):
-        kinds = types if isinstance(types, tuple) else (types,)
-        names = " or ".join({str: "a string", dict: "an object", list: "a list"}.get(t, t.__name__)
-                            for t in kinds)
-        raise DesignError(f"project file: {path} must be {names}, got {shown(value)}")
-    return value
-
-
-def _num(obj: dict, key: str, path: str) -> float:
-    if key not in obj:
-        raise DesignError(f"project file: missing field {path}")
-    return _number(obj[key], path)
-
-
-def _number(value, path: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise DesignError(f"project file: {path} must be a finite number, got {shown(value)}")
-    try:
-        return finite_number(value, path)
-    except DesignError as exc:
-        raise DesignError(f"project file: {path} must be a finite number, "
-                          f"{str(exc).split(', ', 1)[-1]}") from None
-
-
-def _int(obj: dict, key: str, path: str) -> int:
-    if key not in obj:
-        raise DesignError(f"project file: missing field {path}")
-    value = obj[key]
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise DesignError(f"project file: {path} must be an integer, got {shown(value)}")
-    if abs(value) > _MAX_INT:
-        raise DesignError(f"project file: {path} must be a small integer, got one of "
-                          f"{value.bit_length()} bits")
-    return value
-
-
-def _points(value, path: str):
-    if value is None:
-        return None
-    if not isinstance(value, list) or not value:
-        raise DesignError(
-            f"project file: {path} must be a list of [y, z] or null, got {shown(value)}"
-        )
-    if len(value) > MAX_POINTS:
-        raise DesignError(
-            f"project file: {path} has {len(value)} sample points, at most {MAX_POINTS}"
-        )
-    out = []
-    for i, p in enumerate(value):
-        if not isinstance(p, list) or len(p) != 2:
-            raise DesignError(f"project file: {path}[{i}] must be [y, z], got {shown(p)}")
-        out.append((_number(p[0], f"{path}[{i}][0]"), _number(p[1], f"{path}[{i}][1]")))
-    return tuple(out)
-
-
-def _thickness(obj: dict, path: str):
-    if "thickness" not in obj:
-        raise DesignError(f"project file: missing field {path}")
-    value = obj["thickness"]
-    if isinstance(value, str):
-        return value
-    return _number(value, path)
-
-
-def _widths(value, path: str):
-    if value is None:
-        return None
-    if not isinstance(value, list) or len(value) != 2:
-        raise DesignError(f"project file: {path} must be [w1, w2] or null, got {shown(value)}")
-    return (_number(value[0], f"{path}[0]"), _number(value[1], f"{path}[1]"))
 
 
 def _weights(value, path: str) -> dict:
@@ -314,4 +222,15 @@ def load_source(source: str) -> DesignDocument:
     if looks_like_file:
         return read_project(path)
     resolve_surface(source)  # unknown presets fail here, naming the known ones
-    return DesignDocument(design=CentralDesign(surface=source))
+    return DesignDocument(design=default_design(source))
+
+
+def default_design(source):
+    """The default design on a preset name or surface spec: the preset's own
+    strategy ("strategy" in its file), else the central one."""
+    name = "central"
+    if isinstance(source, str):
+        from studio.geometry.presets import preset_info
+
+        name = preset_info(source).strategy
+    return strategy_named(name).default_design(source)

@@ -130,7 +130,22 @@ def end_loads(
         cost = float(np.sum(taus[tilted] ** 2)) if any(tilted) else 0.0
         if best is None or cost < best[0] - 1e-15:
             best = (cost, float(beta), taus)
-    _, beta, taus = best
+    _, beta, _ = best
+    return beta, end_loads_at(target, psi_ref, flat_ref, center, beta)
+
+
+def end_loads_at(
+    target: TargetRibbon, psi_ref: np.ndarray, flat_ref: np.ndarray, center: np.ndarray,
+    beta: float,
+) -> tuple[EndLoad, EndLoad]:
+    """Both end loads of a precursor turned by ``beta`` (rad) about O (see end_loads)."""
+    nodes = (0, target.n_elements)
+    e1 = target.e1[list(nodes)]
+    e3 = target.e3[list(nodes)]
+    E1, _, E3b = flat_frames(np.asarray(psi_ref, dtype=float) + beta)
+    inclines = [_incline(E1[k], e1[k]) for k in range(2)]
+    taus = [_twist(v, a, E3b[k], e1[k], e3[k]) for k, (v, a) in enumerate(inclines)]
+    center = np.asarray(center, dtype=float)
     c, s = math.cos(beta), math.sin(beta)
     ends = []
     for k, (name, node) in enumerate(zip(("L", "R"), nodes, strict=True)):
@@ -151,4 +166,49 @@ def end_loads(
                 twist=float(taus[k]),
             )
         )
-    return beta, (ends[0], ends[1])
+    return ends[0], ends[1]
+
+
+def framework_beta(
+    ribbons: list[tuple[TargetRibbon, np.ndarray, np.ndarray]], center: np.ndarray,
+    release: str = "radial",
+) -> float:
+    """One in-plane orientation beta (rad) about O for a rigid framework.
+
+    ``ribbons``: per ribbon (target, psi_ref, flat_ref) of its flat ends in
+    the framework's reference orientation. The joint is rigid, so one beta
+    turns every ribbon; the ends are not on rays at equal angles, so no beta
+    puts every precursor end on its target end's ray. "radial" takes the
+    circular mean of the ends' angular offsets (each off-ray angle is then
+    as small as one rotation allows, and reported by the loads); "frame"
+    minimises the sum of squared twists tau the wedges cannot build.
+    """
+    if release not in RELEASES:
+        raise ValueError(f"release must be one of {RELEASES}, got {release!r}")
+    c = np.asarray(center, dtype=float)
+    offsets = []
+    for target, _, flat_ref in ribbons:
+        for k, node in enumerate((0, target.n_elements)):
+            t = target.points[node, 1:] - c
+            f = flat_ref[k, 1:] - c
+            offsets.append(math.atan2(t[1], t[0]) - math.atan2(f[1], f[0]))
+    offsets = np.asarray(offsets)
+    radial = math.atan2(float(np.sum(np.sin(offsets))), float(np.sum(np.cos(offsets))))
+    if release == "radial":
+        return radial
+    from scipy.optimize import minimize_scalar
+
+    def cost(beta: float) -> float:
+        total = 0.0
+        for target, psi_ref, flat_ref in ribbons:
+            for end in end_loads_at(target, psi_ref, flat_ref, c, beta):
+                if end.incline > 0.0:
+                    total += end.twist ** 2
+        return total
+
+    grid = radial + np.linspace(-math.pi, math.pi, 25, endpoint=False)
+    start = float(grid[int(np.argmin([cost(b) for b in grid]))])
+    step = 2.0 * math.pi / 25
+    res = minimize_scalar(cost, bounds=(start - step, start + step), method="bounded",
+                          options={"xatol": 1e-10})
+    return float(_wrap(res.x))

@@ -8,7 +8,8 @@ import math
 import numpy as np
 
 from studio.design.document import DesignDocument
-from studio.design.ribbons import DesignBuild, Ribbon, build_central
+from studio.design.ribbons import DesignBuild, Ribbon
+from studio.design.strategy import strategy_of
 from studio.design.surfaces import resolve_surface, surface_spec
 
 DESIGN_FORMAT = "buckle-studio-design"
@@ -83,8 +84,11 @@ def ribbon_dict(r: Ribbon) -> dict:
 
 
 def build_document(doc: DesignDocument, surface=None) -> DesignBuild:
-    """Build the document's design (surface resolved from it when None)."""
-    return build_central(doc.design, surface)
+    """Build the document's design through its strategy (surface resolved from
+    it when None)."""
+    if surface is None:
+        surface = resolve_surface(doc.design.surface)
+    return strategy_of(doc.design).build(doc.design, surface)
 
 
 def design_document(doc: DesignDocument, surface=None, build: DesignBuild | None = None) -> dict:
@@ -94,7 +98,7 @@ def design_document(doc: DesignDocument, surface=None, build: DesignBuild | None
     if surface is None:
         surface = resolve_surface(d.surface)
     if build is None:
-        build = build_central(d, surface)
+        build = strategy_of(d).build(d, surface)
     return {
         "format": DESIGN_FORMAT,
         "version": DESIGN_VERSION,
@@ -105,5 +109,10 @@ def design_document(doc: DesignDocument, surface=None, build: DesignBuild | None
         "mesh": {"elements": d.elements},
         "weights": dict(doc.weights),
         "center": [0.0, *map(float, build.center)],
+        "beta": float(build.beta),
+        "joints": [
+            {"name": j.name, "members": [{"ribbon": int(r), "node": int(i)} for r, i in j.members]}
+            for j in build.joints
+        ],
         "ribbons": [ribbon_dict(r) for r in build.ribbons],
     }

@@ -20,6 +20,7 @@ from studio.design.centroid import RTOL, integrate_centroid, projection_path
 from studio.design.errors import DesignError
 from studio.design.loads import EndLoad, end_loads
 from studio.design.precursor import OUTLINE_PER_ELEMENT, Precursor, build_precursor, flat_state
+from studio.design.strategy import Copy, FrameworkBuild
 from studio.design.surfaces import resolve_surface, symmetry_problem
 from studio.design.target import TargetRibbon, hold_radius, state_width, target_ribbon
 from studio.design.validity import check_points
@@ -46,20 +47,15 @@ class Ribbon:
         return self.precursor.thickness
 
 
-@dataclass(frozen=True)
-class DesignBuild:
-    """A built central design: n ribbons, ribbon k = ribbon 0 turned by k pi / n."""
-
-    design: CentralDesign
-    ribbons: tuple[Ribbon, ...]
-    center: np.ndarray  # (2,) O, mm
+#: a built design (kept under its old name: exports and views take any framework)
+DesignBuild = FrameworkBuild
 
 
 def _sequence_names(k: int) -> list:
     return [None] + [f"A{i + 1}" if k > 1 else "A" for i in range(k)] + [None] * (k + 2)
 
 
-def _below_platform(surface) -> str | None:
+def below_platform(surface) -> str | None:
     """Why the surface cannot be reached by ribbons buckling up from X = 0, or None."""
     c = np.asarray(surface.domain.center, dtype=float)
     apex = float(np.asarray(surface.lift(c[:1], c[1:]), dtype=float)[0])
@@ -104,7 +100,7 @@ def check_design(design: CentralDesign, surface=None) -> list[str]:
         except DesignError as exc:
             return [str(exc)]
     try:
-        problem = symmetry_problem(surface, design.n_ribbons) or _below_platform(surface)
+        problem = symmetry_problem(surface, design.n_ribbons) or below_platform(surface)
         if problem:
             return [problem]
         seq = sample_sequence(design, surface)
@@ -252,7 +248,7 @@ def rotate_ribbon(ribbon: Ribbon, index: int, angle: float, center) -> Ribbon:
 
 def build_central(
     design: CentralDesign, surface=None, rtol: float = RTOL, method: str = "auto"
-) -> DesignBuild:
+) -> FrameworkBuild:
     """All n ribbons of a central design (surface resolved from the design if None)."""
     if surface is None:
         surface = resolve_surface(design.surface)
@@ -260,4 +256,9 @@ def build_central(
     center = np.asarray(surface.domain.center, dtype=float)
     n = design.n_ribbons
     ribbons = (r0,) + tuple(rotate_ribbon(r0, k, k * math.pi / n, center) for k in range(1, n))
-    return DesignBuild(design=design, ribbons=ribbons, center=center)
+    # ribbon 0 alone is the frame model: the n-fold star loads the joint at O
+    # with zero net force and moment, so the other ribbons are its rotations
+    return FrameworkBuild(
+        design=design, ribbons=ribbons, center=center, solved=(0,),
+        copies=tuple(Copy(0, k * math.pi / n) for k in range(n)), beta=r0.precursor.beta,
+    )

@@ -58,6 +58,8 @@ class PresetInfo:
     scale: float
     spec: dict = field(repr=False)
     notes: str = ""
+    #: the preset's default design variables (e.g. a caged layout's phi0)
+    design: dict = field(default_factory=dict, repr=False)
     path: Path | None = None
 
 
@@ -99,6 +101,7 @@ def _parse(path: Path) -> PresetInfo:
             scale=float(data["surface"].get("scale", 1.0)),
             spec=dict(data["surface"]),
             notes=str(data.get("notes", "")),
+            design=dict(data.get("design", {})),
             path=path,
         )
     except (KeyError, TypeError, ValueError) as exc:

@@ -539,9 +539,9 @@ def stable_of(sim: Any) -> bool | None:
 
 def build_problem(doc: Any, width_variables: bool):
     """The optimiser's problem for the document being edited (not a file)."""
-    from studio.optimize.central_problem import CentralProblem
+    from studio.optimize.design_problem import DesignProblem
 
-    return CentralProblem(_as_document(doc), widths=width_variables)
+    return DesignProblem(_as_document(doc), widths=width_variables)
 
 
 def _as_document(doc: Any) -> Any:

@@ -15,7 +15,7 @@ from studio.design.central import CentralDesign
 from studio.design.document import DesignDocument
 from studio.optimize import load_checkpoint, run
 from studio.optimize.analytic import AnalyticProblem
-from studio.optimize.central_problem import build_problem
+from studio.optimize.design_problem import build_problem
 from studio.optimize.checkpoint import (
     CHECKPOINT_FORMAT,
     CHECKPOINT_VERSION,

@@ -1,12 +1,12 @@
-"""The inverse-design problem of the central strategy (paper eqs. 12 and 17).
+"""The inverse-design problem of any strategy (paper eqs. 12, 17 and 21).
 
-Variables: the sample point A = (y_A, z_A) of the L half (B = -A), and with
-``widths`` the normalised widths (w1, w2) of Sec. 2.5.1. A and -A give
-different ribbons (L->A->O->-A->R against L->-A->O->A->R), so the design space
-is not a quarter disc; the mirror y -> -y of a surface of revolution maps a
-ribbon onto its mirror image with the same errors, so the half disc y_A >= 0
-holds every distinct design. Points outside D are pulled inside (repair), and
-designs whose centroid cusps or crosses itself are penalised, never solved.
+The strategy (studio.design.strategy) names the variables, their bounds and
+repair, and maps variables to a design: for the central strategy the sample
+point A = (y_A, z_A) (B = -A) and optionally the widths (w1, w2); for the
+general caged strategy the representatives of the cutting lines' sample
+points under the surface's mirrors and optionally each ribbon's widths.
+Designs that cannot be built (a centroid that leaves D, cusps or crosses
+itself; cutting lines that cross) are penalised, never solved.
 
 Evaluations are cold solves (no warm start), so a fitness depends only on the
 variables, whichever worker computes it and in whatever order.
@@ -20,11 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from studio.design.central import WIDTH_MAX, WIDTH_MIN, CentralDesign
 from studio.design.document import DesignDocument, load_source
 from studio.design.errors import DesignError
+from studio.design.strategy import strategy_of
 from studio.design.surfaces import resolve_surface, surface_spec
-from studio.design.validity import repair_points
 from studio.optimize.problem import Evaluation, failed
 
 #: fitness of a design that cannot be built or assembled (1000 %)
@@ -32,8 +31,8 @@ PENALTY = 10.0
 
 
 @dataclass
-class CentralProblem:
-    """Box-bounded central design problem; picklable plain data."""
+class DesignProblem:
+    """Box-bounded design problem of a project's strategy; picklable plain data."""
 
     document: DesignDocument
     widths: bool = False
@@ -41,18 +40,12 @@ class CentralProblem:
 
     def __post_init__(self) -> None:
         surface = resolve_surface(self.document.design.surface)
-        boundary = np.asarray(surface.domain.boundary, dtype=float)
-        c = np.asarray(surface.domain.center, dtype=float)
-        names = ["y_A", "z_A"]
-        lower = [c[0], boundary[:, 1].min()]
-        upper = [boundary[:, 0].max(), boundary[:, 1].max()]
-        if self.widths:
-            names += ["w1", "w2"]
-            lower += [WIDTH_MIN, WIDTH_MIN]
-            upper += [WIDTH_MAX, WIDTH_MAX]
-        self.names = tuple(names)
-        self.lower = np.array(lower, dtype=float)
-        self.upper = np.array(upper, dtype=float)
+        space = strategy_of(self.document.design).variables(
+            self.document.design, surface, self.widths)
+        self.space = space
+        self.names = space.names
+        self.lower = space.lower
+        self.upper = space.upper
         self._surface = None
 
     def __getstate__(self):
@@ -67,24 +60,23 @@ class CentralProblem:
             self._surface = resolve_surface(self.document.design.surface)
         return self._surface
 
-    def repair(self, x: np.ndarray) -> np.ndarray:
-        """Clip to the box, then pull the sample point into D (2 % margin)."""
-        x = np.clip(np.asarray(x, dtype=float), self.lower, self.upper)
-        (y, z), = repair_points([x[:2]], self.surface)
-        out = x.copy()
-        out[:2] = (y, z)
-        return out
+    @property
+    def start(self) -> np.ndarray:
+        """The document's own design as variables (a seed for the search)."""
+        return self.space.start
 
-    def design_at(self, x: np.ndarray) -> CentralDesign:
-        """The central design of variables x (mm; widths dimensionless)."""
-        x = np.asarray(x, dtype=float)
-        over = {"points": ((float(x[0]), float(x[1])),)}
-        if self.widths:
-            over["widths"] = (float(x[2]), float(x[3]))
-        return dataclasses.replace(self.document.design, **over)
+    def repair(self, x: np.ndarray) -> np.ndarray:
+        """Clip to the box and pull sample points into D (the strategy's repair)."""
+        d = self.document.design
+        return strategy_of(d).repair(d, self.surface, self.space, x)
+
+    def design_at(self, x: np.ndarray):
+        """The design of variables x (mm, rad; widths dimensionless)."""
+        d = self.document.design
+        return strategy_of(d).design_at(d, self.surface, self.space, x)
 
     def evaluate(self, x: np.ndarray) -> Evaluation:
-        """delta-bar of the assembled design at x; the penalty if it fails."""
+        """delta-bar (the mean over ribbons, eq. 21) at x; the penalty if it fails."""
         from studio.assembly.simulate import SimulationError, document_weights, simulate
 
         t0 = time.perf_counter()
@@ -94,16 +86,15 @@ class CentralProblem:
         except (DesignError, SimulationError) as exc:
             return failed(self, str(exc), wall_time=time.perf_counter() - t0)
         e = sim.errors
-        return Evaluation(
-            fitness=float(e.delta),
-            errors=e.to_dict(),
-            extra={
-                "max_strain": sim.max_strain,
-                "stable": sim.stable,
-                "iterations": sim.solution.path.total_iterations,
-                "wall_time": time.perf_counter() - t0,
-            },
-        )
+        extra = {
+            "max_strain": sim.max_strain,
+            "stable": sim.stable,
+            "iterations": sim.solution.path.total_iterations,
+            "wall_time": time.perf_counter() - t0,
+        }
+        if len(sim.build.solved) > 1:
+            extra["ribbon_delta"] = [float(r.delta) for r in sim.ribbon_errors]
+        return Evaluation(fitness=float(e.delta), errors=e.to_dict(), extra=extra)
 
     def identity(self) -> dict:
         """Everything besides the variables that sets a fitness, as JSON data:
@@ -114,7 +105,9 @@ class CentralProblem:
         strategy = dict(d["strategy"])
         # the variables are replaced in every evaluation: their start values
         # in the document do not change a fitness
-        strategy["points"] = "variables"
+        for key in ("points", "cuts"):
+            if key in strategy:
+                strategy[key] = "variables"
         if self.widths:
             strategy["widths"] = "variables"
         return {
@@ -128,22 +121,22 @@ class CentralProblem:
 
     def describe(self, x: np.ndarray) -> dict:
         """The design variables as JSON data."""
-        x = np.asarray(x, dtype=float)
-        out = {"points": [[float(x[0]), float(x[1])]]}
-        if self.widths:
-            out["widths"] = [float(x[2]), float(x[3])]
-        return out
+        return strategy_of(self.document.design).describe(self.space, x)
 
 
-def build_problem(source: str, widths: bool = False, elements: int | None = None) -> CentralProblem:
+#: the central strategy's problem, under the name older code and checkpoints know
+CentralProblem = DesignProblem
+
+
+def build_problem(source: str, widths: bool = False, elements: int | None = None) -> DesignProblem:
     """The problem for a preset name or a project file (DesignError if bad)."""
     doc = load_source(source)
     if elements is not None:
         doc = dataclasses.replace(doc, design=dataclasses.replace(doc.design, elements=elements))
-    return CentralProblem(doc, widths=widths)
+    return DesignProblem(doc, widths=widths)
 
 
-def solve_document(problem: CentralProblem, x: np.ndarray) -> dict:
+def solve_document(problem: DesignProblem, x: np.ndarray) -> dict:
     """The full `studio solve` document of the design at x."""
     from studio.assembly.report import solve_document as _solve_document
     from studio.assembly.simulate import document_weights, simulate

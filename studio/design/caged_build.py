@@ -1,0 +1,295 @@
+"""Build a general caged framework (Sec. 2.5.2): every ribbon's target,
+precursor and end loads, all joined rigidly at O.
+
+Readings (docs/strategies.md says why):
+- Eq. 19 takes the centroid as the mean of the two cutting lines at the same
+  parameter. We interpolate both lines and the centroid with the same
+  chord-length knots (those of the centroid's points), so the centroid's
+  projection is exactly the mean at every parameter, except at the two
+  ends: the mean of two boundary points lies inside D, where a ribbon would
+  end in mid-air, so the centroid's ends are the boundary points on the
+  mean ray of the two cutting lines' ends.
+- Eq. 20 measures the width in the projection, as printed: |p1(u) - p2(u)|
+  in the YZ plane. That is the distance the laser cuts between the two lines
+  drawn on the platform's plan, it needs no lift of the cutting lines (which
+  may leave the surface's graph near a vertical rim), and on a surface of
+  revolution it is the chord 2 rho sin(pi/2n) of eq. 8's arc pi rho / n
+  (0.3 % narrower at n = 8). The width is held at its value at S_O - a Ls
+  over |S - S_O| < a Ls, S_O the arc length at O (eq. 20 with Ls/2 -> S_O).
+- The flat ribbons meet at O with the target's angles between their
+  tangents there, measured in the tangent plane at O (mapped onto the
+  platform by the rotation that takes the normal at O to X); the joint is
+  rigid (the paper assumes the angle phi unchanged), so one in-plane
+  orientation beta turns the whole precursor (studio.design.loads).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.interpolate import make_interp_spline
+from scipy.spatial.transform import Rotation
+
+from studio.design.caged import CagedDesign, cuts_of
+from studio.design.central import slenderness_problem, thickness_of
+from studio.design.centroid import RTOL, integrate_centroid, projection_path
+from studio.design.errors import DesignError
+from studio.design.loads import end_loads_at, framework_beta
+from studio.design.precursor import OUTLINE_PER_ELEMENT, build_precursor, flat_state
+from studio.design.ribbons import Ribbon, below_platform, outline_fold
+from studio.design.strategy import Copy, FrameworkBuild, Joint
+from studio.design.surfaces import resolve_surface, rim_points
+from studio.design.target import target_ribbon
+from studio.design.validity import _inside, _segments_cross, path_problems
+from studio.design.width import normalised_width
+from studio.geometry.surface import SurfaceError
+
+#: samples of each half cutting line (O to an end) for the crossing checks
+HALF_SAMPLES = 24
+
+
+def _wrap(a):
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _mean_angle(a: float, b: float) -> float:
+    return math.atan2(math.sin(a) + math.sin(b), math.cos(a) + math.cos(b))
+
+
+class Layout:
+    """The projection of one ribbon: its cutting lines and centroid (mm)."""
+
+    def __init__(self, index: int, cuts: np.ndarray, center: np.ndarray, surface):
+        self.index = index
+        c = np.asarray(center, dtype=float)
+        self.center = c
+        self.lines = [np.vstack([cuts[k, :2], c, cuts[k, 2:]]) for k in range(2)]
+        ang = np.arctan2(*(cuts[:, [0, 3]] - c).transpose(2, 0, 1)[::-1])
+        ends = rim_points(surface, [_mean_angle(ang[0, 0], ang[1, 0]),
+                                    _mean_angle(ang[0, 1], ang[1, 1])])
+        mid = 0.5 * (self.lines[0] + self.lines[1])
+        mid[0], mid[-1] = ends[0], ends[1]
+        self.points = mid
+        self.path = projection_path(mid)
+        self.knots = self.path.knots
+        self.splines = [make_interp_spline(self.knots, ln, k=3) for ln in self.lines]
+
+    def width(self, u) -> np.ndarray:
+        """Distance (mm) between the two cutting lines at path parameters u (eq. 20)."""
+        u = np.asarray(u, dtype=float)
+        return np.hypot(*(self.splines[0](u) - self.splines[1](u)).T)
+
+    def half_lines(self, joint_radius: float) -> list[np.ndarray]:
+        """The four half cutting lines (O to an end, in that order) sampled
+        outside the joint's radius; the parts inside are cut as one."""
+        uO = self.knots[2]
+        out = []
+        for spl in self.splines:
+            for u_end in (self.knots[0], self.knots[-1]):
+                p = spl(np.linspace(uO, u_end, HALF_SAMPLES + 1))
+                keep = np.hypot(*(p - self.center).T) >= joint_radius
+                out.append(p[keep])
+        return out
+
+
+def _crossings(halves: list[np.ndarray], owners: list[tuple[int, int, int]]) -> str | None:
+    """Why two half cutting lines cross (naming ribbons and lines), or None."""
+    segs, who = [], []
+    for k, h in enumerate(halves):
+        if len(h) >= 2:
+            segs.append(np.stack([h[:-1], h[1:]], axis=1))
+            who.append(np.full(len(h) - 1, k))
+    if len(segs) < 2:
+        return None
+    s = np.concatenate(segs)
+    w = np.concatenate(who)
+    i, j = np.triu_indices(len(s), k=1)
+    keep = w[i] != w[j]
+    i, j = i[keep], j[keep]
+    a, b, c, d = s[i, 0], s[i, 1], s[j, 0], s[j, 1]
+
+    def orient(o, u, v):
+        return (u[:, 0] - o[:, 0]) * (v[:, 1] - o[:, 1]) - (u[:, 1] - o[:, 1]) * (v[:, 0] - o[:, 0])
+
+    scale = float(np.max(np.hypot(*(s[:, 1] - s[:, 0]).T))) ** 2
+    tol = 1e-9 * scale
+    hit = (orient(a, b, c) * orient(a, b, d) < -tol) & (orient(c, d, a) * orient(c, d, b) < -tol)
+    if not hit.any():
+        return None
+    k = int(np.flatnonzero(hit)[0])
+    (r1, l1, _), (r2, l2, _) = owners[w[i[k]]], owners[w[j[k]]]
+    where = 0.5 * (a[k] + b[k])
+    what = ("its cutting lines 1 and 2 cross" if r1 == r2 and l1 != l2 else
+            f"cutting line {l1 + 1} crosses cutting line {l2 + 1} of ribbon {r2 + 1}"
+            if r1 != r2 else f"cutting line {l1 + 1} crosses itself")
+    return (f"ribbon {r1 + 1}: {what} near ({where[0]:.3g}, {where[1]:.3g}) mm (ribbons "
+            "must not overlap: move the sample points apart)")
+
+
+def _order_problem(cuts: np.ndarray, center) -> str | None:
+    """Why two ribbons' arms overlap on the boundary (the arc between one
+    arm's two ends reaches into another's), or None. Arms may touch: the
+    straight default tiles D."""
+    ang = np.arctan2(*(cuts[:, :, [0, 3]] - np.asarray(center)).transpose(3, 0, 1, 2)[::-1])
+    # arm (ribbon r, end e): its lines' ends ang[r, 0, e], ang[r, 1, e]
+    a1, a2 = ang[:, 0, :].ravel(), ang[:, 1, :].ravel()
+    half = 0.5 * np.abs(_wrap(a1 - a2))
+    mid = a2 + 0.5 * _wrap(a1 - a2)
+    gap = np.abs(_wrap(mid[:, None] - mid[None, :]))
+    over = gap < half[:, None] + half[None, :] - 1e-9
+    np.fill_diagonal(over, False)
+    if not over.any():
+        return None
+    i, j = (int(v) for v in np.argwhere(over)[0])
+    arm = "AD"
+    return (f"ribbon {i // 2 + 1}: its {arm[i % 2]} arm overlaps the {arm[j % 2]} arm of "
+            f"ribbon {j // 2 + 1} on the boundary of D (ribbons must not overlap: move "
+            "their end points apart)")
+
+
+def check_layout(design: CagedDesign, surface) -> tuple[list[str], list[Layout]]:
+    """Every reason the cutting lines make no framework, and the layouts."""
+    problems = below_platform(surface)
+    if problems:
+        return [problems], []
+    c = np.asarray(surface.domain.center, dtype=float)
+    cuts = cuts_of(design, surface)
+    out: list[str] = []
+    layouts: list[Layout] = []
+    for i in range(design.n_ribbons):
+        inner = cuts[i, :, 1:3].reshape(-1, 2)
+        inside = _inside(surface, inner)
+        names = ["B1", "C1", "B2", "C2"]
+        bad = [f"ribbon {i + 1}: sample point {names[k]} ({inner[k, 0]:.4g}, {inner[k, 1]:.4g}) "
+               "lies outside D" for k in range(4) if not inside[k]]
+        if bad:
+            out += bad
+            continue
+        try:
+            lay = Layout(i, cuts[i], c, surface)
+        except DesignError as exc:
+            out.append(f"ribbon {i + 1}: {exc}")
+            continue
+        for k, spl in enumerate(lay.splines):
+            p = spl(np.linspace(lay.knots[0], lay.knots[-1], 97))[1:-1]
+            if not np.all(_inside(surface, p)):
+                out.append(f"ribbon {i + 1}: cutting line {k + 1} leaves D between its "
+                           "sample points")
+            elif _segments_cross(spl(np.linspace(lay.knots[0], lay.knots[-1], 97))):
+                out.append(f"ribbon {i + 1}: cutting line {k + 1} crosses itself")
+        out += [f"ribbon {i + 1}: {p}" for p in path_problems(surface, lay.path)]
+        layouts.append(lay)
+    if out:
+        return out, layouts
+    order = _order_problem(cuts, c)
+    if order:
+        return [order], layouts
+    radius = design.central_fraction * float(np.mean([lay.path.length for lay in layouts]))
+    halves, owners = [], []
+    for lay in layouts:
+        for k, h in enumerate(lay.half_lines(radius)):
+            halves.append(h)
+            owners.append((lay.index, k // 2, k % 2))
+    cross = _crossings(halves, owners)
+    return ([cross] if cross else []), layouts
+
+
+def _mesh(line, elements: int, every: int) -> tuple[np.ndarray, int]:
+    """Fine arc lengths (mm) whose every ``every``-th sample is a node, with O
+    a node: the elements split between the arms by their lengths."""
+    Ls, S_O = line.length, line.start_S
+    n_back = int(min(max(2, round(elements * S_O / Ls)), elements - 2))
+    S_nodes = np.concatenate([np.linspace(0.0, S_O, n_back + 1),
+                              np.linspace(S_O, Ls, elements - n_back + 1)[1:]])
+    t = np.linspace(0.0, 1.0, every + 1)[:-1]
+    fine = (S_nodes[:-1, None] + np.diff(S_nodes)[:, None] * t[None, :]).ravel()
+    return np.append(fine, Ls), n_back
+
+
+def _arm_width(S, S_O: float, Ls: float, widths) -> np.ndarray:
+    """w-bar of eq. 16 on a ribbon whose joint sits at S_O: each arm is mapped
+    onto its half of (w1, w2, 1, w2, w1) (dimensionless)."""
+    S = np.asarray(S, dtype=float)
+    s = np.where(S <= S_O, 0.5 * Ls * S / S_O, 0.5 * Ls * (1.0 + (S - S_O) / (Ls - S_O)))
+    return normalised_width(s, Ls, widths)
+
+
+def _psi_at_joint(target, node: int) -> float:
+    """Flat tangent angle at O (rad from +Y) that keeps the target's angle
+    between ribbons: the tangent turned with the tangent plane onto X = 0."""
+    n = target.e1[node]
+    s = 1.0 if n[0] >= 0.0 else -1.0
+    rot, _ = Rotation.align_vectors([[s, 0.0, 0.0]], [n])
+    t = rot.apply(target.e3[node])
+    return math.atan2(float(t[2]), float(t[1]))
+
+
+def build_caged(design: CagedDesign, surface=None, rtol: float = RTOL) -> FrameworkBuild:
+    """The framework of a caged design (surface resolved from the design if None).
+
+    Raises DesignError naming the ribbon and the reason for an invalid layout.
+    """
+    if surface is None:
+        surface = resolve_surface(design.surface)
+    try:
+        problems, layouts = check_layout(design, surface)
+    except SurfaceError as exc:
+        raise DesignError(str(exc)) from None
+    if problems:
+        raise DesignError("; ".join(problems))
+    c = np.asarray(surface.domain.center, dtype=float)
+    n, a = design.n_ribbons, design.central_fraction
+    every = OUTLINE_PER_ELEMENT
+    lines = []
+    for lay in layouts:
+        try:
+            lines.append(integrate_centroid(surface, lay.path, start_knot=2, rtol=rtol))
+        except DesignError as exc:
+            raise DesignError(f"ribbon {lay.index + 1}: {exc}") from None
+    Ls_mean = float(np.mean([ln.length for ln in lines]))
+    thickness = thickness_of(design.thickness, Ls_mean)
+    slender = slenderness_problem(thickness, min(ln.length for ln in lines))
+    if slender:
+        raise DesignError(slender)
+    parts = []
+    for lay, line in zip(layouts, lines, strict=True):
+        S_fine, n_back = _mesh(line, design.elements, every)
+        states = line.state(S_fine)
+        nodes = slice(None, None, every)
+        target = target_ribbon(line, S_fine[nodes], states[nodes], n, a)
+        Ls, S_O = line.length, line.start_S
+        u = states[:, 0]
+        w_fine = lay.width(u)
+        hold = float(lay.width(line.state([max(S_O - a * Ls, 0.0)])[:, 0])[0])
+        w_fine = np.where(np.abs(S_fine - S_O) < a * Ls, hold, w_fine)
+        target = _with_width(target, w_fine[nodes])
+        fold = outline_fold(S_fine, states[:, 2], w_fine)
+        if fold:
+            raise DesignError(f"ribbon {lay.index + 1}: {fold}")
+        dpsi = float(_wrap(_psi_at_joint(target, n_back) - states[n_back * every, 2]))
+        flat_ref, psi_ref = flat_state(states[[0, -1]], c, dpsi)
+        parts.append((lay, line, S_fine, states, target, w_fine, n_back, dpsi, flat_ref,
+                      psi_ref))
+    beta = framework_beta([(p[4], p[9], p[8]) for p in parts], c, design.release)
+    ribbons = []
+    for lay, line, S_fine, states, target, w_fine, _, dpsi, _, _ in parts:
+        flat0, psi0 = flat_state(states[[0, -1]], c, 0.0)
+        b = beta + dpsi
+        ends = end_loads_at(target, psi0, flat0, c, b)
+        widths = None if design.widths is None else design.widths[lay.index]
+        w = w_fine * _arm_width(S_fine, line.start_S, line.length, widths)
+        precursor = build_precursor(S_fine, states, c, every, w, thickness, b)
+        ribbons.append(Ribbon(index=lay.index, angle=0.0,
+                              target=target, precursor=precursor, ends=ends))
+    joint = Joint("O", tuple((p[0].index, p[6]) for p in parts))
+    return FrameworkBuild(
+        design=design, ribbons=tuple(ribbons), center=c, solved=tuple(range(n)),
+        copies=tuple(Copy(i) for i in range(n)), joints=(joint,), beta=float(beta),
+    )
+
+
+def _with_width(target, width):
+    from dataclasses import replace
+
+    return replace(target, width=np.asarray(width, dtype=float))
