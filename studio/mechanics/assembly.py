@@ -1,6 +1,15 @@
 """From a FrameModel to the arrays the kernels work on: element and nodal
-reference frames, stiffnesses, the DOF numbering (reverse Cuthill-McKee, so
-the reduced tangent is banded even for joined ribbons) and the supports.
+reference frames, stiffnesses, the DOF numbering and the supports.
+
+Numbering: a chain numbered along itself keeps its order; a framework with
+rigid joints (nodes shared by more than two elements, at most MAX_JOINTS of
+them) numbers the chains between the joints first (reverse Cuthill-McKee of
+the graph without the joints keeps each arm consecutive, a band of ~11 DOF)
+and the joints' DOFs last, as a dense border of the band (solved by a Schur
+complement, studio.mechanics.linalg.BorderedTangent); any other model is
+numbered by reverse Cuthill-McKee. Why: RCM of a 16-arm star interleaves the
+arms and gives a half bandwidth of ~16 x 6 DOF, ~80x the cost of one ribbon
+per banded factorisation.
 """
 
 from __future__ import annotations
@@ -9,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import reverse_cuthill_mckee
+from scipy.sparse.csgraph import connected_components, reverse_cuthill_mckee
 
 from studio.mechanics.model import FrameModel
 
@@ -31,7 +40,10 @@ class Prepared:
     half_w: np.ndarray
     rmap: np.ndarray  # (6N,) reduced index of each DOF, -1 if prescribed
     free: np.ndarray  # (nf,) global DOF of each reduced index
-    bw: int  # half bandwidth of the reduced tangent
+    bw: int  # half bandwidth of the band block A of the reduced tangent
+    n0: int  # reduced DOFs in the band block; the rest (nb) is the joints' border
+    nb: int  # border size: free DOFs of the joint nodes (0: plain band)
+    joints: np.ndarray  # (nj,) joint nodes in the border (empty: plain band)
     pdofs: np.ndarray  # (np,) prescribed global DOFs
     pvals: np.ndarray  # (np,) their value at full load: displacement or rotation component
     protational: np.ndarray  # (np,) bool, rotation DOF
@@ -84,8 +96,52 @@ def _node_triads(n_nodes: int, elements: np.ndarray, R0e: np.ndarray) -> np.ndar
     return out
 
 
-def prepare(model: FrameModel) -> Prepared:
-    """Validate a FrameModel and derive the solver's arrays."""
+#: most joint nodes numbered as a dense border (6 DOF each); beyond, plain RCM
+MAX_JOINTS = 64
+
+
+def _node_order(N: int, el: np.ndarray, bordered: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(node order, joint nodes numbered last as the border)."""
+    M = el.shape[0]
+    degree = np.bincount(el.ravel(), minlength=N)
+    joints = np.flatnonzero(degree > 2)
+    if bordered and 0 < joints.size <= MAX_JOINTS:
+        keep = degree <= 2
+        keep[joints] = False
+        inner = keep[el[:, 0]] & keep[el[:, 1]]
+        e = el[inner]
+        graph = coo_matrix((np.ones(e.shape[0]), (e[:, 0], e[:, 1])), shape=(N, N)).tocsr()
+        graph = graph + graph.T
+        order = np.asarray(reverse_cuthill_mckee(graph, symmetric_mode=True))
+        order = order[keep[order]]  # the joints (isolated in this graph) go last
+        # each chain consecutive, and numbered towards the joint it meets: the
+        # border's columns of the band are then nonzero only at the ends of
+        # their chains, so the triangular solves of the Schur complement
+        # (linalg.BorderedTangent) touch a few rows instead of all of them
+        _, label = connected_components(graph, directed=False)
+        order = order[np.argsort(label[order], kind="stable")]
+        near = np.zeros(N, dtype=bool)
+        at_joint = ~keep[el]
+        near[el[at_joint[:, 1], 0]] = True
+        near[el[at_joint[:, 0], 1]] = True
+        cuts = np.flatnonzero(np.diff(label[order])) + 1
+        for a, b in zip(np.r_[0, cuts], np.r_[cuts, order.size], strict=True):
+            if near[order[a]] and not near[order[b - 1]]:
+                order[a:b] = order[a:b][::-1].copy()
+        return np.concatenate([order, joints]), joints
+    # a chain numbered along itself is already optimal
+    if np.abs(el[:, 0] - el[:, 1]).max() <= 1:
+        return np.arange(N), np.empty(0, dtype=np.int64)
+    graph = coo_matrix((np.ones(M), (el[:, 0], el[:, 1])), shape=(N, N)).tocsr()
+    order = reverse_cuthill_mckee(graph + graph.T, symmetric_mode=True)
+    return np.asarray(order), np.empty(0, dtype=np.int64)
+
+
+def prepare(model: FrameModel, bordered: bool = True) -> Prepared:
+    """Validate a FrameModel and derive the solver's arrays.
+
+    bordered: number rigid joints last as a dense border (False: plain
+    reverse Cuthill-McKee band for every model, the reference path)."""
     X = np.ascontiguousarray(model.nodes, dtype=float)
     el = np.ascontiguousarray(model.elements, dtype=np.int64)
     N = X.shape[0]
@@ -128,21 +184,21 @@ def prepare(model: FrameModel) -> Prepared:
     if len(set(pd)) != len(pd):
         raise ValueError("a DOF is prescribed twice")
 
-    # node ordering: reverse Cuthill-McKee keeps the reduced tangent banded
-    # (a chain numbered along itself is already optimal)
-    if np.abs(el[:, 0] - el[:, 1]).max() <= 1:
-        order = np.arange(N)
-    else:
-        graph = coo_matrix((np.ones(M), (el[:, 0], el[:, 1])), shape=(N, N)).tocsr()
-        order = reverse_cuthill_mckee(graph + graph.T, symmetric_mode=True)
+    order, joints = _node_order(N, el, bordered)
     prescribed = np.zeros(6 * N, dtype=bool)
     prescribed[pdofs] = True
     all_dofs = (6 * np.asarray(order, dtype=np.int64)[:, None] + np.arange(6)).ravel()
     free = all_dofs[~prescribed[all_dofs]]
     rmap = np.full(6 * N, -1, dtype=np.int64)
     rmap[free] = np.arange(free.size)
+    jdofs = (6 * joints[:, None] + np.arange(6)).ravel()
+    nb = int(np.count_nonzero(~prescribed[jdofs]))
+    n0 = int(free.size) - nb
+    if nb and n0 == 0:  # nothing but joints is free: no band to border
+        return prepare(model, bordered=False)
     dofs = np.concatenate([6 * el[:, :1] + np.arange(6), 6 * el[:, 1:] + np.arange(6)], axis=1)
     rd = rmap[dofs]
+    rd = np.where(rd < n0, rd, -1)  # the bandwidth of the band block A only
     has = (rd >= 0).any(axis=1)
     hi = np.where(rd >= 0, rd, -1).max(axis=1)
     lo = np.where(rd >= 0, rd, np.iinfo(np.int64).max).min(axis=1)
@@ -160,7 +216,8 @@ def prepare(model: FrameModel) -> Prepared:
     return Prepared(
         X=X, elements=el, R0e=R0e, T0=T0, l0=l0,
         EA=E * A, GJ=G * J, EIy=E * Is, EIz=E * Iw, half_t=half_t, half_w=half_w,
-        rmap=rmap, free=free, bw=max(bw, 1), pdofs=pdofs,
+        rmap=rmap, free=free, bw=max(bw, 1), n0=n0, nb=nb,
+        joints=joints if nb else np.empty(0, dtype=np.int64), pdofs=pdofs,
         pvals=np.array(pv, dtype=float), protational=np.array(prot, dtype=bool),
         f_ext=f_ext, support_nodes=support_nodes, free_nodes=np.flatnonzero(mask),
         length=length, has_rotation=has_rot,

@@ -367,18 +367,25 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
 
 @njit(cache=True)
 def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, want_k,
-             dp, kdp, use_dp, plocal):
-    """Internal forces fint (6N) and the banded free-free tangent ab of all elements.
+             dp, kdp, use_dp, plocal, n0, Bb, Ctb, Db):
+    """Internal forces fint (6N) and the bordered free-free tangent of all elements.
 
-    ab uses LAPACK's dgbsv band storage with bw sub- and super-diagonals:
-    ab[2 bw + i - j, j] = K[i, j] for reduced DOFs i, j (rmap >= 0). If use_dp,
-    kdp (nv, 6N) receives K dp for each row of dp (nv, 6N: full DOF vectors of
-    prescribed increments; elements they do not touch are skipped).
-    plocal (M, 7) receives the local deformations of every element.
+    The reduced tangent is K = [[A, B], [C, D]]: A holds the reduced DOFs
+    below n0 (everything but the rigid joints' DOFs, numbered last) in
+    LAPACK's dgbsv band storage with bw sub- and super-diagonals,
+    ab[2 bw + i - j, j] = A[i, j]; the border is dense: Bb (n0, nb) = B,
+    Ctb (n0, nb) = C^T, Db (nb, nb) = D. With n0 = the number of reduced DOFs
+    (nb = 0) this is the plain band. If use_dp, kdp (nv, 6N) receives K dp
+    for each row of dp (nv, 6N: full DOF vectors of prescribed increments;
+    elements they do not touch are skipped). plocal (M, 7) receives the local
+    deformations of every element.
     """
     fint[:] = 0.0
     if want_k:
         ab[:, :] = 0.0
+        Bb[:, :] = 0.0
+        Ctb[:, :] = 0.0
+        Db[:, :] = 0.0
     if use_dp:
         kdp[:, :] = 0.0
     fg = np.empty(12)
@@ -404,8 +411,17 @@ def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, wan
                     continue
                 for b in range(12):
                     ib = rmap[dofs[b]]
-                    if ib >= 0:
-                        ab[2 * bw + ia - ib, ib] += Kg[a, b]
+                    if ib < 0:
+                        continue
+                    if ia < n0:
+                        if ib < n0:
+                            ab[2 * bw + ia - ib, ib] += Kg[a, b]
+                        else:
+                            Bb[ia, ib - n0] += Kg[a, b]
+                    elif ib < n0:
+                        Ctb[ib, ia - n0] += Kg[a, b]
+                    else:
+                        Db[ia - n0, ib - n0] += Kg[a, b]
         if use_dp:
             for v in range(dp.shape[0]):
                 touched = False

@@ -1,16 +1,24 @@
-"""Banded linear algebra of the reduced tangent, through LAPACK directly (the
-scipy.linalg front ends cost more than the factorisations at this size).
+"""Banded (and bordered banded) linear algebra of the reduced tangent, through
+LAPACK directly (the scipy.linalg front ends cost more than the
+factorisations at this size).
 
 Storage (Fortran order, so LAPACK takes the arrays without copying):
 - general band for dgbsv: K[i, j] at ab[2 bw + i - j, j], shape (3 bw + 1, n);
 - symmetric upper band for dpbtrf: K[i, j] (i <= j) at abu[bw + i - j, j].
+- a framework's tangent K = [[A, B], [C, D]] (BorderedTangent): A (n0 x n0)
+  in the band arrays, the rigid joints' nb DOFs as a dense border
+  B (n0 x nb), C^T (n0 x nb) and D (nb x nb).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+import scipy.sparse as sps
 from numba import njit
 from scipy.linalg import eig_banded, lapack
+from scipy.sparse.linalg import eigsh, splu
 
 
 def band_arrays(n: int, bw: int) -> tuple[np.ndarray, np.ndarray]:
@@ -19,8 +27,8 @@ def band_arrays(n: int, bw: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True)
-def _lu_solve_nopivot(ab, bw, rhs, lu, x):
-    """Banded LU without pivoting (Doolittle) of a copy of ab, then x = K^-1 rhs.
+def _lu_factor_nopivot(ab, bw, lu):
+    """Banded LU without pivoting (Doolittle) of a copy of ab into lu.
 
     The reduced tangent of a structure is close to symmetric and, away from
     critical points, definite: pivoting is not needed, as in skyline FE
@@ -48,18 +56,78 @@ def _lu_solve_nopivot(ab, bw, rhs, lu, x):
                 o = d + k + 1 - j
                 for t in range(m):
                     lu[o + t, j] -= col[t] * ukj
-    for i in range(n):
-        x[i] = rhs[i]
-    for k in range(n):  # L y = b (unit lower)
-        xk = x[k]
-        if xk != 0.0:
-            for i in range(k + 1, min(n - 1, k + bw) + 1):
-                x[i] -= lu[d + i - k, k] * xk
-    for k in range(n - 1, -1, -1):  # U x = y
-        x[k] /= lu[d, k]
-        xk = x[k]
-        for i in range(max(0, k - bw), k):
-            x[i] -= lu[d + i - k, k] * xk
+    return True
+
+
+@njit(cache=True)
+def _lu_solve_factored(lu, bw, x):
+    """x <- K^-1 x in place, column by column, from _lu_factor_nopivot's lu (x: (n, k))."""
+    n = lu.shape[1]
+    d = 2 * bw
+    for c in range(x.shape[1]):
+        for k in range(n):  # L y = b (unit lower)
+            xk = x[k, c]
+            if xk != 0.0:
+                for i in range(k + 1, min(n - 1, k + bw) + 1):
+                    x[i, c] -= lu[d + i - k, k] * xk
+        for k in range(n - 1, -1, -1):  # U x = y
+            x[k, c] /= lu[d, k]
+            xk = x[k, c]
+            for i in range(max(0, k - bw), k):
+                x[i, c] -= lu[d + i - k, k] * xk
+
+
+@njit(cache=True)
+def _lower_solve(lu, bw, x):
+    """x <- L^-1 x in place (x: (n, k)) with L the unit lower factor of
+    _lu_factor_nopivot; rows before a column's first nonzero cost nothing."""
+    n = lu.shape[1]
+    d = 2 * bw
+    for c in range(x.shape[1]):
+        for k in range(n):
+            xk = x[k, c]
+            if xk != 0.0:
+                for i in range(k + 1, min(n - 1, k + bw) + 1):
+                    x[i, c] -= lu[d + i - k, k] * xk
+
+
+@njit(cache=True)
+def _upper_solve(lu, bw, x):
+    """x <- U^-1 x in place (x: (n, k)), U the upper factor of _lu_factor_nopivot."""
+    n = lu.shape[1]
+    d = 2 * bw
+    for c in range(x.shape[1]):
+        for k in range(n - 1, -1, -1):
+            x[k, c] /= lu[d, k]
+            xk = x[k, c]
+            for i in range(max(0, k - bw), k):
+                x[i, c] -= lu[d + i - k, k] * xk
+
+
+@njit(cache=True)
+def _upper_t_solve(lu, bw, x):
+    """x <- U^-T x in place (x: (n, k)); rows before a column's first nonzero
+    cost nothing (U^T is lower triangular)."""
+    n = lu.shape[1]
+    d = 2 * bw
+    for c in range(x.shape[1]):
+        for k in range(n):
+            if x[k, c] != 0.0:
+                x[k, c] /= lu[d, k]
+                xk = x[k, c]
+                for j in range(k + 1, min(n - 1, k + bw) + 1):
+                    x[j, c] -= lu[d + k - j, j] * xk
+
+
+@njit(cache=True)
+def _lu_solve_nopivot(ab, bw, rhs, lu, x):
+    """x = K^-1 rhs by the banded LU without pivoting of a copy of ab; False
+    on a tiny pivot (the caller then pivots)."""
+    if not _lu_factor_nopivot(ab, bw, lu):
+        return False
+    x2 = x.reshape((x.shape[0], 1))
+    x2[:, 0] = rhs
+    _lu_solve_factored(lu, bw, x2)
     return True
 
 
@@ -91,6 +159,23 @@ def cholesky(abu: np.ndarray) -> np.ndarray | None:
     return c if info == 0 else None
 
 
+def _inverse_iteration(n: int, solve, k: int, rtol: float, max_iter: int) -> float:
+    """Lowest eigenvalue of a positive definite matrix from solve(V) = K^-1 V:
+    block inverse iteration with Rayleigh-Ritz on a deterministic start block."""
+    rng = np.random.default_rng(12345)
+    V = np.linalg.qr(rng.standard_normal((n, k)))[0]
+    mu_old = 0.0
+    for _ in range(max_iter):
+        Z = solve(V)
+        H = V.T @ Z  # Rayleigh quotient of K^-1 on span(V)
+        mu = np.linalg.eigvalsh(0.5 * (H + H.T))[-1]
+        V = np.linalg.qr(Z)[0]
+        if abs(mu - mu_old) <= rtol * abs(mu):
+            break
+        mu_old = mu
+    return float(1.0 / mu)
+
+
 def lowest_eigenvalue(abu: np.ndarray, factor: np.ndarray | None, k: int = 4,
                       rtol: float = 1e-10, max_iter: int = 200) -> float:
     """Lowest eigenvalue of a symmetric band matrix.
@@ -103,21 +188,202 @@ def lowest_eigenvalue(abu: np.ndarray, factor: np.ndarray | None, k: int = 4,
     if factor is None or n <= 2 * k:
         return float(eig_banded(abu, lower=False, eigvals_only=True, select="i",
                                 select_range=(0, 0), check_finite=False)[0])
-    rng = np.random.default_rng(12345)  # deterministic start block
-    V = np.linalg.qr(rng.standard_normal((n, k)))[0]
-    mu_old = 0.0
-    for _ in range(max_iter):
-        Z, _ = lapack.dpbtrs(factor, V)
-        H = V.T @ Z  # Rayleigh quotient of K^-1 on span(V)
-        mu = np.linalg.eigvalsh(0.5 * (H + H.T))[-1]
-        V = np.linalg.qr(Z)[0]
-        if abs(mu - mu_old) <= rtol * abs(mu):
-            break
-        mu_old = mu
-    return float(1.0 / mu)
+    return _inverse_iteration(n, lambda V: lapack.dpbtrs(factor, V)[0], k, rtol, max_iter)
 
 
 def lowest_mode(abu: np.ndarray) -> tuple[float, np.ndarray]:
     """Lowest eigenpair of a symmetric band matrix (LAPACK banded solver)."""
     w, v = eig_banded(abu, lower=False, select="i", select_range=(0, 0), check_finite=False)
     return float(w[0]), v[:, 0]
+
+
+@dataclass
+class BorderedCholesky:
+    """Cholesky factors of a symmetric bordered matrix [[A, B], [B^T, D]]:
+    c = chol(A) (banded, upper), Z = A^-1 B, L = chol(D - B^T Z) (dense, lower)."""
+
+    c: np.ndarray
+    Bs: np.ndarray
+    Z: np.ndarray
+    L: np.ndarray
+
+    def solve(self, V: np.ndarray) -> np.ndarray:
+        """K^-1 V for V (n0 + nb, k)."""
+        n0 = self.c.shape[1]
+        Y = lapack.dpbtrs(self.c, V[:n0])[0]
+        xb = lapack.dpotrs(self.L, V[n0:] - self.Bs.T @ Y, lower=1)[0]
+        return np.vstack([Y - self.Z @ xb, xb])
+
+
+class BorderedTangent:
+    """The reduced tangent of a framework, K = [[A, B], [C, D]] (N/mm, N, N mm).
+
+    A (n0 x n0) is the band of the chains between the rigid joints, half
+    bandwidth bw, in ab (general) and abu (its symmetric part); the joints'
+    nb DOFs form the dense border B = K[:n0, n0:], Ct = C^T = K[n0:, :n0]^T,
+    D = K[n0:, n0:], as studio.mechanics.element.assemble writes them.
+    Solves go through the Schur complement S = D - C A^-1 B: one banded
+    factorisation of A, A^-1 [r_A | B] with 1 + nb right-hand sides, a dense
+    nb x nb solve. With nb = 0 every method is the plain band's (the same
+    functions, the same numbers).
+    """
+
+    def __init__(self, n0: int, nb: int, bw: int):
+        self.n0, self.nb, self.bw = int(n0), int(nb), int(bw)
+        self.ab, self.abu = band_arrays(self.n0, self.bw)
+        self.lu = np.empty_like(self.ab)
+        self.B = np.zeros((self.n0, self.nb), order="F")
+        self.Ct = np.zeros((self.n0, self.nb), order="F")
+        self.D = np.zeros((self.nb, self.nb), order="F")
+        self.Bs = np.zeros((self.n0, self.nb), order="F")  # symmetric part of the border
+        self.Ds = np.zeros((self.nb, self.nb), order="F")
+
+    @property
+    def n(self) -> int:
+        return self.n0 + self.nb
+
+    # ------------------------------------------------------------ general K
+    def solve(self, rhs: np.ndarray, shift: float = 0.0) -> np.ndarray:
+        """x with (K + shift I) x = rhs (NaN if singular); K is not modified."""
+        bw = self.bw
+        ab = self.ab
+        if shift != 0.0:
+            ab = ab.copy(order="F")
+            ab[2 * bw] += shift
+        if self.nb == 0:
+            return solve_general(ab, bw, rhs, self.lu)
+        n0 = self.n0
+        if not _lu_factor_nopivot(ab, bw, self.lu):
+            return self._pivoted_solve(ab, rhs, shift)
+        # A = L U: with V = L^-1 B and W = U^-T C^T the Schur complement is
+        # S = D - W^T V; both are nonzero only near the chain ends at the
+        # joints (assembly numbers each chain towards its joint), so they cost
+        # little and x costs one forward and one backward sweep, as a band alone
+        V = np.array(self.B, order="F")
+        W = np.array(self.Ct, order="F")
+        _lower_solve(self.lu, bw, V)
+        _upper_t_solve(self.lu, bw, W)
+        S = self.D - W.T @ V
+        if shift != 0.0:
+            S[np.diag_indices(self.nb)] += shift
+        y = np.array(rhs[:n0]).reshape(n0, 1)
+        _lower_solve(self.lu, bw, y)
+        try:
+            xb = np.linalg.solve(S, rhs[n0:] - W.T @ y[:, 0])
+        except np.linalg.LinAlgError:
+            return np.full_like(rhs, np.nan)
+        y[:, 0] -= V @ xb
+        _upper_solve(self.lu, bw, y)
+        return np.concatenate([y[:, 0], xb])
+
+    def _pivoted_solve(self, ab: np.ndarray, rhs: np.ndarray, shift: float) -> np.ndarray:
+        """The Schur solve on LAPACK's pivoted band LU of A (a tiny pivot
+        without pivoting); the whole sparse matrix if A itself is singular."""
+        bw, n0 = self.bw, self.n0
+        lu, piv, info = lapack.dgbtrf(ab, bw, bw)
+        if info != 0:
+            return self._sparse_solve(rhs, shift)
+        W = np.empty((n0, 1 + self.nb), order="F")
+        W[:, 0] = rhs[:n0]
+        W[:, 1:] = self.B
+        W, info = lapack.dgbtrs(lu, bw, bw, W, piv)
+        y, Y = W[:, 0], W[:, 1:]
+        S = self.D - self.Ct.T @ Y
+        if shift != 0.0:
+            S[np.diag_indices(self.nb)] += shift
+        try:
+            xb = np.linalg.solve(S, rhs[n0:] - self.Ct.T @ y)
+        except np.linalg.LinAlgError:
+            return np.full_like(rhs, np.nan)
+        return np.concatenate([y - Y @ xb, xb])
+
+    def _sparse_solve(self, rhs: np.ndarray, shift: float) -> np.ndarray:
+        K = self.sparse(symmetric=False, shift=shift).tocsc()
+        try:
+            return splu(K).solve(rhs)
+        except RuntimeError:  # exactly singular
+            return np.full_like(rhs, np.nan)
+
+    def sparse(self, symmetric: bool = True, shift: float = 0.0) -> sps.csr_matrix:
+        """K (or its symmetric part) + shift I as a scipy sparse matrix."""
+        bw = self.bw
+        offsets = 2 * bw - np.arange(bw, 3 * bw + 1)  # column minus row of each band row
+        A = sps.dia_matrix((self.ab[bw:], offsets), shape=(self.n0, self.n0))
+        K = sps.bmat([[A, sps.csr_matrix(self.B)], [sps.csr_matrix(self.Ct.T),
+                                                     sps.csr_matrix(self.D)]], format="csr")
+        if symmetric:
+            K = 0.5 * (K + K.T)
+        if shift != 0.0:
+            K = K + shift * sps.identity(self.n, format="csr")
+        return K.tocsr()
+
+    # ------------------------------------------------------ symmetric part
+    def symmetrize(self) -> None:
+        """abu, Bs, Ds <- the symmetric part (K + K^T)/2 of the assembled K."""
+        symmetric_part(self.ab, self.bw, self.abu)
+        if self.nb:
+            np.add(self.B, self.Ct, out=self.Bs)
+            self.Bs *= 0.5
+            np.add(self.D, self.D.T, out=self.Ds)
+            self.Ds *= 0.5
+
+    def cholesky(self, shift: float = 0.0):
+        """Cholesky factor of the symmetric part + shift I (symmetrize() first),
+        None if not positive definite: the band's factor for nb = 0, else a
+        BorderedCholesky (A_s and its Schur complement D_s - B_s^T A_s^-1 B_s
+        both positive definite)."""
+        abu = self.abu
+        if shift != 0.0:
+            abu = abu.copy(order="F")
+            abu[self.bw] += shift
+        c = cholesky(abu)
+        if self.nb == 0 or c is None:
+            return c
+        Z, info = lapack.dpbtrs(c, self.Bs)
+        S = self.Ds - self.Bs.T @ Z
+        if shift != 0.0:
+            S[np.diag_indices(self.nb)] += shift
+        L, info = lapack.dpotrf(S, lower=1, clean=1)
+        if info != 0:
+            return None
+        return BorderedCholesky(c, self.Bs, Z, L)
+
+    def lowest_eigenvalue(self, factor, k: int = 4, rtol: float = 1e-10,
+                          max_iter: int = 200) -> float:
+        """Lowest eigenvalue of the symmetric part (symmetrize() first); factor:
+        cholesky()'s result. Positive definite: block inverse iteration on the
+        factor; otherwise the (rare) sparse eigensolver of lowest_mode."""
+        if self.nb == 0:
+            return lowest_eigenvalue(self.abu, factor, k, rtol, max_iter)
+        if factor is not None and self.n > 2 * k:
+            return _inverse_iteration(self.n, factor.solve, k, rtol, max_iter)
+        return self.lowest_mode()[0]
+
+    def lowest_mode(self) -> tuple[float, np.ndarray]:
+        """Lowest eigenpair of the symmetric part (symmetrize() first)."""
+        if self.nb == 0:
+            return lowest_mode(self.abu)
+        K = self.sparse(symmetric=True)
+        n = self.n
+        if n <= 64:
+            w, v = np.linalg.eigh(K.toarray())
+            return float(w[0]), v[:, 0]
+        # Shift-invert finds the eigenvalues nearest sigma. With sigma below
+        # the whole spectrum (sym(K) - sigma I positive definite) the nearest
+        # one is the algebraically smallest, which is the one wanted: near a
+        # critical point a few eigenvalues cluster around 0 and a plain
+        # 'nearest to 0' could return a small positive one past a negative.
+        # sigma = 0 when sym(K) is already definite, else the smallest tried
+        # shift that makes it so.
+        sigma = 0.0
+        if self.cholesky() is None:
+            mu = 1e-12 * float(np.abs(K.diagonal()).max())
+            for _ in range(40):
+                if self.cholesky(mu) is not None:
+                    break
+                mu *= 4.0
+            sigma = -mu
+        v0 = np.random.default_rng(12345).standard_normal(n)  # reproducible
+        w, v = eigsh(K, k=min(4, n - 2), sigma=sigma, which="LM", v0=v0)
+        i = int(np.argmin(w))
+        return float(w[i]), v[:, i]

@@ -38,14 +38,7 @@ from numba import njit
 
 from studio.mechanics.assembly import prepare, support_step_limit
 from studio.mechanics.element import apply_increment, assemble, relative_spins
-from studio.mechanics.linalg import (
-    band_arrays,
-    cholesky,
-    lowest_eigenvalue,
-    lowest_mode,
-    solve_general,
-    symmetric_part,
-)
+from studio.mechanics.linalg import BorderedTangent
 from studio.mechanics.model import FrameModel
 from studio.mechanics.results import PathRecord, Snapshot, Solution, SolverError
 from studio.mechanics.rotations import expm_so3, logm_so3
@@ -123,6 +116,10 @@ class Options:
     stops: tuple[float, ...] = ()  # load factors to land on and record as snapshots
     max_wall_time: float | None = None  # s
     cancel: Callable[[], bool] | None = None  # polled once per step
+    #: rigid joints (nodes of > 2 elements) as a dense border of the band,
+    #: solved by Schur complement; False: one reverse Cuthill-McKee band (the
+    #: reference path, ~80x slower per factorisation for a 16-arm star)
+    bordered: bool = True
 
 
 class PathSolver:
@@ -131,15 +128,13 @@ class PathSolver:
     def __init__(self, model: FrameModel, options: Options | None = None):
         self.model = model
         self.opt = options or Options()
-        p = self.p = prepare(model)
+        p = self.p = prepare(model, bordered=self.opt.bordered)
         N = p.X.shape[0]
-        nf = p.free.size
         self.x = p.X.copy()
         self.Rg = np.ascontiguousarray(np.broadcast_to(np.eye(3), (N, 3, 3)).copy())
         self.lam = 0.0
         self.g = 0.0
-        self.ab, self.abu = band_arrays(nf, p.bw)
-        self.lu = np.empty_like(self.ab)
+        self.tan = BorderedTangent(p.n0, p.nb, p.bw)
         self.fint = np.zeros(6 * N)
         self.dp = np.zeros(6 * N)
         # the prescribed increments per unit lam (translations) and per unit g
@@ -208,14 +203,16 @@ class PathSolver:
         """Internal forces (and the reduced tangent) at the current state.
         use_dp: K self.dp into self.kdp1 (else K dp2 into kdp2 with the tangent)."""
         p = self.p
+        t = self.tan
         if use_dp:
             assemble(self.x, self.Rg, p.elements, p.R0e, p.l0, p.EA, p.GJ, p.EIy, p.EIz,
-                     p.rmap, p.bw, self.ab, self.fint, want_k, self.dp[None, :], self.kdp1,
-                     True, self.plocal)
+                     p.rmap, p.bw, t.ab, self.fint, want_k, self.dp[None, :], self.kdp1,
+                     True, self.plocal, p.n0, t.B, t.Ct, t.D)
             self._kstate = (np.empty(0), np.empty(0))
             return
         assemble(self.x, self.Rg, p.elements, p.R0e, p.l0, p.EA, p.GJ, p.EIy, p.EIz, p.rmap,
-                 p.bw, self.ab, self.fint, want_k, self.dp2, self.kdp2, want_k, self.plocal)
+                 p.bw, t.ab, self.fint, want_k, self.dp2, self.kdp2, want_k, self.plocal,
+                 p.n0, t.B, t.Ct, t.D)
         # fint and ab now belong to this state (forces alone: ab is stale)
         self._kstate = (self.x.copy(), self.Rg.copy()) if want_k else (np.empty(0), np.empty(0))
 
@@ -230,16 +227,11 @@ class PathSolver:
         return max(a / (tol * max(F, Mo / L) + fl), b / (tol * max(Mo, F * L) + fl * L))
 
     def _solve(self, rhs: np.ndarray, shift: float = 0.0) -> np.ndarray:
-        bw = self.p.bw
-        ab = self.ab
-        if shift != 0.0:
-            ab = ab.copy(order="F")
-            ab[2 * bw] += shift
-        return solve_general(ab, bw, rhs, self.lu)
+        return self.tan.solve(rhs, shift)
 
     def _factor(self):
-        symmetric_part(self.ab, self.p.bw, self.abu)
-        return cholesky(self.abu)
+        self.tan.symmetrize()
+        return self.tan.cholesky()
 
     def is_stable(self) -> bool:
         """Cholesky of the symmetric part of the reduced tangent (assembled at
@@ -253,12 +245,12 @@ class PathSolver:
         if self.p.free.size == 0:
             return math.inf
         c = self._factor()
-        return lowest_eigenvalue(self.abu, c)
+        return self.tan.lowest_eigenvalue(c)
 
     def lowest_mode(self) -> tuple[float, np.ndarray]:
         """Lowest eigenpair of the symmetric part of the reduced tangent."""
-        symmetric_part(self.ab, self.p.bw, self.abu)
-        return lowest_mode(self.abu)
+        self.tan.symmetrize()
+        return self.tan.lowest_mode()
 
     def above_substrate(self) -> bool:
         if not self.substrate or self.p.free_nodes.size == 0:
@@ -326,11 +318,9 @@ class PathSolver:
                 if mu <= 0.0:
                     lmin, _ = self.lowest_mode()
                     mu = max(-2.0 * lmin, 1e-300)
-                for _ in range(30):
-                    self.abu[self.p.bw] += mu
-                    if cholesky(self.abu) is not None:
+                for _ in range(30):  # is_stable() left the symmetric part in tan
+                    if self.tan.cholesky(mu) is not None:
                         break
-                    self.abu[self.p.bw] -= mu
                     mu *= 4.0
                 shift = mu
             if ((res <= 1.0 and (last <= opt.utol or res <= 1e-3)) or (loose and res <= loose_ratio)
