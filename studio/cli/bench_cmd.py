@@ -5,9 +5,11 @@ after a warm-up that compiles the numba kernels): the hemisphere's default
 design (``studio design hemisphere``, 60 elements) from flat to assembled; a
 warm-started re-solve after moving its sample point by 1 % of r, the solver
 alone and the whole update a drag waits for (design build, transfer, solve,
-errors); the 50-element clamped-clamped elastica to eps = 0.5; and the
+errors); the 50-element clamped-clamped elastica to eps = 0.5; the
 analytic tapered ribbon of the mechanics tests, which is exactly symmetric
-(round-off asymmetry of a real design costs the path a few cut-back steps).
+(round-off asymmetry of a real design costs the path a few cut-back steps);
+and the 8-ribbon caged framework of eq. 22, cold and warm after a 1 % move,
+whose targets are ratios within the run (RATIOS).
 ``optimize`` is studio.cli.bench_optimize.
 """
 
@@ -21,7 +23,13 @@ from studio.cli import UserError, write_json
 
 #: target wall times (ms) from the solver's brief
 TARGETS = {"hemisphere_60": 50.0, "warm_start_1pct": 10.0, "drag_update_1pct": 100.0,
-           "elastica_50": 100.0, "hemisphere_60_analytic": 50.0}
+           "elastica_50": 100.0, "hemisphere_60_analytic": 50.0,
+           # issue 11's targets are ratios within one run (see RATIOS); these
+           # wall times are what 6x and 1/10 of them give on a 50 ms hemisphere
+           "ellipsoid_framework": 300.0, "ellipsoid_framework_warm_1pct": 30.0}
+#: (case, reference case, largest ratio): targets that hold on any machine
+RATIOS = (("ellipsoid_framework", "hemisphere_60", 6.0),
+          ("ellipsoid_framework_warm_1pct", "ellipsoid_framework", 0.1))
 
 
 def add_parser(subparsers) -> None:
@@ -58,6 +66,20 @@ def _cases():
     moved_start = transfer(base.solution, base.model, moved_model)
     ela = elastica(50, 0.5)
     hemi = hemisphere_ribbon(60)
+    # the 8-ribbon caged framework of eq. 22 (semi-ellipsoid) at the default
+    # mesh, and a warm start after moving one sample point by 1 % of its semi-axis
+    from studio.assembly.framework import framework_model
+    from studio.design.document import load_source
+    from studio.design.strategy import strategy_of
+
+    cdesign = load_source("ellipsoid").design
+    csurface = resolve_surface("ellipsoid")
+    cstrat = strategy_of(cdesign)
+    cbase = simulate(cdesign, surface=csurface)
+    b1 = {h.name: h for h in cstrat.handles(cdesign, csurface)}["R2.B1"].position
+    semi = float(abs(csurface.rim_point(0.0)[0] - csurface.domain.center[0]))
+    cmoved = cstrat.move_handle(cdesign, csurface, "R2.B1", (b1[0] + 0.01 * semi, b1[1]))
+    cmodel, _ = framework_model(cstrat.build(cmoved, csurface), cmoved.material)
     return {
         "hemisphere_60": ("hemisphere default design (studio design hemisphere), 60 elements, "
                           "flat to assembled", lambda: solve(base.model)),
@@ -69,6 +91,12 @@ def _cases():
                         lambda: solve(ela)),
         "hemisphere_60_analytic": ("analytic tapered ribbon of the tests (exactly symmetric)",
                                    lambda: solve(hemi)),
+        "ellipsoid_framework": ("caged framework of eq. 22 (studio solve ellipsoid): 8 ribbons "
+                                "of 60 elements through one rigid joint, flat to assembled",
+                                lambda: solve(cbase.model)),
+        "ellipsoid_framework_warm_1pct": ("the framework re-solved after moving R2.B1 (and its "
+                                          "mirror partners) by 1 % of the Y semi-axis",
+                                          lambda: solve(cmodel, start=cbase.solution)),
     }
 
 
@@ -106,6 +134,11 @@ def run_solve(args: argparse.Namespace) -> dict:
             "warm_start": sol.path.warm_start,
             "n_elements": sol.n_elements,
         }
+    out["ratios"] = [
+        {"case": a, "reference": b, "ratio": out["cases"][a]["median_ms"]
+         / out["cases"][b]["median_ms"], "target": r}
+        for a, b, r in RATIOS
+    ]
     return out
 
 
@@ -119,6 +152,10 @@ def _print(out: dict) -> None:
               f"{c['target_ms']:.0f} ms, {flag})  {c['steps']} steps, "
               f"{c['newton_iterations']} Newton iterations")
         print(f"  {'':17s} {c['description']}")
+    for r in out.get("ratios", []):
+        flag = "ok" if r["ratio"] <= r["target"] else "over target"
+        print(f"  {r['case']} / {r['reference']} = {r['ratio']:.3f} (target <= "
+              f"{r['target']:g}, {flag})")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -63,7 +63,7 @@ def _broken(doc, edit):
         (lambda d: d["material"].update(E="stiff"), "material.E must be a finite number"),
         (lambda d: d["mesh"].update(elements=True), "mesh.elements must be an integer"),
         (lambda d: d["strategy"].update(widths=[0.5]), r"strategy.widths must be \[w1, w2\]"),
-        (lambda d: d["strategy"].update(name="caged"), "strategy.name 'caged' is not supported"),
+        (lambda d: d["strategy"].update(name="sliced"), "strategy.name: strategy 'sliced' is not known"),
         (lambda d: d.update(surface="nope"), "surface: unknown preset 'nope'"),
         (lambda d: d.update(surface=3), "surface must be a string or an object"),
         (lambda d: d["weights"].update(w_X=1.0), "unknown keys"),
