@@ -8,8 +8,8 @@ from O), B and C inside. The centroid is the mean of the two cutting lines,
 the width their distance (eq. 20).
 
 The default layout is straight: ribbon i's axis is at phi0 + i pi / n, its
-cutting lines are the rays at +-pi / (2n) about it (the sectors tile D, as
-eq. 8's widths do for the central strategy), B and C half way to the rim.
+cutting lines are the rays at +-0.9 pi / (2n) about it (90 % of the sector
+eq. 8's widths tile for the central strategy), B and C half way to the rim.
 
 Symmetry: the mirrors "y" (y -> 2 y_O - y) and "z" (z -> 2 z_O - z) that
 map the surface onto itself (detected, or set in ``symmetry``) tie sample
@@ -50,6 +50,11 @@ KEYS = ("name", "n_ribbons", "cuts", "phi0", "central_fraction", "thickness", "w
         "symmetry", "release")
 #: the fraction of the rim radius at which the default B and C sit
 INNER_FRACTION = 0.5
+#: the default cutting lines at +-SPREAD pi/(2n) about each ribbon's axis: a
+#: 10 % gap between neighbours (closed by the sandwich layer), so that a
+#: small move of a sample point never makes two ribbons overlap, as it would
+#: from a tiling whose neighbours share their cutting lines
+SPREAD = 0.9
 
 
 @dataclass(frozen=True)
@@ -201,7 +206,7 @@ def _straight_cuts(design: CagedDesign, surface, spread: float) -> np.ndarray:
 
 def default_cuts(design: CagedDesign, surface) -> np.ndarray:
     """The straight layout's cutting lines (n, 2, 4, 2), mm."""
-    return _straight_cuts(design, surface, 1.0)
+    return _straight_cuts(design, surface, SPREAD)
 
 
 def end_angles(cuts: np.ndarray, center) -> np.ndarray:

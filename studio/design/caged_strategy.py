@@ -18,7 +18,9 @@ import numpy as np
 from studio.design.caged import (
     END_SLOTS,
     KEYS,
+    SPREAD,
     CagedDesign,
+    default_cuts,
     apply_element,
     cuts_of,
     end_angles,
@@ -142,7 +144,12 @@ class CagedStrategy:
         cuts = cuts_of(design, surface)
         ang = end_angles(cuts, c)
         flat = cuts.reshape(-1, 2)
-        half_gap = math.pi / (2 * design.n_ribbons)
+        sector = math.pi / (2 * design.n_ribbons)
+        rim = np.hypot(*(boundary - c).T)
+        # windows about the straight layout: a random design in them is most
+        # often a valid layout (lines crossing are refused, not solved)
+        end_window = 0.5 * sector
+        inner_window = 0.15 * float(rim.max())
         names, lo, hi, start = [], [], [], []
         for o in obs:
             j = o.representative
@@ -153,14 +160,16 @@ class CagedStrategy:
                 a = a0 + float(np.mod(ang[r, line, 0 if o.slot == 0 else 1] - a0 + math.pi,
                                       2 * math.pi) - math.pi)
                 names.append(f"{nm}.angle")
-                # an end keeps to its ribbon's half sector and the neighbour's
-                lo.append(a0 - half_gap)
-                hi.append(a0 + half_gap)
+                lo.append(a0 - end_window)
+                hi.append(a0 + end_window)
                 start.append(a)
             else:
+                d0 = _default_point(design, surface, j)
                 names += [f"{nm}.y", f"{nm}.z"]
-                lo += [boundary[:, 0].min(), boundary[:, 1].min()]
-                hi += [boundary[:, 0].max(), boundary[:, 1].max()]
+                lo += [max(d0[0] - inner_window, boundary[:, 0].min()),
+                       max(d0[1] - inner_window, boundary[:, 1].min())]
+                hi += [min(d0[0] + inner_window, boundary[:, 0].max()),
+                       min(d0[1] + inner_window, boundary[:, 1].max())]
                 start += [flat[j, 0], flat[j, 1]]
         if widths:
             for group in ribbon_orbits(obs, design.n_ribbons):
@@ -214,8 +223,13 @@ class CagedStrategy:
 
 def _default_angle(design: CagedDesign, r: int, line: int, slot: int) -> float:
     phi = design.phi0 + r * math.pi / design.n_ribbons
-    d = (1.0 if line == 0 else -1.0) * math.pi / (2 * design.n_ribbons)
+    d = (1.0 if line == 0 else -1.0) * SPREAD * math.pi / (2 * design.n_ribbons)
     return phi + (math.pi if slot == 0 else 0.0) + d
+
+
+def _default_point(design: CagedDesign, surface, j: int) -> np.ndarray:
+    """Sample point j (flat index) of the straight default layout (mm)."""
+    return default_cuts(design, surface).reshape(-1, 2)[j]
 
 
 def _set_orbit(flat: np.ndarray, orbit, value, c, surface, snap: bool = True) -> np.ndarray:

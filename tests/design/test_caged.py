@@ -116,8 +116,8 @@ def test_widths_follow_eq20_and_ribbons_differ(build):
 
 
 def test_on_a_surface_of_revolution_the_width_is_the_chord_of_eq8s_arc():
-    # straight rays at +-pi/16 on the hemisphere: the projected width is
-    # close to 2 rho sin(pi/16) (eq. 20), 0.3 % under eq. 8's pi rho / 8; exact
+    # straight rays at +-0.9 pi/16 on the hemisphere: the projected width is
+    # close to 2 rho sin(0.9 pi/16) (eq. 20), 90 % of eq. 8's pi rho / 8; exact
     # at the ends and O, within 3 % between them, where the lines and the
     # centroid share one parameter but the centroid's ends are on the rim
     # (not at the mean of the lines' ends, which lies inside D)
@@ -126,7 +126,7 @@ def test_on_a_surface_of_revolution_the_width_is_the_chord_of_eq8s_arc():
     for r in b.ribbons:
         rho = np.hypot(*(r.target.points[:, 1:] - b.center).T)
         far = np.abs(r.target.S - 0.5 * r.Ls) > 0.06 * r.Ls
-        exact = 2 * rho * math.sin(math.pi / 16)
+        exact = 2 * rho * math.sin(0.9 * math.pi / 16)
         np.testing.assert_allclose(r.target.width[far], exact[far], rtol=0.03)
         assert r.target.width[0] == pytest.approx(exact[0], rel=1e-9)
     lengths = [r.Ls for r in b.ribbons]
