@@ -59,3 +59,42 @@ def elastica(n: int, shortening: float, L: float = 100.0, w: float = 5.0,
     sup = (Support(0), Support(n, np.array([0.0, 0.0, -shortening * L])))
     return FrameModel(nodes=X, elements=_chain(n), e1=np.tile([1.0, 0.0, 0.0], (n, 1)),
                       supports=sup, **sec)
+
+
+def star_frame(k: int = 16, n: int = 30, r: float = 25.0, a: float = 0.05,
+               curve: float = 0.0) -> FrameModel:
+    """k arms of n elements sharing one rigid joint node O (node 0), each the
+    half of hemisphere_ribbon(2 n) from O to a rim end: the ribbon framework
+    of the caged strategy without its geometry (arm j along the angle
+    2 pi j / k in the plane X = 0, e1 = +X, width tapered towards O, held
+    within a Ls of it). Each tip is clamped, moved radially to distance r
+    from O and turned by 90 deg to point out of the plane (+X), as a bonded
+    end. curve: in-plane bending of the arms, the tip offset sideways by
+    curve times the arm length (0: straight), for a star without mirror
+    symmetry.
+    """
+    Ls = np.pi * r
+    L = Ls / 2
+    s = np.linspace(0.0, L, n + 1)  # arc length from O
+    Sm = 0.5 * (s[:-1] + s[1:])
+    Sc = np.minimum(L - Sm, L - a * Ls)  # from the rim, held near O as in the ribbon
+    w_arm = np.pi * r * np.abs(np.cos(Sc / r)) / 8.0
+    nodes = [np.zeros((1, 3))]
+    elements, sup = [], []
+    for j in range(k):
+        phi = 2.0 * np.pi * j / k
+        d = np.array([0.0, np.cos(phi), np.sin(phi)])
+        side = np.array([0.0, -np.sin(phi), np.cos(phi)])
+        pts = s[1:, None] * d + (curve * s[1:] ** 2 / L)[:, None] * side
+        first = 1 + j * n
+        nodes.append(pts)
+        idx = np.concatenate([[0], first + np.arange(n)])
+        elements.append(np.column_stack([idx[:-1], idx[1:]]))
+        tangent = (pts[-1] - pts[-2]) / np.linalg.norm(pts[-1] - pts[-2])
+        radial = pts[-1] / np.linalg.norm(pts[-1])
+        sup.append(Support(first + n - 1, -(np.linalg.norm(pts[-1]) - r) * radial,
+                           0.5 * np.pi * np.cross(-tangent, [1.0, 0.0, 0.0])))
+    el = np.concatenate(elements).astype(np.int64)
+    sec = rectangle_section(np.tile(w_arm, k), Ls / 900.0, POLYIMIDE_E, POLYIMIDE_NU)
+    return FrameModel(nodes=np.concatenate(nodes), elements=el,
+                      e1=np.tile([1.0, 0.0, 0.0], (el.shape[0], 1)), supports=tuple(sup), **sec)
