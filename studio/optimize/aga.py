@@ -40,6 +40,7 @@ from studio.optimize.checkpoint import (
     problem_identity,
     save_checkpoint,
 )
+from studio.optimize.diversity import population_diversity
 from studio.optimize.evaluation_map import Evaluator, MapFn
 from studio.optimize.problem import Evaluation, Problem, failed
 from studio.optimize.refine import refine as local_refine
@@ -159,8 +160,13 @@ class _Search:
                 lower=tuple(float(v) for v in self.lower),
                 upper=tuple(float(v) for v in self.upper),
                 problem=self.identity,
+                strategy=self.strategy_state(),
             ),
         )
+
+    def strategy_state(self) -> dict | None:
+        """The method's own state beyond the population (None for the AGA)."""
+        return None
 
     # -- evaluation -------------------------------------------------------------
 
@@ -226,18 +232,79 @@ class _Search:
         centroid lines, which fail in milliseconds, and a start from valid
         designs only is worth far more than those evaluations cost.
         """
-        self.population = [self.random_individual() for _ in range(self.settings.population)]
-        if not self.evaluate_invalid(self.population):
+        population = self.draw_population([])
+        if population is None:
             return False
+        self.population = population
+        return True
+
+    def draw_population(self, keep: list, draw=None) -> list | None:
+        """``keep`` plus designs from ``draw()`` (default: uniform in the box)
+        up to the population size, evaluated, failed draws redrawn; None if stopped."""
+        draw = draw or self.random_individual
+        population = list(keep) + [draw() for _ in range(self.settings.population - len(keep))]
+        if not self.evaluate_invalid(population):
+            return None
         for _ in range(self.settings.init_resample):
-            bad = [i for i, ind in enumerate(self.population) if not self.ok(ind)]
+            bad = [i for i, ind in enumerate(population) if i >= len(keep) and not self.ok(ind)]
             if not bad:
                 break
             for i in bad:
-                self.population[i] = self.random_individual()
-            if not self.evaluate_invalid(self.population):
-                return False
+                population[i] = draw()
+            if not self.evaluate_invalid(population):
+                return None
+        return population
+
+    def individual_near(self, centre) -> list:
+        """A repaired design drawn normally about ``centre``, standard deviation
+        ``restart_spread`` of the box in every variable."""
+        c = np.asarray(centre, dtype=float)
+        step = self.settings.restart_spread * (self.upper - self.lower)
+        z = np.array([self.rng.gauss(0.0, 1.0) for _ in range(len(c))])
+        return creator.Individual(self.repaired(c + step * z))
+
+    # -- restarts ---------------------------------------------------------------
+
+    def restart_due(self) -> bool:
+        """True when the last generation's spread fell below ``restart_diversity``."""
+        threshold = self.settings.restart_diversity
+        if threshold <= 0 or not self.history:
+            return False
+        spread = self.history[-1].diversity
+        return spread is not None and spread < threshold
+
+    def restart(self) -> bool:
+        """Keep the elite, reseed the rest about the best design; False if stopped.
+
+        A collapsed population is copies of its best, so crossover has nothing
+        to combine and only the rare mutation moves; a cloud of designs about
+        the best (``restart_spread`` of the box) gives crossover material
+        again, and the elite is never lost. Measured on 30-variable spheres:
+        reseeding uniformly in the box instead made the AGA worse than no
+        restart at all (docs/optimizer.md).
+        """
+        keep = [self.toolbox.clone(ind) for ind in self.hof[: max(1, self.settings.elite)]]
+        centre = _key(self.hof[0])
+        population = self.draw_population(keep, lambda: self.individual_near(centre))
+        if population is None:
+            return False
+        self.counters["restarts"] += 1
+        log.info("restart %d at generation %d: spread %.3g below %.3g",
+                 self.counters["restarts"], self.generation + 1, self.history[-1].diversity,
+                 self.settings.restart_diversity)
+        self.population = population
         return True
+
+    def next_generation(self) -> tuple[bool, float | None, float | None]:
+        """Make and evaluate the next population: (done, mean pc, mean pm);
+        done is False when stopped before the generation was complete."""
+        if self.restart_due():
+            return self.restart(), None, None
+        offspring, pc_mean, pm_mean = self.vary(self.population)
+        if not self.evaluate_invalid(offspring):
+            return False, None, None
+        self.population = offspring
+        return True, pc_mean, pm_mean
 
     def vary(self, population: list) -> tuple[list, float, float]:
         """Selection, adaptive crossover and mutation, repair: the next
@@ -284,6 +351,8 @@ class _Search:
         fits = np.array([ind.fitness.values[0] for ind in self.population])
         oks = np.array([self.ok(ind) for ind in self.population])
         good = fits[oks]
+        spread, distinct = population_diversity(
+            [_key(ind) for ind in self.population], self.lower, self.upper)
         best = self.hof[0]
         best_ev = self.cache[_key(best)]
         rec = GenerationRecord(
@@ -301,9 +370,17 @@ class _Search:
             pc_mean=pc_mean,
             pm_mean=pm_mean,
             wall_time=self.wall_time(),
+            diversity=spread,
+            distinct=distinct,
+            sigma=self.step_size(),
+            restarts=self.counters["restarts"],
         )
         self.history.append(rec)
         return rec
+
+    def step_size(self) -> float | None:
+        """The search distribution's step size (None for the AGA)."""
+        return None
 
     def report(self, rec: GenerationRecord) -> None:
         s = self.settings
@@ -313,13 +390,17 @@ class _Search:
         eta = elapsed / done * remaining if done > 0 else float("nan")
         best_ev = self.cache[rec.best_x]
         log.info(
-            "generation %d/%d: best %.4g %% mean %s evaluations %d failures %d",
+            "generation %d/%d: best %.4g %% mean %s evaluations %d failures %d "
+            "diversity %.3g distinct %d%s",
             rec.generation,
             s.generations,
             100 * rec.best,
             "-" if rec.mean is None else f"{100 * rec.mean:.4g} %",
             rec.evaluations,
             rec.failures,
+            rec.diversity,
+            rec.distinct,
+            "" if rec.sigma is None else f" sigma {rec.sigma:.3g}",
         )
         self.state.report(
             GenerationReport(
@@ -335,6 +416,9 @@ class _Search:
                 best_evaluation=best_ev,
                 best_design=self.problem.describe(np.asarray(rec.best_x)),
                 eta=eta,
+                diversity=rec.diversity,
+                distinct=rec.distinct,
+                restarts=rec.restarts,
             )
         )
 
@@ -375,20 +459,26 @@ def run(
     the process pool with any order-preserving ``map(fn, iterable)``.
     """
     settings = settings or AGASettings()
+    search_class = _Search
     state = state if state is not None else RunState()
     checkpoint = None
     if resume is not None:
         checkpoint = load_checkpoint(resume)
         check_problem(checkpoint, problem)
         stored = AGASettings.from_dict(checkpoint.settings)
-        if any(getattr(stored, f) != getattr(settings, f) for f in ("population", "seed")):
-            log.warning("resuming with the checkpoint's population and seed")
+        if any(getattr(stored, f) != getattr(settings, f)
+               for f in ("population", "seed", "method")):
+            log.warning("resuming with the checkpoint's method, population and seed")
         settings = settings.with_algorithm_of(stored)
+    if settings.method == "cmaes":
+        from studio.optimize.cmaes import CMASearch
+
+        search_class = CMASearch
     workers = 1 if map_fn is not None else settings.n_workers
     cancelled = False
     evaluator = Evaluator(problem, workers, map_fn, settings.mp_context, settings.in_process)
     with evaluator:
-        search = _Search(problem, settings, state, evaluator, checkpoint)
+        search = search_class(problem, settings, state, evaluator, checkpoint)
         if checkpoint is None:
             if search.initial_generation():
                 search.generation = 0
@@ -401,11 +491,10 @@ def run(
             if cancelled or not search.hold():
                 cancelled = True
                 break
-            offspring, pc_mean, pm_mean = search.vary(search.population)
-            if not search.evaluate_invalid(offspring):
+            done, pc_mean, pm_mean = search.next_generation()
+            if not done:
                 cancelled = True
                 break
-            search.population = offspring
             search.generation = gen
             search.finish_generation(pc_mean, pm_mean)
 

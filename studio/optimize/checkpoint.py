@@ -63,6 +63,9 @@ class Checkpoint:
     lower: tuple[float, ...]
     upper: tuple[float, ...]
     problem: dict = field(default_factory=dict)  # problem_identity() of the run's problem
+    # CMA-ES's distribution (centroid, sigma, C, pc, ps, update_count), in box
+    # units; None for the AGA, whose state is its population
+    strategy: dict | None = None
     format: str = FORMAT
 
     @property
@@ -155,7 +158,7 @@ def _fitness(ind) -> list[float]:
 
 def checkpoint_data(ck: Checkpoint) -> dict:
     """The JSON data of a checkpoint (see the module notes)."""
-    return {
+    data = {
         "format": CHECKPOINT_FORMAT,
         "version": CHECKPOINT_VERSION,
         "problem": {"fingerprint": fingerprint(ck.problem), "identity": ck.problem},
@@ -183,6 +186,9 @@ def checkpoint_data(ck: Checkpoint) -> dict:
         "lower": [float(v) for v in ck.lower],
         "upper": [float(v) for v in ck.upper],
     }
+    if ck.strategy is not None:  # an AGA checkpoint stays as it was
+        data["strategy"] = _plain(ck.strategy)
+    return data
 
 
 def checkpoint_checksum(data: dict) -> str:
@@ -249,6 +255,39 @@ class _Reader:
             raise self.bad(f"{where}.fitness", "must hold one value")
         ind.fitness.values = tuple(fit)
         return ind
+
+
+def _strategy(r: _Reader, data: dict, n: int, method: str) -> dict | None:
+    """The CMA-ES state of a checkpoint, checked field by field."""
+    if "strategy" not in data:
+        if method == "cmaes":
+            raise r.bad("strategy", "is missing (a CMA-ES run)")
+        return None
+    st = r.get(data, "strategy", dict, "strategy")
+
+    def finite(values: list[float], where: str) -> list[float]:
+        if not all(np.isfinite(values)):
+            raise r.bad(where, "must be finite")
+        return values
+
+    out: dict = {}
+    for key in ("centroid", "pc", "ps"):
+        where = f"strategy.{key}"
+        out[key] = finite(r.floats(r.get(st, key, list, where), where, n), where)
+    rows = r.get(st, "C", list, "strategy.C")
+    if len(rows) != n:
+        raise r.bad("strategy.C", f"must be a list of {n} rows")
+    out["C"] = [finite(r.floats(row, f"strategy.C[{i}]", n), f"strategy.C[{i}]")
+                for i, row in enumerate(rows)]
+    sigma = float(r.get(st, "sigma", (int, float), "strategy.sigma"))
+    if not (np.isfinite(sigma) and sigma > 0):
+        raise r.bad("strategy.sigma", "must be a positive number")
+    out["sigma"] = sigma
+    count = r.get(st, "update_count", int, "strategy.update_count")
+    if count < 0:
+        raise r.bad("strategy.update_count", "must be >= 0")
+    out["update_count"] = count
+    return out
 
 
 def _read_data(path: str) -> dict:
@@ -384,6 +423,7 @@ def load_checkpoint(path: str | os.PathLike) -> Checkpoint:
         lower=lower,
         upper=upper,
         problem=identity,
+        strategy=_strategy(r, data, n, stored.method),
     )
     # the run looks every individual of the population and the hall of fame up
     missing = [k for ind in [*population, *hof.items]

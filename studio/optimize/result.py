@@ -26,6 +26,11 @@ class GenerationRecord:
     pc_mean: float | None  # mean adaptive crossover probability used (None at 0)
     pm_mean: float | None  # mean adaptive mutation probability
     wall_time: float  # s since the start of the run
+    # added later, so with defaults: a history from an older checkpoint loads
+    diversity: float | None = None  # spread of this generation (studio.optimize.diversity)
+    distinct: int | None = None  # different designs in this generation
+    sigma: float | None = None  # CMA-ES step size after this generation (box units)
+    restarts: int = 0  # cumulative restarts of the search (restart_diversity)
 
     def to_dict(self) -> dict:
         return _jsonable(asdict(self))

@@ -1,4 +1,5 @@
-"""Settings of one AGA run: plain, picklable, JSON-able data."""
+"""Settings of one optimisation run (the AGA or CMA-ES): plain, picklable,
+JSON-able data."""
 
 from __future__ import annotations
 
@@ -25,7 +26,14 @@ ALGORITHM_FIELDS = (
     "tournament",
     "init_resample",
     "elite",
+    "method",
+    "restart_diversity",
+    "restart_spread",
+    "cma_sigma",
 )
+
+#: the search methods: the paper's adaptive GA, and CMA-ES (studio.optimize.cmaes)
+METHODS = ("aga", "cmaes")
 
 
 #: upper bounds: each keeps a run's memory and process count sane (a
@@ -48,7 +56,7 @@ def _is_int(v) -> bool:
 
 @dataclass(frozen=True)
 class AGASettings:
-    """Parameters of the adaptive GA; the defaults are the paper's (50 x 50)."""
+    """Parameters of a run; the defaults are the paper's AGA (50 x 50)."""
 
     population: int = 50
     generations: int = 50  # generations after the initial population
@@ -80,6 +88,15 @@ class AGASettings:
     # between chunks. None: 2 per worker
     chunk: int | None = None
     mp_context: str = "spawn"  # or "forkserver"; never "fork" (a GUI parent's Qt)
+    method: str = "aga"  # or "cmaes"
+    # restart (keep the elite, reseed the rest about the best design) when a
+    # generation's spread (studio.optimize.diversity, box units) falls below
+    # this; 0: never
+    restart_diversity: float = 0.0
+    restart_spread: float = 0.1  # standard deviation of the reseeded designs, box units
+    # CMA-ES: initial step size as a fraction of the box (a uniform draw in
+    # the box has a spread of 0.29 per variable)
+    cma_sigma: float = 0.3
 
     def __post_init__(self) -> None:
         self._check_types()
@@ -118,6 +135,15 @@ class AGASettings:
             raise ValueError("refine_method must be 'Nelder-Mead' or 'Powell'")
         if self.mp_context not in ("spawn", "forkserver"):
             raise ValueError("mp_context must be 'spawn' or 'forkserver'")
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if not 0.0 <= self.restart_diversity < 1.0:
+            raise ValueError(
+                f"restart_diversity must be in [0, 1), got {self.restart_diversity!r}")
+        if not 0.0 < self.restart_spread <= 1.0:
+            raise ValueError(f"restart_spread must be in (0, 1], got {self.restart_spread!r}")
+        if not 0.0 < self.cma_sigma <= 1.0:
+            raise ValueError(f"cma_sigma must be in (0, 1], got {self.cma_sigma!r}")
 
     def _check_types(self) -> None:
         """Every field of the kind its default has: settings also come from

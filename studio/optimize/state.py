@@ -34,6 +34,9 @@ class GenerationReport:
     best_evaluation: Evaluation
     best_design: dict = field(default_factory=dict)  # problem.describe(best_x)
     eta: float = float("nan")  # s, estimated time to the last generation
+    diversity: float = float("nan")  # spread of this generation, box units (0: all copies)
+    distinct: int = 0  # different designs in this generation
+    restarts: int = 0  # restarts of the search so far
 
     @property
     def progress(self) -> float:
