@@ -21,6 +21,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--population", type=int, default=50, help="individuals (default 50)")
     p.add_argument("--workers", type=int, default=2, help="evaluation processes (default 2)")
     p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    p.add_argument("--method", choices=("aga", "cmaes"), default="aga",
+                   help="search method (default aga, the paper's)")
     p.add_argument("--elements", type=int, default=None, help="beam elements per ribbon")
     p.add_argument("--json", metavar="OUT", help="write the figures here (- for stdout)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
@@ -41,6 +43,7 @@ def run_bench(args: argparse.Namespace) -> int:
             generations=get("generations", 50),
             seed=get("seed", 1),
             workers=get("workers", 2),
+            method=get("method", "aga"),
         )
         problem = central.build_problem(get("surface", "hemisphere"), False, get("elements", None))
     except (ValueError, DesignError) as exc:
@@ -58,6 +61,7 @@ def run_bench(args: argparse.Namespace) -> int:
         "benchmark": "optimize",
         "surface": get("surface", "hemisphere"),
         "elements": get("elements", None),
+        "method": settings.method,
         "population": settings.population,
         "generations": settings.generations,
         "workers": settings.n_workers,
@@ -69,10 +73,13 @@ def run_bench(args: argparse.Namespace) -> int:
         "best_delta": result.best_fitness if result.best_evaluation.ok else None,
         "best_x": list(result.best_x),
         "cancelled": result.cancelled,
+        # how much of the budget still searched: best and spread per generation
+        "best_per_generation": [r.best for r in result.history],
+        "diversity_per_generation": [r.diversity for r in result.history],
     }
     per_s = figures["evaluations_per_second"] or 0.0
     summary = (
-        f"optimize {figures['surface']}: {settings.generations} generations x "
+        f"optimize {figures['surface']} ({settings.method}): {settings.generations} generations x "
         f"{settings.population} on {settings.n_workers} workers: {result.evaluations} "
         f"evaluations ({result.failures} failed) in {wall:.1f} s = {per_s:.2f} evaluations/s; "
         f"best delta {100 * result.best_fitness:.3f} %"

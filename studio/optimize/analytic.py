@@ -21,7 +21,9 @@ class AnalyticProblem:
     """Minimise a test function over a box, optionally with a disc constraint
     and a failing region.
 
-    kind: "sphere" (mean squared distance to ``centre``), "rastrigin"
+    kind: "sphere" (mean squared distance to ``centre``), "ellipsoid" (the
+    same with weights 1 to 1000 spaced evenly in log over the variables: an
+    ill-conditioned valley, as coupled design variables make), "rastrigin"
     (multi-modal, minimum 0 at ``centre``) or "steps" (the sphere rounded
     down to multiples of ``step``: flat almost everywhere, for testing that
     refinement keeps only improvements).
@@ -53,7 +55,7 @@ class AnalyticProblem:
     upper: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
-        if self.kind not in ("sphere", "rastrigin", "steps"):
+        if self.kind not in ("sphere", "ellipsoid", "rastrigin", "steps"):
             raise ValueError(f"unknown kind {self.kind!r}")
         centre = self.centre or (0.3,) * self.n
         if len(centre) != self.n:
@@ -88,6 +90,9 @@ class AnalyticProblem:
         sq = float(np.mean(d**2))
         if self.kind == "sphere":
             f = sq
+        elif self.kind == "ellipsoid":
+            weights = np.logspace(0.0, 3.0, self.n) if self.n > 1 else np.ones(1)
+            f = float(np.mean(weights * d**2))
         elif self.kind == "steps":
             f = self.step * np.floor(sq / self.step)
         else:
