@@ -19,7 +19,7 @@ import numpy as np
 from studio.design.fileio import atomic_write, fsync_dir
 from studio.export.curves import CHORD_TOL
 from studio.export.document import Design, DocumentError, load_design
-from studio.export.outline import BONDING_LENGTH, contours
+from studio.export.outline import BONDING_LENGTH, contours, fused_pairs, joint_centre
 from studio.export.placement import placement, site_records, write_placement
 from studio.export.precursor import build_precursor, write_precursor
 from studio.export.report import wedge_records, write_figure
@@ -195,6 +195,14 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
 
     pre = build_precursor(design, opt.kerf, opt.bonding_length, opt.tolerance)
     files: dict[str, Path] = dict(write_precursor(pre, out_dir, opt.lines_arcs, opt.tolerance))
+    parts = len(getattr(pre.thick_cut, "geoms", [pre.thick_cut]))
+    if parts > 1:
+        flags.append(f"the thick layer's cut falls into {parts} separate parts: the "
+                     "framework is not one piece")
+    fused = fused_pairs(design, pre.thick)
+    for a, b, area, reach in fused:
+        flags.append(f"ribbons {a} and {b} overlap on the flat precursor outside the joint "
+                     f"({area:.2f} mm^2, out to {reach:.1f} mm from it): the cut fuses them there")
 
     wopt = WedgeOptions(opt.bonding_length, opt.wedge_margin, opt.min_thickness,
                         opt.max_wedge_angle, opt.bed_spacing)
@@ -229,8 +237,13 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
 
     thin_rings = contours(pre.thin_cut) if pre.thin_cut is not None else None
     if opt.figure:
+        notes = [f"cut: {parts} part{'s' if parts > 1 else ''}, {len(design.ribbons)} ribbons"
+                 + (f", joint hub {sum(h.area for h in pre.hubs):.2f} mm^2" if pre.hubs else "")]
+        if fused:
+            notes.append("fused outside the joint: " + ", ".join(
+                f"{a}-{b} (to {reach:.1f} mm)" for a, b, _, reach in fused))
         files["figure"] = write_figure(design, thick_rings, thin_rings, pl, ws,
-                                       out_dir / "report.png")
+                                       out_dir / "report.png", notes)
 
     n_holes = sum(len(p.interiors) for p in getattr(pre.thick_cut, "geoms", [pre.thick_cut]))
     data: dict[str, Any] = {
@@ -252,6 +265,16 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
             "thin_area": None if pre.thin_cut is None else float(pre.thin_cut.area),
             "contours": len(thick_rings),
             "holes": n_holes,
+            "parts": parts,
+            "joints": [
+                {"name": j.name, "members": [list(m) for m in j.members],
+                 "centre": [float(v) for v in joint_centre(design, j)], "radius": j.radius,
+                 "solid": j.solid}
+                for j in design.joints
+            ],
+            "hub_area": float(sum(h.area for h in pre.hubs)),
+            "fused": [{"ribbons": [a, b], "area": area, "reach": reach}
+                      for a, b, area, reach in fused],
             "kerf": opt.kerf,
             "tolerance": opt.tolerance,
             "lines_arcs": opt.lines_arcs,
@@ -261,6 +284,11 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
             "uniform": pl.uniform,
             "value": pl.prestrain,
             "note": pl.note,
+            "biaxial": None if pl.biaxial is None else {
+                "strains": list(pl.biaxial.strains),
+                "direction_deg": float(np.degrees(pl.biaxial.direction)),
+                "misfit": pl.biaxial.misfit,
+            },
             "sites": site_records(pl),
         },
         "wedges": [

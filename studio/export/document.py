@@ -67,6 +67,27 @@ class Ribbon:
 
 
 @dataclass(frozen=True)
+class Joint:
+    """A rigid joint of the framework: the ribbon nodes it merges, the radius of
+    the region around it where the design holds the widths (the joint region;
+    None when the strategy gives no central fraction) and whether the strategy
+    cuts that region as one solid piece."""
+
+    name: str
+    members: tuple[tuple[int, int], ...]  # (ribbon index, node index)
+    radius: float | None = None  # mm of flat arc length
+    solid: bool = False
+
+
+#: strategies whose joint region is cut as one solid piece. The caged build
+#: lets neighbouring cutting lines cross inside the joint radius ("the parts
+#: inside are cut as one", studio.design.caged_build), so the cut must be solid
+#: there; the central strategy's widths tile the circle at the joint (eq. 8),
+#: so the union of its arms already is the joint and its cut stays as it was.
+HUB_STRATEGIES = ("caged",)
+
+
+@dataclass(frozen=True)
 class Design:
     """The parts of a design document export needs."""
 
@@ -79,6 +100,7 @@ class Design:
     history: tuple[dict[str, Any], ...] = ()
     errors: dict[str, Any] = field(default_factory=dict)
     max_strain: float | None = None
+    joints: tuple[Joint, ...] = ()
     raw: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @property
@@ -354,6 +376,57 @@ def _find_max_strain(doc: Any) -> float | None:
     return best
 
 
+def _joints(doc: dict[str, Any], ribbons: tuple[Ribbon, ...], strategy: dict[str, Any],
+            centre: np.ndarray) -> tuple[Joint, ...]:
+    """The document's joints, members checked against its ribbons (a member
+    whose ribbon is not in the document, e.g. one ribbon exported alone, is
+    left out); the joint region's radius is the strategy's central fraction
+    of the mean member length, over which the design holds the width."""
+    raw = doc.get("joints")
+    frac = strategy.get("central_fraction")
+    has_region = (isinstance(frac, (int, float)) and not isinstance(frac, bool)
+                  and 0.0 < float(frac) < 0.5)
+    if not raw:
+        # the central strategy's ribbons meet at O without a listed joint: the
+        # node of each nearest O is where they meet (no hub, see HUB_STRATEGIES)
+        if not has_region:
+            return ()
+        c = centre[1:]
+        members = tuple((r.index, int(np.argmin(np.linalg.norm(r.centroid - c, axis=1))))
+                        for r in ribbons)
+        radius = float(frac) * float(np.mean([r.length for r in ribbons]))
+        return (Joint("O", members, radius, False),)
+    if not isinstance(raw, list):
+        raise DocumentError(f"joints must be a list, got {type(raw).__name__}")
+    by_index = {r.index: r for r in ribbons}
+    out = []
+    for j, item in enumerate(raw):
+        what = f"joints[{j}]"
+        if not isinstance(item, dict) or not isinstance(item.get("members"), list):
+            raise DocumentError(f"{what} must be an object with a members list")
+        members = []
+        for m in item["members"]:
+            if not isinstance(m, dict):
+                raise DocumentError(f"{what} members must be objects with ribbon and node")
+            rib, node = m.get("ribbon"), m.get("node")
+            if not (isinstance(rib, int) and isinstance(node, int)):
+                raise DocumentError(f"{what} member ribbon and node must be integers, "
+                                    f"got {rib!r}, {node!r}")
+            if rib not in by_index:
+                continue
+            if not 0 <= node < len(by_index[rib].S):
+                raise DocumentError(f"{what}: node {node} is not a node of ribbon {rib} "
+                                    f"(0..{len(by_index[rib].S) - 1})")
+            members.append((rib, node))
+        if not members:
+            continue
+        radius = (float(frac) * float(np.mean([by_index[r].length for r, _ in members]))
+                  if has_region else None)
+        solid = radius is not None and strategy.get("name") in HUB_STRATEGIES
+        out.append(Joint(str(item.get("name", j)), tuple(members), radius, solid))
+    return tuple(out)
+
+
 def load_design(document: dict[str, Any]) -> Design:
     """Parse a design, solve or optimize document into a :class:`Design`."""
     doc, history = unwrap(document)
@@ -373,15 +446,17 @@ def load_design(document: dict[str, Any]) -> Design:
     }
     material = doc.get("material") if isinstance(doc.get("material"), dict) else {}
     errors = doc.get("errors") if isinstance(doc.get("errors"), dict) else {}
+    centre_xyz = _xyz(centre, "centre")[0]
     return Design(
         name=name,
         strategy=strategy,
         material=material,
         ribbons=ribbons,
-        centre=_xyz(centre, "centre")[0],
+        centre=centre_xyz,
         sandwich=_uses_width_variables(doc, ribbons),
         history=history,
         errors=errors,
         max_strain=_find_max_strain(doc),
+        joints=_joints(doc, ribbons, strategy, centre_xyz),
         raw=doc,
     )

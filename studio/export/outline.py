@@ -18,7 +18,7 @@ from shapely.geometry import MultiPolygon, Point, Polygon
 from shapely.geometry.polygon import orient
 
 from studio.export.curves import CHORD_TOL, resample_edge
-from studio.export.document import Design, Ribbon
+from studio.export.document import Design, Joint, Ribbon
 
 #: default length of the clamped (bonded) region at each end, mm
 BONDING_LENGTH = 2.0
@@ -75,9 +75,74 @@ def contours(geom: Polygon | MultiPolygon) -> list[np.ndarray]:
     return out
 
 
-def union(outlines: list[RibbonOutline], kerf: float = 0.0) -> Polygon | MultiPolygon:
-    """The framework's cut region: the ribbons united, offset by kerf/2 (mm)."""
-    geom = shapely.unary_union([o.polygon for o in outlines])
+def joint_centre(design: Design, joint: Joint) -> np.ndarray:
+    """Where the joint lies on the flat precursor: the mean of its members'
+    flat nodes, which a rigid joint makes one point (Y, Z), mm."""
+    by_index = {r.index: r for r in design.ribbons}
+    return np.mean([by_index[r].centroid[k] for r, k in joint.members], axis=0)
+
+
+def joint_hub(design: Design, joint: Joint, outlines: list[RibbonOutline]) -> Polygon | None:
+    """The solid region of a joint the strategy cuts as one (None where it cuts
+    none): the convex hull of its members' outlines within the joint radius of
+    the joint's flat point, so the notches between arms there are filled and
+    the joint is as rigid as the model assumes."""
+    if joint.radius is None or not joint.solid:
+        return None
+    disc = Point(joint_centre(design, joint)).buffer(joint.radius, quad_segs=64)
+    members = {r for r, _ in joint.members}
+    pieces = [o.polygon.intersection(disc) for o in outlines if o.index in members]
+    pieces = [p for p in pieces if not p.is_empty]
+    if not pieces:
+        return None
+    return orient(shapely.unary_union(pieces).convex_hull, 1.0)
+
+
+#: overlaps of two flat ribbons smaller than this are round-off of ribbons that
+#: only touch (mm^2)
+FUSE_AREA = 1e-3
+
+
+def fused_pairs(
+    design: Design, outlines: list[RibbonOutline]
+) -> list[tuple[int, int, float, float]]:
+    """Pairs of ribbons whose flat outlines overlap outside every joint region:
+    (ribbon, ribbon, overlap area mm^2, farthest overlap from the joint mm).
+
+    The cut is their union, so such ribbons come off the cutter fused along
+    the overlap, a plate the frame model does not have. For a framework whose
+    ribbons are not copies of one, neighbours that tile the target surface
+    need not tile the plane.
+    """
+    from shapely.strtree import STRtree
+
+    regions = [Point(joint_centre(design, j)).buffer(j.radius, quad_segs=64)
+               for j in design.joints if j.radius is not None]
+    centres = [joint_centre(design, j) for j in design.joints] or [np.zeros(2)]
+    keep_out = shapely.unary_union(regions) if regions else None
+    polys = [o.polygon for o in outlines]
+    tree = STRtree(polys)
+    out = []
+    for i, p in enumerate(polys):
+        for j in sorted(int(k) for k in tree.query(p)):
+            if j <= i:
+                continue
+            x = p.intersection(polys[j])
+            if keep_out is not None:
+                x = x.difference(keep_out)
+            if x.area > FUSE_AREA:
+                pts = np.vstack([np.asarray(g.exterior.coords)
+                                 for g in getattr(x, "geoms", [x]) if hasattr(g, "exterior")])
+                reach = float(min(np.hypot(*(pts - c).T).max() for c in centres))
+                out.append((outlines[i].index, outlines[j].index, float(x.area), reach))
+    return out
+
+
+def union(outlines: list[RibbonOutline], kerf: float = 0.0,
+          hubs: list[Polygon] | None = None) -> Polygon | MultiPolygon:
+    """The framework's cut region: the ribbons and the joint hubs united, offset
+    by kerf/2 (mm)."""
+    geom = shapely.unary_union([o.polygon for o in outlines] + list(hubs or []))
     if kerf > 0:
         geom = geom.buffer(0.5 * kerf, join_style="mitre", mitre_limit=4.0)
     return geom

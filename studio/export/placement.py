@@ -41,11 +41,22 @@ class Site:
 
 
 @dataclass(frozen=True)
+class Biaxial:
+    """The unequal biaxial prestrain that best carries the sites to their
+    targets (least squares), for when no equal-biaxial one does."""
+
+    strains: tuple[float, float]  # principal prestrains, larger first
+    direction: float  # rad from +Y to the first principal direction, in [0, pi)
+    misfit: float  # mm, the largest distance of a released site from its target
+
+
+@dataclass(frozen=True)
 class Placement:
     sites: list[Site]
     uniform: bool  # one radial prestrain serves every end
     prestrain: float | None  # that prestrain, when uniform
     note: str
+    biaxial: Biaxial | None = None  # the best unequal biaxial prestrain, when not uniform
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
@@ -53,6 +64,32 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
     if na == 0 or nb == 0:
         return 0.0
     return float(np.arccos(np.clip(a @ b / (na * nb), -1.0, 1.0)))
+
+
+def best_biaxial(sites: list[Site], centre: np.ndarray) -> Biaxial | None:
+    """The symmetric stretch U about O (two principal prestrains and their
+    directions) that best maps every target end onto its site, p - O = U (t - O):
+    what a substrate pre-stretched unequally along two axes does on release.
+    None with fewer than two sites or a degenerate fit."""
+    if len(sites) < 2:
+        return None
+    t = np.array([s.target_point - centre for s in sites])
+    p = np.array([s.precursor_point - centre for s in sites])
+    # U = [[a, b], [b, c]]: px = a tx + b ty, py = b tx + c ty
+    rows = np.zeros((2 * len(sites), 3))
+    rows[0::2, 0], rows[0::2, 1] = t[:, 0], t[:, 1]
+    rows[1::2, 1], rows[1::2, 2] = t[:, 0], t[:, 1]
+    (a, b, c), *_ = np.linalg.lstsq(rows, p.ravel(), rcond=None)
+    U = np.array([[a, b], [b, c]])
+    lam, vec = np.linalg.eigh(U)
+    if not np.all(lam > 1e-9):
+        return None
+    # the released site is U^-1 (p - O); its distance from the target is the misfit
+    released = np.linalg.solve(U, p.T).T
+    misfit = float(np.max(np.linalg.norm(released - t, axis=1)))
+    first = vec[:, 1]
+    direction = float(np.arctan2(first[1], first[0]) % np.pi)
+    return Biaxial((float(lam[1] - 1.0), float(lam[0] - 1.0)), direction, misfit)
 
 
 def placement(design: Design, wedges: WedgeSet) -> Placement:
@@ -90,7 +127,12 @@ def placement(design: Design, wedges: WedgeSet) -> Placement:
         if finite.size < len(sites):
             why.append("some targets sit at the centre")
         note = "no single uniform prestrain: " + "; ".join(why) + " (see each site)"
-    return Placement(sites, uniform, value, note)
+    bi = None if uniform else best_biaxial(sites, O)
+    if bi is not None:
+        note += (f"; the best unequal biaxial prestrain, {100 * bi.strains[0]:.2f} % at "
+                 f"{np.degrees(bi.direction):.1f} deg from Y and {100 * bi.strains[1]:.2f} % "
+                 f"across, leaves released sites up to {bi.misfit:.2f} mm off their targets")
+    return Placement(sites, uniform, value, note, bi)
 
 
 def placement_drawing(

@@ -1,7 +1,8 @@
 """The precursor drawing for the laser cutter: the layers of Sec. 2.3 and 2.5.1.
 
 - CUT_THICK: the thick layer's cut, the ribbons (reduced widths w') united at
-  the central joint, plus the registration marks.
+  the central joint (with its solid hub where the strategy cuts the joint
+  region as one, the caged framework), plus the registration marks.
 - CUT_THIN: only for width-variable (sandwich) designs: the thin layer's cut at
   the full widths w(S), plus the same registration marks.
 - BONDING: the clamped region at each end (the ribbon's end patch).
@@ -26,6 +27,7 @@ from studio.export.outline import (
     bonding_patch,
     contours,
     framework_outlines,
+    joint_hub,
     registration_marks,
     thin_outlines,
     union,
@@ -45,6 +47,7 @@ class Precursor:
     thick_cut: Polygon | MultiPolygon
     thin_cut: Polygon | MultiPolygon | None
     marks: list[np.ndarray]
+    hubs: tuple[Polygon, ...] = ()  # the thick layer's solid joint regions
 
 
 def _label_position(ribbon, end: str, gap: float) -> tuple[float, float]:
@@ -65,9 +68,14 @@ def build_precursor(
     """All layers of the precursor drawing (mm)."""
     d = Drawing()
     thick = framework_outlines(design, tol)
-    thick_cut = union(thick, kerf)
+    hubs = [h for j in design.joints if (h := joint_hub(design, j, thick)) is not None]
+    thick_cut = union(thick, kerf, hubs)
     thin = thin_outlines(design, tol) if design.sandwich else None
-    thin_cut = union(thin, kerf) if thin is not None else None
+    thin_cut = None
+    if thin is not None:
+        # the thin layer's own (wider) arms make its hub, so it covers the thick one
+        thin_hubs = [h for j in design.joints if (h := joint_hub(design, j, thin)) is not None]
+        thin_cut = union(thin, kerf, thin_hubs)
 
     for ring in contours(thick_cut):
         d.add_loop("CUT_THICK", ring)
@@ -103,7 +111,7 @@ def build_precursor(
     d.add_loop("ENGRAVE", bar)
     d.texts.append(Text("ENGRAVE", f"{SCALE_BAR:g} mm", (minx, y0 + 2.0), TEXT_HEIGHT))
     d.texts.append(Text("ENGRAVE", design.name, (minx + SCALE_BAR + 5.0, y0), TEXT_HEIGHT))
-    return Precursor(d, thick, thin, thick_cut, thin_cut, marks)
+    return Precursor(d, thick, thin, thick_cut, thin_cut, marks, tuple(hubs))
 
 
 def write_precursor(
