@@ -222,6 +222,23 @@ def domain_drawing(spec_or_surface: Any):
     return np.asarray(domain.boundary, dtype=float), clamp
 
 
+def rim_snap(spec_or_surface: Any):
+    """snap(y, z) -> (y, z) mm: the point of the boundary of D on the ray from
+    D's centre through (y, z), where an end handle (A, D) of a caged ribbon lives."""
+    from studio.design.surfaces import rim_points
+
+    surface = _as_surface(spec_or_surface)
+    c = np.asarray(surface.domain.center, dtype=float)
+
+    def snap(y: float, z: float) -> tuple[float, float]:
+        if math.hypot(y - c[0], z - c[1]) < 1e-12:
+            return float(y), float(z)  # no ray through the centre itself
+        p = rim_points(surface, [math.atan2(z - c[1], y - c[0])])[0]
+        return float(p[0]), float(p[1])
+
+    return snap
+
+
 def _as_surface(spec_or_surface: Any):
     if isinstance(spec_or_surface, str | dict):
         return resolve(spec_or_surface)
@@ -233,7 +250,7 @@ def _as_surface(spec_or_surface: Any):
 
 
 def _design(doc: Any):
-    """The central design inside a document (the document itself for now)."""
+    """The strategy design inside a document (the document itself for a bare design)."""
     return getattr(doc, "design", doc)
 
 
@@ -249,17 +266,46 @@ def _design_error():
     return DesignError
 
 
-def new_document(surface_spec_value: Any) -> Any:
-    """The default document on a surface (preset name or spec)."""
-    from studio.design.central import CentralDesign
+def _strategy(design: Any):
+    from studio.design.strategy import strategy_of
+
+    return strategy_of(design)
+
+
+def strategy_name(doc: Any) -> str:
+    """The name of the document's strategy ("central", "caged")."""
+    return str(getattr(_design(doc), "strategy", ""))
+
+
+def _strategy_for(surface_spec_value: Any, n_ribbons: int = 8) -> str:
+    """The strategy the studio designs a surface with: a preset's own (when it
+    is built; else central, whose build then says why it cannot), a typed
+    surface of revolution central, any other typed surface caged."""
+    from studio.design.strategy import strategies
+
+    if isinstance(surface_spec_value, str):
+        name = preset_strategy(surface_spec_value)
+        return name if name in strategies() else "central"
+    from studio.design.surfaces import symmetry_problem
 
     try:
-        design = CentralDesign(surface=surface_spec_value)
+        central = symmetry_problem(_as_surface(surface_spec_value), int(n_ribbons)) is None
+    except Exception:  # a surface whose rim or lift cannot be evaluated: its build says so
+        central = True
+    return "central" if central else "caged"
+
+
+def new_document(surface_spec_value: Any) -> Any:
+    """The default document on a surface (preset name or spec), of the strategy
+    that designs it (see _strategy_for)."""
+    from studio.design.document import DesignDocument
+    from studio.design.strategy import strategy_named
+
+    try:
+        strategy = strategy_named(_strategy_for(surface_spec_value))
+        return DesignDocument(design=strategy.default_design(surface_spec_value))
     except _design_error() as exc:
         raise DesignProblem(str(exc)) from exc
-    from studio.design.document import DesignDocument
-
-    return DesignDocument(design=design)
 
 
 def preset_document(name: str) -> Any:
@@ -275,9 +321,15 @@ def surface_of(doc: Any):
     return resolve(_design(doc).surface)
 
 
+#: settings a design keeps when its surface (and perhaps its strategy) changes
+_KEPT_SETTINGS = ("material", "thickness", "n_ribbons", "central_fraction", "elements",
+                  "release")
+
+
 def with_surface(doc: Any, surface: Any) -> Any:
     """The document on another surface (a Surface or a preset name), with the
-    default sample points."""
+    default sample points of the strategy that designs it and the design
+    settings of the document (material, thickness, ribbons, mesh)."""
     if isinstance(surface, str):
         resolve(surface)  # an unknown preset fails here
         spec = surface
@@ -288,8 +340,17 @@ def with_surface(doc: Any, surface: Any) -> Any:
         with _cache_lock:  # the typed surface is already compiled: keep it
             _surface_cache[_spec_key(spec)] = surface
     design = _design(doc)
+    from studio.design.strategy import strategy_named
+
     try:
-        new = dataclasses.replace(design, surface=spec, points=None, widths=None)
+        name = _strategy_for(spec, design.n_ribbons)
+        if name == "central" and design.strategy == "central":
+            # phi0 and the rest of the central design carry over, as always
+            new = dataclasses.replace(design, surface=spec, points=None, widths=None)
+        else:
+            fresh = strategy_named(name).default_design(spec)
+            new = dataclasses.replace(fresh, **{k: getattr(design, k) for k in _KEPT_SETTINGS
+                                                if hasattr(fresh, k) and hasattr(design, k)})
     except _design_error() as exc:
         raise DesignProblem(str(exc)) from exc
     return _replace_design(doc, new)
@@ -297,48 +358,79 @@ def with_surface(doc: Any, surface: Any) -> Any:
 
 @dataclass(frozen=True)
 class SamplePoints:
-    """Ribbon 0's projection points L, A.., O, B.., R as the layout shows them."""
+    """The strategy's handles as the layout shows them (every ribbon's).
+
+    ``keys`` are the strategy's own names (``move_handle`` takes them);
+    ``names`` what the designer reads: the same, except the central
+    strategy's reflections -A.. which the studio has always called B...
+    ``kinds`` "end" (slides along the boundary of D) or "inner";
+    ``partners[i]`` the indices of the handles that move with handle i.
+    """
 
     points: np.ndarray  # (P, 2) mm
     names: list[str]
     movable: list[bool]
+    keys: list[str] = dataclasses.field(default_factory=list)
+    kinds: list[str] = dataclasses.field(default_factory=list)
+    partners: list[tuple[int, ...]] = dataclasses.field(default_factory=list)
+    ribbons: list[int] = dataclasses.field(default_factory=list)
+
+
+def _shown_name(name: str) -> str:
+    return "B" + name[2:] if name.startswith("-A") else name
+
+
+#: the last documents' handles (a drag asks for them at every mouse move, and a
+#: caged layout's handles cost tens of ms): (document, SamplePoints), newest last
+_points_memo: list[tuple[Any, SamplePoints]] = []
+_POINTS_MEMO_SIZE = 8
 
 
 def sample_points(doc: Any) -> SamplePoints:
-    from studio.design.central import half_points, sample_sequence
+    """Every handle of the document's strategy, in the strategy's order."""
+    with _cache_lock:
+        for known, pts in _points_memo:
+            if known is doc:  # documents are immutable: the same object, the same handles
+                return pts
+    pts = _sample_points(doc)
+    with _cache_lock:
+        _points_memo.append((doc, pts))
+        del _points_memo[:-_POINTS_MEMO_SIZE]
+    return pts
 
+
+def _sample_points(doc: Any) -> SamplePoints:
     design = _design(doc)
     surface = surface_of(doc)
-    k = len(half_points(design, surface))
-    seq = sample_sequence(design, surface)
-    a = ["A"] if k == 1 else [f"A{i + 1}" for i in range(k)]
-    b = ["B"] if k == 1 else [f"B{i + 1}" for i in range(k)][::-1]
-    names = ["L", *a, "O", *b, "R"]
-    # the central strategy fixes L and R on the rim and O at the centre;
-    # B = -A (reflected through O), so dragging B moves A
-    movable = [False, *([True] * k), False, *([True] * k), False]
-    return SamplePoints(points=seq, names=names, movable=movable)
+    handles = _strategy(design).handles(design, surface)
+    keys = [h.name for h in handles]
+    at = {k: i for i, k in enumerate(keys)}
+    return SamplePoints(
+        points=np.array([h.position for h in handles], dtype=float).reshape(-1, 2),
+        names=[_shown_name(k) for k in keys],
+        movable=[bool(h.free) for h in handles],
+        keys=keys,
+        kinds=[h.kind for h in handles],
+        partners=[tuple(at[p] for p in h.partners if p in at) for h in handles],
+        ribbons=[int(h.ribbon) for h in handles],
+    )
 
 
 def with_point(doc: Any, index: int, y: float, z: float) -> Any:
-    """The document with sample point ``index`` (of sample_points) moved to (y, z)."""
-    from studio.design.central import half_points
-
+    """The document with handle ``index`` (of sample_points) moved to (y, z) mm,
+    its symmetry partners with it (an end handle lands on the boundary of D)."""
     design = _design(doc)
     surface = surface_of(doc)
-    half = np.array(half_points(design, surface), dtype=float)
-    k = len(half)
-    center = np.asarray(surface.domain.center, dtype=float)
-    if 1 <= index <= k:
-        half[index - 1] = (y, z)
-    elif k + 2 <= index <= 2 * k + 1:  # B_j mirrors A_j through O
-        j = 2 * k + 1 - index
-        half[j] = 2.0 * center - np.array([y, z])
-    else:
-        raise DesignProblem("L, O and R are fixed in the central strategy")
+    strategy = _strategy(design)
+    pts = sample_points(doc)
+    if not 0 <= index < len(pts.keys):
+        raise DesignProblem(f"the {strategy.name} strategy has no sample point {index}")
+    if not pts.movable[index]:
+        fixed = ", ".join(n for n, m in zip(pts.names, pts.movable, strict=True) if not m)
+        raise DesignProblem(f"{fixed} are fixed in the {strategy.name} strategy")
     try:
-        new = dataclasses.replace(design, points=tuple(map(tuple, half.tolist())))
-    except _design_error() as exc:
+        new = strategy.move_handle(design, surface, pts.keys[index], (float(y), float(z)))
+    except (_design_error(), ValueError) as exc:
         raise DesignProblem(str(exc)) from exc
     return _replace_design(doc, new)
 
@@ -415,16 +507,44 @@ def documents_equal(a: Any, b: Any) -> bool:
 
 
 def build(doc: Any):
-    from studio.design.ribbons import build_central
-
+    """The document's framework (its strategy's build; DesignProblem if invalid)."""
+    design = _design(doc)
     try:
-        return build_central(_design(doc), surface_of(doc))
+        return _strategy(design).build(design, surface_of(doc))
     except _design_error() as exc:
         raise DesignProblem(str(exc)) from exc
 
 
+#: samples of one cutting line drawn in the layout
+CUT_SAMPLES = 65
+
+
+def cutting_lines(design: Any, surface: Any = None) -> list[np.ndarray]:
+    """Every ribbon's two cutting lines projected on YZ, (CUT_SAMPLES, 2) mm
+    each, ribbon by ribbon (the caged strategy's splines through A, B, O, C, D);
+    empty for a strategy whose ribbons have no cutting lines of their own."""
+    design = _design(design)
+    if getattr(design, "strategy", "") != "caged":
+        return []
+    from studio.design.caged_build import check_layout
+
+    surface = surface_of(design) if surface is None else surface
+    try:
+        _, layouts = check_layout(design, surface)
+    except Exception:  # a layout that cannot even be interpolated: its build says why
+        return []
+    out = []
+    for lay in layouts:
+        u = np.linspace(lay.knots[0], lay.knots[-1], CUT_SAMPLES)
+        out += [np.asarray(spl(u), dtype=float) for spl in lay.splines]
+    return out
+
+
 def design_drawing(built: Any) -> dict:
-    """Layout and 3D drawings of the target, precursor and wedges of a built design."""
+    """Layout and 3D drawings of the target, precursor, cutting lines and wedges
+    of a built design (a FrameworkBuild)."""
+    design = getattr(built, "design", None)
+    cuts = cutting_lines(design) if design is not None else []
     centroid_2d, target_3d, precursor, wedges = [], [], [], []
     for r in built.ribbons:
         pts = np.asarray(r.target.points, dtype=float)
@@ -437,7 +557,7 @@ def design_drawing(built: Any) -> dict:
         for end in r.ends:
             wedges.append(_wedge(r, end))
     return {"centroid_2d": centroid_2d, "target_3d": target_3d, "precursor": precursor,
-            "wedges": wedges}
+            "wedges": wedges, "cutting_2d": cuts}
 
 
 def _wedge(ribbon, end) -> WedgeDraw:
@@ -523,6 +643,16 @@ def errors_of(sim: Any) -> dict[str, float]:
     return {k: float(v) for k, v in errors.to_dict().items()}
 
 
+def ribbon_errors_of(sim: Any) -> list[dict[str, float]]:
+    """Each ribbon's errors (fractions), when the ribbons were solved apart
+    (a framework); empty when every ribbon is a copy of one (central)."""
+    build_ = getattr(sim, "build", None)
+    per = getattr(sim, "ribbon_errors", ()) or ()
+    if build_ is None or len(getattr(build_, "solved", ())) <= 1:
+        return []
+    return [{k: float(v) for k, v in e.to_dict().items()} for e in per]
+
+
 def max_strain_of(sim: Any) -> float | None:
     v = getattr(sim, "max_strain", None)
     return None if v is None else float(v)
@@ -551,19 +681,23 @@ def _as_document(doc: Any) -> Any:
 
 
 def with_best(doc: Any, best_design: dict, best_x: Any) -> Any:
-    """The document with the optimiser's best variables put in (sample points, widths)."""
+    """The document with the optimiser's best variables ``best_x`` put in, by
+    the strategy's own map from variables to a design (sample points, end
+    angles, widths). The widths are variables when ``best_x`` has their room."""
     design = _design(doc)
-    points = best_design.get("points") if isinstance(best_design, dict) else None
-    widths = best_design.get("widths") if isinstance(best_design, dict) else None
-    changes: dict[str, Any] = {}
-    if points is not None:
-        changes["points"] = tuple(tuple(map(float, p)) for p in points)
-    if widths is not None:
-        changes["widths"] = tuple(map(float, widths))
-    if not changes:
-        raise DesignProblem("the optimiser's best design names no sample points")
+    if best_x is None:
+        raise DesignProblem("the optimiser's best design has no variables")
+    x = np.asarray(best_x, dtype=float).ravel()
+    surface = surface_of(doc)
+    strategy = _strategy(design)
     try:
-        return _replace_design(doc, dataclasses.replace(design, **changes))
+        spaces = [strategy.variables(design, surface, w) for w in (False, True)]
+        space = next((sp for sp in spaces if len(sp.names) == len(x)), None)
+        named = best_design.get("variables") if isinstance(best_design, dict) else None
+        if space is None or (isinstance(named, dict) and tuple(named) != space.names):
+            raise DesignProblem(f"the optimiser's {len(x)} variables do not fit this "
+                                f"{strategy.name} design (its layout changed since the run)")
+        return _replace_design(doc, strategy.design_at(design, surface, space, x))
     except _design_error() as exc:
         raise DesignProblem(str(exc)) from exc
 
@@ -598,13 +732,11 @@ def export(doc: Any, folder: Path):
 
 
 # ---------------------------------------------------------------------------
-# what the central strategy can design, in words for the window
+# what the studio can design, in words for the window
 
 
-#: why a preset of another strategy cannot be designed yet (its paper section)
+#: why a preset of a strategy not built yet cannot be designed (its paper section)
 STRATEGY_MISSING = {
-    "caged": "needs the general caged strategy (Sec. 2.5.2): not a surface of revolution, "
-             "not built yet",
     "general": "needs the sliced strategy for open surfaces (Sec. 3): no central point, "
                "not built yet",
 }
@@ -619,29 +751,40 @@ def preset_strategy(name: str) -> str:
 
 def preset_problem(name: str) -> str | None:
     """Why the studio cannot design preset ``name`` yet (None: it can)."""
+    from studio.design.strategy import strategies
+
     strategy = preset_strategy(name)
-    if strategy == "central":
+    if strategy in strategies():
         return None
     return "not designable yet: " + STRATEGY_MISSING.get(strategy, f"needs the {strategy} "
                                                           "strategy, not built yet")
 
 
-def central_problem(surface: Any, n_ribbons: int) -> str | None:
-    """Why the central strategy cannot design ``surface`` (a preset name or a
-    Surface) with ``n_ribbons`` ribbons; None when it can."""
+def design_problem(surface: Any, n_ribbons: int) -> str | None:
+    """Why the studio cannot design ``surface`` (a preset name or a Surface)
+    with ``n_ribbons`` ribbons; None when it can. A typed surface of
+    revolution gets the central strategy, any other the caged one: the
+    reason is then the caged layout's first problem on it."""
     if isinstance(surface, str):
-        problem = preset_problem(surface)
-        if problem is not None:
-            return problem
-    from studio.design.surfaces import symmetry_problem
-
+        return preset_problem(surface)
     try:
-        reason = symmetry_problem(_as_surface(surface), int(n_ribbons))
+        name = _strategy_for(surface, n_ribbons)
+        if name == "central":
+            from studio.design.surfaces import symmetry_problem
+
+            return symmetry_problem(_as_surface(surface), int(n_ribbons))
+        from studio.design.strategy import strategy_named
+
+        strategy = strategy_named(name)
+        spec = surface_spec(surface)
+        design = strategy.default_design(spec if spec is not None else surface)
+        design = dataclasses.replace(design, n_ribbons=int(n_ribbons))
+        problems = strategy.check(design, _as_surface(surface))
     except DesignProblem as exc:
         return str(exc)
     except Exception as exc:  # a surface whose rim or lift cannot be evaluated
         return f"its rim or lift cannot be evaluated ({exc})"
-    return reason
+    return f"the {name} strategy: {problems[0]}" if problems else None
 
 
 def refusal_text(error: str) -> str:

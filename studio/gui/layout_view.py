@@ -1,9 +1,11 @@
 """The 2D layout view: the YZ projection, y to the right, z up, in mm.
 
-It shows the domain boundary D-bar, each ribbon's projected centroid line and
-the design's sample points as draggable handles; a toggle shows the flat
-precursor outlines instead, with their dimensions. Like the 3D view it takes
-plain arrays; a ``clamp`` callback (the surface domain's) keeps handles in D.
+It shows the domain boundary D-bar, each ribbon's projected centroid line,
+its two cutting lines (caged frameworks) and the design's sample points as
+draggable handles; a toggle shows the flat precursor outlines instead, with
+their dimensions. Like the 3D view it takes plain arrays; a ``clamp``
+callback (the surface domain's) keeps inner handles in D and a ``rim``
+callback keeps end handles on its boundary, on their ray from the centre.
 
 Scene coordinates are (y, -z): Qt's y axis points down, and flipping the data
 rather than the view keeps text upright.
@@ -27,9 +29,13 @@ from PySide6.QtWidgets import (
 )
 
 HANDLE_PX = 12  # handle diameter on screen, independent of zoom
+#: above this many handles their names are tooltips only (a caged layout has 65)
+LABELLED_HANDLES = 16
 
 #: clamp(y, z) -> (y, z, moved): the nearest admissible point and whether it moved
 Clamp = Callable[[float, float], tuple[float, float, bool]]
+#: rim(y, z) -> (y, z): the boundary point of D on the ray from its centre through (y, z)
+Rim = Callable[[float, float], tuple[float, float]]
 
 
 def to_scene(y: float, z: float) -> QPointF:
@@ -52,26 +58,38 @@ def polyline_path(points: np.ndarray, closed: bool = False) -> QPainterPath:
 class Handle(QGraphicsEllipseItem):
     """A sample point the designer drags; reports to its view."""
 
-    def __init__(self, view: LayoutView, index: int, name: str, movable: bool) -> None:
+    def __init__(self, view: LayoutView, index: int, name: str, movable: bool,
+                 kind: str = "inner", labelled: bool = True) -> None:
         r = HANDLE_PX / 2
         super().__init__(-r, -r, 2 * r, 2 * r)
         self._view = view
         self.index = index
         self.name = name
         self.movable = movable
+        self.kind = kind  # "end": slides along the boundary of D
         self.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIgnoresTransformations)
         self.setFlag(QGraphicsItem.GraphicsItemFlag.ItemSendsGeometryChanges)
         self.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIsMovable, movable)
         self.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIsSelectable, movable)
-        colour = QColor("#d04020") if movable else QColor("#808080")
+        if not movable:
+            colour = QColor("#808080")
+        else:
+            colour = QColor("#2060c0") if kind == "end" else QColor("#d04020")
         self.setBrush(QBrush(colour))
         self.setPen(QPen(Qt.GlobalColor.black, 1))
         self.setZValue(10)
-        self.setToolTip(name if movable else f"{name} (on the rim, fixed)")
+        if not movable:
+            tip = f"{name} (on the rim, fixed)" if kind == "end" else f"{name} (fixed)"
+        elif kind == "end":
+            tip = f"{name} (an end: slides along the boundary of D)"
+        else:
+            tip = name
+        self.setToolTip(tip)
         if movable:
             self.setCursor(Qt.CursorShape.OpenHandCursor)
-        label = QGraphicsSimpleTextItem(name, self)
-        label.setPos(r + 2, -2 * r)
+        self.label = QGraphicsSimpleTextItem(name, self)
+        self.label.setPos(r + 2, -2 * r)
+        self.label.setVisible(labelled)
 
     @property
     def yz(self) -> tuple[float, float]:
@@ -81,10 +99,13 @@ class Handle(QGraphicsEllipseItem):
     def itemChange(self, change, value):  # noqa: N802 -- Qt's name
         if change == QGraphicsItem.GraphicsItemChange.ItemPositionChange and self._view.clamp:
             if not self._view.syncing:
-                y, z, moved = self._view.clamp(value.x(), -value.y())
-                if moved:
-                    self._view.clamped.emit(self.name)
-                value = to_scene(y, z)
+                if self.kind == "end" and self._view.rim is not None:
+                    value = to_scene(*self._view.rim(value.x(), -value.y()))
+                else:
+                    y, z, moved = self._view.clamp(value.x(), -value.y())
+                    if moved:
+                        self._view.clamped.emit(self.name)
+                    value = to_scene(y, z)
         elif change == QGraphicsItem.GraphicsItemChange.ItemPositionHasChanged:
             if not self._view.syncing:
                 self._view.pointMoved.emit(self.index, *self.yz)
@@ -116,20 +137,26 @@ class LayoutView(QGraphicsView):
         self.setDragMode(QGraphicsView.DragMode.NoDrag)
         self.setMinimumSize(200, 150)  # fits the Layout dock at 1280 x 720
         self.clamp: Clamp | None = None
+        self.rim: Rim | None = None
         self.syncing = False
         self.handles: list[Handle] = []
+        self.partners: list[tuple[int, ...]] = []  # per handle: the handles moving with it
         self._boundary_item: QGraphicsPathItem | None = None
         self._line_items: list[QGraphicsPathItem] = []
+        self._cut_items: list[QGraphicsPathItem] = []
         self._precursor_items: list[QGraphicsItem] = []
         self._show_precursor = False
         self._boundary = np.zeros((0, 2))
         self._precursor: list[np.ndarray] = []
 
     # -- content -------------------------------------------------------------
-    def set_domain(self, boundary: np.ndarray, clamp: Clamp | None) -> None:
-        """The domain boundary D-bar (closed polyline (M, 2)) and its clamp."""
+    def set_domain(self, boundary: np.ndarray, clamp: Clamp | None,
+                   rim: Rim | None = None) -> None:
+        """The domain boundary D-bar (closed polyline (M, 2)), its clamp and the
+        rim snap of end handles (None: ends are clamped into D like the others)."""
         self._boundary = np.asarray(boundary, dtype=float)
         self.clamp = clamp
+        self.rim = rim
         if self._boundary_item is not None:
             self.scene().removeItem(self._boundary_item)
         pen = QPen(QColor("#204080"), 0)  # cosmetic: 1 px at any zoom
@@ -147,14 +174,36 @@ class LayoutView(QGraphicsView):
         for item in self._line_items:
             item.setVisible(not self._show_precursor)
 
-    def set_points(self, points: np.ndarray, names: list[str], movable: list[bool]) -> None:
-        """Place the sample-point handles (recreated only if their number changed)."""
+    def set_cutting_lines(self, lines: list[np.ndarray]) -> None:
+        """Every ribbon's two cutting lines, (N, 2) of (y, z) each (none for a
+        strategy whose ribbons have no cutting lines of their own)."""
+        for item in self._cut_items:
+            self.scene().removeItem(item)
+        pen = QPen(QColor("#3a8a3a"), 0)
+        pen.setStyle(Qt.PenStyle.DashLine)
+        self._cut_items = [self.scene().addPath(polyline_path(p), pen) for p in lines]
+        for item in self._cut_items:
+            item.setVisible(not self._show_precursor)
+
+    def set_points(self, points: np.ndarray, names: list[str], movable: list[bool],
+                   kinds: list[str] | None = None,
+                   partners: list[tuple[int, ...]] | None = None) -> None:
+        """Place the sample-point handles (recreated only if their number changed).
+
+        ``kinds`` "end" (slides along the boundary of D) or "inner" per handle;
+        ``partners`` per handle the indices that move with it by symmetry.
+        """
         points = np.asarray(points, dtype=float)
-        if len(self.handles) != len(points) or [h.name for h in self.handles] != list(names):
+        kinds = list(kinds) if kinds is not None else ["inner"] * len(points)
+        self.partners = list(partners) if partners is not None else [()] * len(points)
+        if (len(self.handles) != len(points) or [h.name for h in self.handles] != list(names)
+                or [h.kind for h in self.handles] != kinds):
             for h in self.handles:
                 self.scene().removeItem(h)
+            labelled = len(points) <= LABELLED_HANDLES
             self.handles = [
-                Handle(self, i, names[i], bool(movable[i])) for i in range(len(points))
+                Handle(self, i, names[i], bool(movable[i]), kinds[i], labelled)
+                for i in range(len(points))
             ]
             for h in self.handles:
                 self.scene().addItem(h)
@@ -176,7 +225,7 @@ class LayoutView(QGraphicsView):
     def show_precursor(self, on: bool) -> None:
         """Toggle between the YZ layout and the flat precursor."""
         self._show_precursor = bool(on)
-        for item in [*self._line_items, *self.handles]:
+        for item in [*self._line_items, *self._cut_items, *self.handles]:
             item.setVisible(not on)
         if self._boundary_item is not None:
             self._boundary_item.setVisible(not on)
@@ -191,10 +240,15 @@ class LayoutView(QGraphicsView):
         return self._show_precursor
 
     def set_selected(self, index: int) -> None:
-        """Ring the selected sample point (the state's selection)."""
+        """Ring the selected sample point (the state's selection) and, thinner,
+        its symmetry partners; a crowded layout names the selected one."""
+        ok = index is not None and 0 <= index < len(self.partners)
+        partners = set(self.partners[index]) if ok else set()
+        labelled = len(self.handles) <= LABELLED_HANDLES
         for h in self.handles:
-            width = 3 if h.index == index else 1
+            width = 3 if h.index == index else 2 if h.index in partners else 1
             h.setPen(QPen(Qt.GlobalColor.black, width))
+            h.label.setVisible(labelled or h.index == index)
 
     def handle_view_pos(self, index: int):
         """Where handle ``index`` is on the viewport (for tests and tooltips)."""

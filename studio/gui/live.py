@@ -35,11 +35,14 @@ class LiveResult:
 
     document: Any
     centroid_2d: list[np.ndarray] = field(default_factory=list)  # (N, 2) per ribbon
+    cutting_2d: list[np.ndarray] = field(default_factory=list)  # (N, 2), two per ribbon
     target_3d: list[np.ndarray] = field(default_factory=list)  # (N, 3) per ribbon
     precursor: list[np.ndarray] = field(default_factory=list)  # closed (M, 2) outlines
     wedges: list[WedgeDraw] = field(default_factory=list)
     ribbons: list[RibbonDraw] = field(default_factory=list)  # assembled, empty if failed
     errors: dict[str, float] = field(default_factory=dict)  # fractions (0.04 = 4 %)
+    #: each ribbon's errors when the ribbons are solved apart (a framework), else empty
+    ribbon_errors: list[dict[str, float]] = field(default_factory=list)
     max_strain: float | None = None
     stable: bool | None = None
     solve_error: str = ""  # why the solve failed (geometry may still be drawn)
@@ -85,6 +88,7 @@ class LiveSolve:
         self._memo = LiveResult(
             document=doc, **core.design_drawing(core.build_of(sim)),
             ribbons=core.ribbons_to_draw(sim), errors=core.errors_of(sim),
+            ribbon_errors=core.ribbon_errors_of(sim),
             max_strain=core.max_strain_of(sim), stable=core.stable_of(sim),
             warm=start is not None, solve_seconds=time.perf_counter() - t0,
         )

@@ -18,17 +18,21 @@ import numpy as np
 from PySide6.QtCore import QSettings, Qt, QTimer, Signal
 from PySide6.QtGui import QAction, QCloseEvent, QGuiApplication, QKeySequence, QUndoStack
 from PySide6.QtWidgets import (
+    QAbstractItemView,
     QApplication,
     QCheckBox,
     QDockWidget,
     QFileDialog,
     QFormLayout,
+    QHeaderView,
     QLabel,
     QMainWindow,
     QMessageBox,
     QProgressBar,
     QProgressDialog,
     QScrollArea,
+    QTableWidget,
+    QTableWidgetItem,
     QVBoxLayout,
     QWidget,
 )
@@ -135,6 +139,15 @@ class ErrorReadout(QWidget):
         ("delta_theta", "δθ"),
         ("delta", "δ̄"),
     )
+    #: the per-ribbon table's columns (key in the errors, header)
+    RIBBON_COLUMNS = (
+        ("ribbon", "ribbon"),
+        ("delta", "δ̄"),
+        ("delta_C", "δC"),
+        ("delta_e3", "δe3*"),
+        ("delta_e1", "δe1*"),
+        ("delta_theta", "δθ"),
+    )
 
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -149,6 +162,18 @@ class ErrorReadout(QWidget):
         form = QFormLayout()
         form.setFieldGrowthPolicy(QFormLayout.FieldGrowthPolicy.AllNonFixedFieldsGrow)
         outer.addLayout(form)
+        # a framework's ribbons are solved apart: each one's errors (eq. 21 is their mean)
+        self.ribbon_table = QTableWidget(0, len(self.RIBBON_COLUMNS))
+        self.ribbon_table.setObjectName("readout.ribbons")
+        self.ribbon_table.setHorizontalHeaderLabels([t for _, t in self.RIBBON_COLUMNS])
+        self.ribbon_table.verticalHeader().setVisible(False)
+        self.ribbon_table.setEditTriggers(QAbstractItemView.EditTrigger.NoEditTriggers)
+        self.ribbon_table.horizontalHeader().setSectionResizeMode(
+            QHeaderView.ResizeMode.ResizeToContents)
+        self.ribbon_table.setToolTip("each ribbon's errors, in %; the δ̄ above is their mean "
+                                     "(eq. 21)")
+        self.ribbon_table.setVisible(False)
+        outer.addWidget(self.ribbon_table, 1)
         outer.addStretch(1)
         self.labels: dict[str, QLabel] = {}
         for key, text in (*self.ROWS, ("max_strain", "max strain"), ("stable", "stable"),
@@ -179,6 +204,7 @@ class ErrorReadout(QWidget):
         self.labels["stable"].setText("–" if stable is None else ("yes" if stable else "NO"))
         warm = " (warm start)" if result.warm else ""
         self.labels["time"].setText(f"{1000 * result.solve_seconds:.0f} ms{warm}")
+        self._show_ribbons(result.ribbon_errors)
         self.failed = False
         self._set_status("")
         self.set_stale(False)
@@ -188,11 +214,36 @@ class ErrorReadout(QWidget):
         for key in ("delta_C", "delta_e3", "delta_e1", "delta_theta", "delta", "max_strain",
                     "stable", "time"):
             self.labels[key].setText("–")
+        self._show_ribbons([])
         self.failed = True
         self.failure_message = message
         self.stale = False
         self._set_status(message, "#b00000")
         self._grey(False)
+
+    def _show_ribbons(self, rows: list[dict[str, float]]) -> None:
+        """Each ribbon's errors in %, one row per ribbon (hidden when there are none)."""
+        table = self.ribbon_table
+        table.setRowCount(len(rows))
+        for r, errors in enumerate(rows):
+            for c, (key, _) in enumerate(self.RIBBON_COLUMNS):
+                if key == "ribbon":
+                    text = f"R{r + 1}"
+                else:
+                    v = errors.get(key)
+                    text = f"{100 * v:.2f}" if v is not None and v == v else "–"
+                item = table.item(r, c)
+                if item is None:
+                    table.setItem(r, c, QTableWidgetItem(text))
+                elif item.text() != text:
+                    item.setText(text)
+        table.setVisible(bool(rows))
+
+    def ribbon_rows(self) -> list[list[str]]:
+        """The per-ribbon table as shown (text of each cell, row by row)."""
+        t = self.ribbon_table
+        return [[t.item(r, c).text() for c in range(t.columnCount())]
+                for r in range(t.rowCount())]
 
     def show_unsolved(self, message: str) -> None:
         """Geometry only (no assembly asked for): no numbers, say so."""
@@ -557,8 +608,9 @@ class MainWindow(QMainWindow):
         self.view3d.clear_ribbons()
         self.view3d.set_target_lines([], render=False)
         self.view3d.set_best(None)  # an optimiser's best belongs to the old surface
-        self.layout_view.set_domain(*core.domain_drawing(surface))
+        self.layout_view.set_domain(*core.domain_drawing(surface), core.rim_snap(surface))
         self.layout_view.set_centroid_lines([])
+        self.layout_view.set_cutting_lines([])
         self.layout_view.set_precursor([])
         self.surface_panel.show_document_surface(core.surface_spec_of(doc))
 
@@ -570,7 +622,8 @@ class MainWindow(QMainWindow):
             self.layout_view.set_points(np.zeros((0, 2)), [], [])
             self.point_editor.set_points(np.zeros((0, 2)), [], [])
             return
-        self.layout_view.set_points(pts.points, pts.names, pts.movable)
+        self.layout_view.set_points(pts.points, pts.names, pts.movable, pts.kinds,
+                                    pts.partners)
         self.point_editor.set_points(pts.points, pts.names, pts.movable)
 
     def _live_finished(self, outcome: Outcome) -> None:
@@ -618,10 +671,12 @@ class MainWindow(QMainWindow):
         self.view3d.clear_ribbons()
         if result is not None:
             self.layout_view.set_centroid_lines(result.centroid_2d)
+            self.layout_view.set_cutting_lines(result.cutting_2d)
             self.layout_view.set_precursor(result.precursor)
             self.view3d.set_target_lines(result.target_3d, render=False)
         else:
             self.layout_view.set_centroid_lines([])
+            self.layout_view.set_cutting_lines([])
             self.layout_view.set_precursor([])
             self.view3d.set_target_lines([], render=False)
         self.view3d.render()
@@ -670,6 +725,7 @@ class MainWindow(QMainWindow):
             # the document's points, not the result's: a newer edit may be on its way
             self._sync_points(self.state.document)
         self.layout_view.set_centroid_lines(result.centroid_2d)
+        self.layout_view.set_cutting_lines(result.cutting_2d)
         self.layout_view.set_precursor(result.precursor)
         # one render per applied result: in software GL (Xvfb) a render is the
         # most expensive part of an update
@@ -714,6 +770,10 @@ class MainWindow(QMainWindow):
             return
         name = core.sample_points(doc).names[index]
         self.undo_stack.push(move_point_command(self.state, new, name, self._drag_id))
+        if self._dragging:
+            # the symmetry partners follow the dragged handle at once, and an
+            # end handle shows where the strategy put it (on the boundary)
+            self._sync_points(new)
 
     def _drag_finished(self, index: int) -> None:
         self._dragging = False
@@ -754,10 +814,11 @@ class MainWindow(QMainWindow):
 
         A preset the studio cannot design is refused with the reason: loading
         it would only show a design that does not exist. A typed or drawn
-        surface is loaded (the designer sees the surface typed) and its design
-        is shown failed, with the same reason.
+        surface gets the central strategy if it is a surface of revolution and
+        the caged one otherwise; it is loaded (the designer sees the surface
+        typed) even when that design fails, which is then shown with the reason.
         """
-        reason = core.central_problem(surface, core.settings_of(self.state.document).n_ribbons)
+        reason = core.design_problem(surface, core.settings_of(self.state.document).n_ribbons)
         if reason is not None and isinstance(surface, str):
             text = f"{label} is {reason}"  # "preset arch is not designable yet: needs …"
             self.state.status(text, 0)

@@ -1,0 +1,181 @@
+"""The studio on caged frameworks (Sec. 2.5.2): gallery, layout handles, live
+solve, errors of every ribbon, optimization; with real widgets and solves."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from gui_helpers import drag, save_shot
+from PySide6.QtCore import QPoint, Qt
+
+from studio.gui import core
+
+
+def _double_click_preset(qtbot, panel, name):
+    gallery = panel.gallery
+    item = panel.preset_item(name)
+    gallery.doItemsLayout()
+    gallery.scrollToItem(item)
+    rect = gallery.visualItemRect(item)
+    qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+    qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+
+
+def _on_rim(doc, yz) -> float:
+    """Distance (mm) of ``yz`` from the boundary point of D on its ray from O."""
+    snap = core.rim_snap(core.surface_of(doc))
+    y, z = snap(*yz)
+    return math.hypot(y - yz[0], z - yz[1])
+
+
+def _top_handle(lv, name) -> int:
+    """The handle the mouse takes at handle ``name``'s place: neighbouring
+    ribbons' default cutting lines lie on one ray, so their points coincide."""
+    from studio.gui.layout_view import Handle
+
+    at = lv.handle_view_pos([h.name for h in lv.handles].index(name))
+    return next(item.index for item in lv.items(at) if isinstance(item, Handle))
+
+
+def test_gallery_offers_the_caged_presets_and_greys_only_the_sliced_ones(make_window, qtbot):
+    w = make_window("hemisphere", solve=False)
+    panel = w.surface_panel
+    qtbot.waitUntil(lambda: not panel.thumb_timer.isActive(), timeout=60_000)
+    for name in ("ellipsoid", "ellipsoid-printed", "caged-23", "caged-24"):
+        assert panel.designable(name), name
+        assert "(not yet)" not in panel.preset_item(name).text()
+    for name in ("arch", "general-26", "general-27", "general-28", "general-29"):
+        assert not panel.designable(name), name
+        assert "Sec. 3" in panel.preset_item(name).toolTip()
+
+
+def test_ellipsoid_from_the_gallery_is_a_caged_framework_with_every_handle(make_window, qtbot):
+    w = make_window("hemisphere", solve=False)
+    _double_click_preset(qtbot, w.surface_panel, "ellipsoid")
+    doc = w.state.document
+    assert core.surface_key(doc) == "ellipsoid" and core.strategy_name(doc) == "caged"
+    assert "not designable" not in w.surface_panel.gallery_message.text()
+    lv = w.layout_view
+    names = [h.name for h in lv.handles]
+    # O plus A, B, C, D of the two cutting lines of each of the 8 ribbons
+    assert len(names) == 1 + 8 * 2 * 4
+    assert {n.split(".")[0] for n in names if n != "O"} == {f"R{i}" for i in range(1, 9)}
+    ends = [h for h in lv.handles if h.kind == "end"]
+    assert len(ends) == 32 and all(h.movable for h in ends)
+    for h in ends:  # drawn where the design has them: on the boundary of D
+        assert _on_rim(doc, h.yz) < 1e-6, h.name
+    # geometry only (no solve asked for): 8 centroid lines, 16 cutting lines drawn
+    assert len(lv._line_items) == 8 and len(lv._cut_items) == 16
+
+
+def test_dragging_an_end_handle_keeps_it_on_the_boundary_and_moves_its_partners(
+        make_window, qtbot):
+    w = make_window("ellipsoid", solve=False)
+    lv = w.layout_view
+    before_doc = w.state.document
+    pts = core.sample_points(before_doc)
+    i = _top_handle(lv, "R2.A1")
+    partners = pts.partners[i]
+    assert len(partners) == 3  # the ellipsoid's two mirrors: an orbit of four ends
+    start = lv.handle_view_pos(i)
+    moved_during = []
+    drag(lv.viewport(), start, start + QPoint(25, 12), steps=6,
+         on_step=lambda _s: moved_during.append([lv.handles[j].yz for j in partners]))
+    doc = w.state.document
+    after = core.sample_points(doc)
+    assert after.names == pts.names
+    assert math.dist(after.points[i], pts.points[i]) > 0.5  # it moved by some mm
+    assert _on_rim(doc, after.points[i]) < 1e-6  # and stayed on the boundary
+    assert _on_rim(doc, lv.handles[i].yz) < 1e-6  # the handle too, not the mouse
+    for j in partners:  # the mirror images moved with it, also on the boundary
+        assert math.dist(after.points[j], pts.points[j]) > 0.5
+        assert _on_rim(doc, after.points[j]) < 1e-6
+        np.testing.assert_allclose(lv.handles[j].yz, after.points[j], atol=1e-6)
+    # the partners followed while the mouse was still down, not only on release
+    assert moved_during and not np.allclose(moved_during[-1],
+                                            [pts.points[j] for j in partners])
+    # mirrors: the partner images of the dragged point through y and z about O
+    c = np.asarray(core.surface_of(doc).domain.center, dtype=float)
+    y, z = after.points[i] - c
+    images = {(round(a, 6), round(b, 6)) for a, b in (after.points[list(partners)] - c)}
+    assert images == {(round(-y, 6), round(z, 6)), (round(y, 6), round(-z, 6)),
+                      (round(-y, 6), round(-z, 6))}
+    others = [k for k in range(len(pts.names)) if k not in (i, *partners)]
+    np.testing.assert_allclose(after.points[others], pts.points[others], atol=1e-9)
+    # one undo step puts all of them back
+    w.undo_action.trigger()
+    assert w.state.document == before_doc
+    np.testing.assert_allclose([h.yz for h in lv.handles], pts.points, atol=1e-6)
+
+
+def test_dragging_an_inner_handle_moves_it_freely_and_its_partners(make_window, qtbot):
+    w = make_window("ellipsoid", solve=False)
+    lv = w.layout_view
+    pts = core.sample_points(w.state.document)
+    i = _top_handle(lv, "R3.B1")
+    start = lv.handle_view_pos(i)
+    drag(lv.viewport(), start, start + QPoint(8, -6), steps=4)
+    after = core.sample_points(w.state.document)
+    assert math.dist(after.points[i], pts.points[i]) > 0.2
+    assert _on_rim(w.state.document, after.points[i]) > 1.0  # inside, not pulled to the rim
+    for j in pts.partners[i]:
+        assert math.dist(after.points[j], pts.points[j]) > 0.2
+
+
+def test_the_framework_solves_live_and_the_errors_dock_lists_every_ribbon(make_window):
+    w = make_window("ellipsoid")
+    result = w._last_result
+    assert result is not None and result.solved and not result.solve_error, (
+        result.solve_error if result else None)
+    assert len(result.ribbons) == 8  # the 3D view gets every ribbon
+    assert w.view3d.drawn_ribbon_points() is not None
+    assert w.readout.labels["delta"].text().endswith("%")
+    rows = w.readout.ribbon_rows()
+    assert [r[0] for r in rows] == [f"R{i}" for i in range(1, 9)]
+    assert w.readout.ribbon_table.isVisible()
+    per = np.array([float(r[1]) for r in rows])  # δ̄ of each ribbon, %
+    mean = float(w.readout.labels["delta"].text().split()[0])
+    assert abs(per.mean() - mean) < 0.01  # eq. 21: the δ̄ shown is their mean
+    np.testing.assert_allclose(per, [100 * e["delta"] for e in result.ribbon_errors], atol=0.005)
+    save_shot(w, "caged_ellipsoid_solved")
+
+
+def test_the_central_errors_dock_has_no_per_ribbon_table(make_window):
+    w = make_window("hemisphere")
+    assert w.readout.labels["delta"].text().endswith("%")
+    assert w.readout.ribbon_rows() == [] and not w.readout.ribbon_table.isVisible()
+
+
+def test_a_typed_surface_that_is_not_of_revolution_gets_a_caged_design(make_window):
+    w = make_window("hemisphere", solve=False)
+    surface = core.typed_surface("implicit", {"F": "x^2/1.5^2 + y^2 + z^2/0.8^2 - 20^2",
+                                              "side": "x > 0"})
+    assert core.design_problem(surface, 8) is None
+    w.set_surface(surface, "typed surface")
+    doc = w.state.document
+    assert core.strategy_name(doc) == "caged"
+    assert "cannot be designed" not in w.surface_panel.gallery_message.text()
+    assert len(w.layout_view.handles) == 65
+    assert not w.readout.failed or "design failed" not in w.readout.failure_message
+
+
+def test_best_variables_of_a_caged_problem_map_back_to_a_design(make_window):
+    """with_best/best_lines go through the strategy (design_at), not sample point A."""
+    doc = core.preset_document("ellipsoid")
+    problem = core.build_problem(doc, width_variables=True)
+    x = np.array(problem.start, dtype=float)
+    k = problem.names.index(next(n for n in problem.names if n.endswith(".angle")))
+    x[k] += 0.02  # one end's ray angle, rad
+    best = core.with_best(doc, problem.describe(x), tuple(x))
+    np.testing.assert_allclose(core.build_problem(best, True).start, x, atol=1e-9)
+    assert best.design.widths is not None
+    lines = core.best_lines(doc, problem.describe(x), tuple(x))
+    assert len(lines) == 8
+    # variables of another layout are refused in one line naming the mismatch
+    try:
+        core.with_best(doc, {}, (1.0, 2.0))
+    except core.DesignProblem as exc:
+        assert "2 variables" in str(exc) and "\n" not in str(exc)
+    else:
+        raise AssertionError("two variables were put into a caged design")
