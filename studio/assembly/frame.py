@@ -13,6 +13,8 @@ import numpy as np
 from studio.design.material import Material
 from studio.design.ribbons import Ribbon
 from studio.mechanics.model import FrameModel, Support, rectangle_section
+from studio.mechanics.results import Solution
+from studio.mechanics.solver import Options, imperfection_load
 
 
 def ribbon_model(ribbon: Ribbon, material: Material) -> FrameModel:
@@ -38,7 +40,7 @@ def ribbon_model(ribbon: Ribbon, material: Material) -> FrameModel:
                       supports=supports, **sec)
 
 
-def model_document(model: FrameModel) -> dict:
+def model_document(model: FrameModel, solution: Solution | None = None) -> dict:
     """Everything an independent FE code needs to re-solve the model, as JSON data.
 
     Keys: nodes (N,3) mm; elements (M,2) 0-based node indices; per element E, G
@@ -46,9 +48,20 @@ def model_document(model: FrameModel) -> dict:
     direction (I_weak is the second moment for bending that moves the axis
     along e1); supports: node, prescribed displacement (mm) and rotation vector
     (rad, global frame, applied proportionally to the load factor) of each
-    clamped end, all six DOFs fixed.
+    clamped end, all six DOFs fixed; loads (only if the model has dead loads):
+    (N,6) forces N and moments N mm at load factor 1, scaled by it.
+
+    imperfection, whenever the solver applies one (a flat model on the
+    substrate whose supports do not rotate: nothing else picks the buckling
+    side, and a code given the model without it stays flat and compressed):
+    ``loads`` (N,6) dead nodal forces N and moments N mm, global frame, at
+    full strength at load factor 0, decreasing linearly to zero at
+    ``fade_out_at_load_factor`` and absent afterwards, so the final state
+    carries none of it. solution: the solver's result for this model, whose
+    path says how strong the bias was (a retry after dipping below the
+    substrate triples it); without it, the first attempt's bias.
     """
-    return {
+    doc = {
         "nodes": model.nodes.tolist(),
         "elements": model.elements.tolist(),
         "sections": {
@@ -70,3 +83,18 @@ def model_document(model: FrameModel) -> dict:
             for s in model.supports
         ],
     }
+    if model.loads is not None:
+        doc["loads"] = np.asarray(model.loads, float).reshape(-1, 6).tolist()
+    options = Options()
+    if solution is not None and solution.path.imperfection is not None:
+        options = Options(imperfection=solution.path.imperfection)
+    bias = imperfection_load(model, options)
+    if bias is not None:
+        doc["imperfection"] = {
+            "description": "dead nodal loads (N, N mm, global) that pick the buckling "
+                           "side: full strength at load factor 0, faded linearly to zero "
+                           "at fade_out_at_load_factor, absent afterwards",
+            "loads": bias[0].tolist(),
+            "fade_out_at_load_factor": bias[1],
+        }
+    return doc

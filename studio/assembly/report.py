@@ -3,8 +3,11 @@
 It extends the design document of docs/design-json.md with, per ribbon, the
 assembled node positions and section triads and the out-of-plane displacement
 U1, and at the top level the solver's path, the stability of the final state,
-the errors (eqs. 9-12), the reactions and strains of ribbon 0, and under
-"model" the frame model ribbon 0 was solved as (docs/solve-json.md).
+the errors (eqs. 9-12; a framework's mean over its ribbons, eq. 21, and each
+ribbon's own), the reactions and strains of the solved model, and under
+"model" the frame model that was solved: ribbon 0 alone for the central
+strategy, every ribbon with their joint for a caged framework
+(docs/solve-json.md).
 """
 
 from __future__ import annotations
@@ -33,10 +36,15 @@ def solve_document(doc: DesignDocument, sim: Simulation, surface=None) -> dict:
         }
     sol = sim.solution
     path = sol.path
+    solved = list(sim.build.solved)
+    note = ("central strategy: ribbon 0 is solved alone (exact for the symmetric star); "
+            "ribbon k is its rotation by k*pi/n about X") if solved == [0] and len(
+        sim.build.ribbons) > 1 else (
+        "every ribbon is solved in one frame model; the nodes named in 'joints' are one node")
     out["solver"] = {
-        "solved_ribbon": 0,
-        "note": "central strategy: ribbon 0 is solved alone (exact for the symmetric star); "
-        "ribbon k is its rotation by k*pi/n about X",
+        "solved_ribbon": solved[0],
+        "solved_ribbons": solved,
+        "note": note,
         "load_factors": [float(v) for v in path.load_factors],
         "iterations": [int(v) for v in path.iterations],
         "rejected_steps": int(path.rejected_steps),
@@ -52,6 +60,10 @@ def solve_document(doc: DesignDocument, sim: Simulation, surface=None) -> dict:
     errors = sim.errors.to_dict()
     out["errors"] = {k: (v if np.isfinite(v) else None) for k, v in errors.items()}
     out["weights"] = {"w_C": sim.weights[0], "w_e3": sim.weights[1], "w_e1": sim.weights[2]}
+    if sim.ribbon_errors:
+        # eq. 21: "errors" is the mean over the ribbons of these
+        for rib, e in zip(out["ribbons"], sim.ribbon_errors, strict=True):
+            rib["errors"] = {k: (v if np.isfinite(v) else None) for k, v in e.to_dict().items()}
     out["reactions"] = [
         {"node": s.node, "force": r[:3].tolist(), "moment": r[3:].tolist()}
         for s, r in zip(sim.model.supports, sol.reactions, strict=True)
@@ -63,5 +75,5 @@ def solve_document(doc: DesignDocument, sim: Simulation, surface=None) -> dict:
         "elastic": sim.elastic,
     }
     out["warnings"] = sim.warnings
-    out["model"] = model_document(sim.model)
+    out["model"] = model_document(sim.model, sol)
     return out

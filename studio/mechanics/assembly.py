@@ -207,6 +207,12 @@ def prepare(model: FrameModel, bordered: bool = True) -> Prepared:
     f_ext = np.zeros(6 * N)
     if model.loads is not None:
         f_ext = np.asarray(model.loads, dtype=float).reshape(N, 6).ravel().copy()
+    if model.bias is not None:
+        b = np.asarray(model.bias, dtype=float)
+        if b.shape != (N, 6) or not np.all(np.isfinite(b)):
+            raise ValueError(f"bias must be finite and (N, 6) = ({N}, 6), got {b.shape}")
+        if not 0.0 < model.bias_end <= 1.0:
+            raise ValueError(f"bias_end must be in (0, 1], got {model.bias_end}")
 
     ext = X.max(axis=0) - X.min(axis=0)
     length = float(max(np.linalg.norm(ext), l0.sum() / max(1, M) * 2))

@@ -20,6 +20,13 @@ Conventions (mm, N, MPa, rad):
 - ``loads`` (N, 6) are dead nodal forces (N) and moments (N mm) in the global
   frame at load factor 1, scaled by the load factor. A dead moment acts on the
   spatial spin of its node.
+- ``bias`` (N, 6) is a stated imperfection: dead nodal loads at full
+  strength at load factor 0, decreasing linearly to nothing at
+  ``lam = bias_end`` and absent afterwards (the final state carries none of
+  it); what picks the buckling side of a flat ribbon whose supports do not
+  rotate. None: the solver adds its own upward bias where it needs one
+  (``studio.mechanics.solver.imperfection_load`` says which), as the
+  models of the design bridge leave it.
 """
 
 from __future__ import annotations
@@ -59,6 +66,10 @@ class FrameModel:
     half_w: np.ndarray | None = None  # (M,) mm
     #: optional dead nodal loads at load factor 1: forces N, moments N mm (global)
     loads: np.ndarray | None = None  # (N, 6)
+    #: optional stated imperfection load (N, 6; N, N mm, global) at lam = 0,
+    #: faded out linearly by lam = bias_end; None: the solver's own bias
+    bias: np.ndarray | None = None
+    bias_end: float = 0.05
 
     @property
     def n_nodes(self) -> int:

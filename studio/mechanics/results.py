@@ -33,6 +33,9 @@ class PathRecord:
     measures: list[str] = field(default_factory=list)  # e.g. "rotation lead", "eigenmode +X"
     wall_time: float = 0.0  # s
     warm_start: bool = False  # converged directly from the start solution
+    #: Options.imperfection of the path from the flat state that reached the
+    #: solution (a retry raises it; see solver.imperfection_load), None after a warm start
+    imperfection: float | None = None
 
     @property
     def total_iterations(self) -> int:

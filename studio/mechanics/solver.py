@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from studio.mechanics.assembly import prepare, support_step_limit
+from studio.mechanics.assembly import Prepared, prepare, support_step_limit
 from studio.mechanics.element import apply_increment, assemble, relative_spins
 from studio.mechanics.linalg import BorderedTangent
 from studio.mechanics.model import FrameModel
@@ -122,6 +122,49 @@ class Options:
     bordered: bool = True
 
 
+def _upward_bias(p: Prepared, c: float, substrate: bool) -> np.ndarray | None:
+    """Upward (+X) bias (6N) for a flat ribbon on the substrate whose supports
+    do not rotate: nothing else chooses the buckling side. A uniform
+    transverse load of 384 EI d / L^4 with d = c L (the clamped-clamped
+    deflection it would cause) on every node's tributary length, none on
+    prescribed DOFs. Faded out early: once the buckle has grown, the branch
+    keeps it, and later states carry none of it."""
+    if c <= 0.0 or not substrate or p.has_rotation or p.free_nodes.size == 0:
+        return None
+    L = p.length
+    q = 384.0 * float(np.mean(p.EIz)) * c * L / L**4
+    trib = np.zeros(p.X.shape[0])
+    np.add.at(trib, p.elements[:, 0], 0.5 * p.l0)
+    np.add.at(trib, p.elements[:, 1], 0.5 * p.l0)
+    f = np.zeros((p.X.shape[0], 6))
+    f[:, 0] = q * trib
+    f = f.ravel()
+    f[p.pdofs] = 0.0
+    return f
+
+
+def imperfection_load(model: FrameModel,
+                      options: Options | None = None) -> tuple[np.ndarray, float] | None:
+    """The imperfection solve(model, options) applies: (nodal loads (N, 6):
+    forces N, moments N mm, global frame, at full strength at load factor 0,
+    the load factor by which they have faded linearly to 0), or None.
+
+    The model's stated bias if it has one; otherwise the solver's own upward
+    bias of a flat model on the substrate X = 0 whose supports do not rotate
+    (Options.imperfection, imperfection_end), which solve() may retry up to
+    IMPERFECTION_RETRIES times at 3x the strength when the path dips below
+    the substrate (a stated bias is applied as stated, never retried).
+    """
+    opt = options or Options()
+    if model.bias is not None:
+        b = np.asarray(model.bias, dtype=float)
+        return (b.reshape(-1, 6).copy(), float(model.bias_end)) if np.any(b) else None
+    p = prepare(model, bordered=opt.bordered)
+    substrate = p.flat_on_substrate if opt.substrate is None else bool(opt.substrate)
+    f = _upward_bias(p, opt.imperfection, substrate)
+    return None if f is None else (f.reshape(-1, 6), float(opt.imperfection_end))
+
+
 class PathSolver:
     """The state of one path-following solution (used by solve() and stability)."""
 
@@ -162,39 +205,28 @@ class PathSolver:
         self.sub_tol = 1e-3 * float(p.l0.mean()) if tol is None else float(tol)
         self.record = PathRecord()
         self.snapshots: list[Snapshot] = []
-        self.f_imp = self._imperfection()
+        self.f_imp, self.imp_end = self._imperfection()
         self.corr = None  # last accepted step's predictor error, for second_order
         self.corr_h = 1.0
         self._pending = (None, 1.0)
 
     # ------------------------------------------------------------------ basics
     def load(self, lam: float) -> np.ndarray:
-        """Dead loads at lam, plus the upward imperfection while lam < imperfection_end."""
-        fade = 1.0 - lam / self.opt.imperfection_end
+        """Dead loads at lam, plus the imperfection while lam < imp_end."""
+        fade = 1.0 - lam / self.imp_end
         if self.f_imp is None or fade <= 0.0:
             return lam * self.p.f_ext
         return lam * self.p.f_ext + fade * self.f_imp
 
-    def _imperfection(self) -> np.ndarray | None:
-        """Upward (+X) bias for a flat ribbon whose supports do not rotate:
-        nothing else chooses the buckling side. A uniform transverse load of
-        384 EI d / L^4 with d = imperfection * L (the clamped-clamped deflection
-        it would cause), removed linearly by lam = imperfection_end: once the
-        buckle has grown, the branch keeps it, and later states carry none of it."""
-        p = self.p
-        c = self.opt.imperfection
-        if c <= 0.0 or not self.substrate or p.has_rotation or p.free_nodes.size == 0:
-            return None
-        L = p.length
-        q = 384.0 * float(np.mean(p.EIz)) * c * L / L**4
-        trib = np.zeros(p.X.shape[0])
-        np.add.at(trib, p.elements[:, 0], 0.5 * p.l0)
-        np.add.at(trib, p.elements[:, 1], 0.5 * p.l0)
-        f = np.zeros((p.X.shape[0], 6))
-        f[:, 0] = q * trib
-        f = f.ravel()
-        f[p.pdofs] = 0.0
-        return f
+    def _imperfection(self) -> tuple[np.ndarray | None, float]:
+        """(the imperfection load (6N) at lam = 0 or None, the load factor by
+        which it is gone): the model's stated bias, else the solver's own."""
+        m = self.model
+        if m.bias is not None:
+            f = np.asarray(m.bias, dtype=float).ravel().copy()
+            return (f if np.any(f) else None), float(m.bias_end)
+        f = _upward_bias(self.p, self.opt.imperfection, self.substrate)
+        return f, self.opt.imperfection_end
 
     def gfun(self, lam: float) -> float:
         return lam if self.lead == 1.0 else lam**self.lead
@@ -476,15 +508,18 @@ class PathSolver:
         if self.lead != 1.0:
             self._measure(f"rotation lead g = lam^{self.lead:g}")
         if self.f_imp is not None:
-            self._measure(f"upward load imperfection {self.opt.imperfection:g} L, "
-                          f"removed by lam = {self.opt.imperfection_end:g}")
+            if self.model.bias is not None:
+                self._measure(f"the model's imperfection load, removed by lam = {self.imp_end:g}")
+            else:
+                self._measure(f"upward load imperfection {self.opt.imperfection:g} L, "
+                              f"removed by lam = {self.opt.imperfection_end:g}")
             if self.lam == 0.0:  # the bias acts at lam = 0: start from its equilibrium
                 ok, _ = self.newton(0.0, opt.max_iter)
                 if not ok:
                     raise SolverError("no equilibrium under the imperfection load", 0.0, self.res)
         stops = {float(s) for s in opt.stops if self.lam < s < lam_end} | {lam_end}
-        if self.f_imp is not None and self.lam < opt.imperfection_end < lam_end:
-            stops.add(opt.imperfection_end)  # land exactly where the bias is gone
+        if self.f_imp is not None and self.lam < self.imp_end < lam_end:
+            stops.add(self.imp_end)  # land exactly where the bias is gone
         stops = sorted(stops)
         dlam = opt.dlam0
         prev_inc = None
@@ -623,14 +658,15 @@ def solve(model: FrameModel, options: Options | None = None,
                 # substrate before a small upward bias has chosen its side: try
                 # again from the flat state with a stronger bias, which is gone
                 # by lam = imperfection_end either way
-                if ps.f_imp is None or attempt == IMPERFECTION_RETRIES or (
-                        "substrate" not in exc.reason and "unstable" not in exc.reason):
+                if (ps.f_imp is None or model.bias is not None or attempt == IMPERFECTION_RETRIES
+                        or ("substrate" not in exc.reason and "unstable" not in exc.reason)):
                     raise
                 opt = dataclasses.replace(ps.opt, imperfection=3.0 * ps.opt.imperfection)
                 ps = PathSolver(model, opt)
                 measures.append(f"retried with the upward bias at {opt.imperfection:g} L "
                                 f"({exc.reason} at lam = {exc.load_fraction:.3g})")
                 ps.record = PathRecord(measures=list(measures))
+        ps.record.imperfection = ps.opt.imperfection
     sol = ps.solution()
     sol.path.wall_time = time.perf_counter() - t0
     return sol
