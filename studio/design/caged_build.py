@@ -46,28 +46,23 @@ from studio.design.width import normalised_width
 from studio.geometry.surface import SurfaceError
 
 #: samples of each half cutting line (O to an end) for the crossing checks
-HALF_SAMPLES = 24
+HALF_SAMPLES = 16
+#: samples of a whole cutting line for the inside-D and self-crossing checks
+LINE_SAMPLES = 48
 
 
 def _wrap(a):
     return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def _mean_angle(a: float, b: float) -> float:
-    return math.atan2(math.sin(a) + math.sin(b), math.cos(a) + math.cos(b))
-
-
 class Layout:
     """The projection of one ribbon: its cutting lines and centroid (mm)."""
 
-    def __init__(self, index: int, cuts: np.ndarray, center: np.ndarray, surface):
+    def __init__(self, index: int, cuts: np.ndarray, center: np.ndarray, ends: np.ndarray):
         self.index = index
         c = np.asarray(center, dtype=float)
         self.center = c
         self.lines = [np.vstack([cuts[k, :2], c, cuts[k, 2:]]) for k in range(2)]
-        ang = np.arctan2(*(cuts[:, [0, 3]] - c).transpose(2, 0, 1)[::-1])
-        ends = rim_points(surface, [_mean_angle(ang[0, 0], ang[1, 0]),
-                                    _mean_angle(ang[0, 1], ang[1, 1])])
         mid = 0.5 * (self.lines[0] + self.lines[1])
         mid[0], mid[-1] = ends[0], ends[1]
         self.points = mid
@@ -157,29 +152,38 @@ def check_layout(design: CagedDesign, surface) -> tuple[list[str], list[Layout]]
     cuts = cuts_of(design, surface)
     out: list[str] = []
     layouts: list[Layout] = []
+    # the centroids end on the boundary at the mean ray of their lines' ends
+    ang = np.arctan2(*(cuts[:, :, [0, 3]] - c).transpose(3, 0, 1, 2)[::-1])
+    mean = np.arctan2(np.sin(ang[:, 0]) + np.sin(ang[:, 1]), np.cos(ang[:, 0]) + np.cos(ang[:, 1]))
+    ends = rim_points(surface, mean.ravel()).reshape(design.n_ribbons, 2, 2)
+    inner_all = cuts[:, :, 1:3].reshape(-1, 2)
+    inside_all = _inside(surface, inner_all).reshape(design.n_ribbons, 4)
+    names = ["B1", "C1", "B2", "C2"]
     for i in range(design.n_ribbons):
         inner = cuts[i, :, 1:3].reshape(-1, 2)
-        inside = _inside(surface, inner)
-        names = ["B1", "C1", "B2", "C2"]
         bad = [f"ribbon {i + 1}: sample point {names[k]} ({inner[k, 0]:.4g}, {inner[k, 1]:.4g}) "
-               "lies outside D" for k in range(4) if not inside[k]]
+               "lies outside D" for k in range(4) if not inside_all[i, k]]
         if bad:
             out += bad
             continue
         try:
-            lay = Layout(i, cuts[i], c, surface)
+            layouts.append(Layout(i, cuts[i], c, ends[i]))
         except DesignError as exc:
             out.append(f"ribbon {i + 1}: {exc}")
-            continue
-        for k, spl in enumerate(lay.splines):
-            p = spl(np.linspace(lay.knots[0], lay.knots[-1], 97))[1:-1]
-            if not np.all(_inside(surface, p)):
-                out.append(f"ribbon {i + 1}: cutting line {k + 1} leaves D between its "
-                           "sample points")
-            elif _segments_cross(spl(np.linspace(lay.knots[0], lay.knots[-1], 97))):
-                out.append(f"ribbon {i + 1}: cutting line {k + 1} crosses itself")
-        out += [f"ribbon {i + 1}: {p}" for p in path_problems(surface, lay.path)]
-        layouts.append(lay)
+    # every cutting line sampled once, tested inside D in one query
+    dense = [(lay, k, spl(np.linspace(lay.knots[0], lay.knots[-1], LINE_SAMPLES + 1)))
+             for lay in layouts for k, spl in enumerate(lay.splines)]
+    if dense:
+        pts = np.concatenate([p[1:-1] for _, _, p in dense])
+        ok = _inside(surface, pts).reshape(len(dense), LINE_SAMPLES - 1)
+        for (lay, k, p), good in zip(dense, ok, strict=True):
+            if not good.all():
+                out.append(f"ribbon {lay.index + 1}: cutting line {k + 1} leaves D between "
+                           "its sample points")
+            elif _segments_cross(p):
+                out.append(f"ribbon {lay.index + 1}: cutting line {k + 1} crosses itself")
+    for lay in layouts:
+        out += [f"ribbon {lay.index + 1}: {p}" for p in path_problems(surface, lay.path)]
     if out:
         return out, layouts
     order = _order_problem(cuts, c)

@@ -1,9 +1,10 @@
 """The general caged strategy (Sec. 2.5.2) behind the Strategy seam.
 
 Variables (Box II, reduced by symmetry): for each orbit of sample points
-under the design's mirrors, its representative: an end (A or D) by its ray
-angle from O (rad), an inner point (B or C) by (y, z) (mm); with widths,
-(w1, w2) for each orbit of ribbons. Every other point follows from its
+under the design's mirrors, its representative: an end (A or D) by its ray's
+place in its half sector, an inner point (B or C) by that and its distance
+from O (see ``CagedStrategy.variables``); with widths, (w1, w2) for each
+orbit of ribbons. Every other point follows from its
 representative by the mirrors, so a symmetric surface keeps a symmetric
 framework whatever the optimizer does.
 """
@@ -18,12 +19,9 @@ import numpy as np
 from studio.design.caged import (
     END_SLOTS,
     KEYS,
-    SPREAD,
     CagedDesign,
-    default_cuts,
     apply_element,
     cuts_of,
-    end_angles,
     orbits,
     point_name,
     ribbon_orbits,
@@ -34,7 +32,6 @@ from studio.design.errors import DesignError
 from studio.design.fields import field, int_field, known_keys, num, thickness
 from studio.design.strategy import FrameworkBuild, Handle, VariableSpace, register
 from studio.design.surfaces import rim_points
-from studio.design.validity import repair_points
 from studio.geometry.errors import shown
 from studio.geometry.surface import SurfaceError
 
@@ -138,39 +135,36 @@ class CagedStrategy:
 
     # --------------------------------------------------------- variables
     def variables(self, design: CagedDesign, surface, widths: bool) -> VariableSpace:
+        """Sector coordinates of each orbit's representative point.
+
+        Each cutting line keeps to its own half of its ribbon's sector (the
+        sectors of angle pi/n tile D about O): ``s`` in [0.3, 0.95] is how far
+        from the ribbon's axis towards the sector's edge the point's ray lies
+        (the default layout is s = 0.9), ``r`` in [0.3, 0.7] is an inner
+        point's distance from O as a fraction of the boundary's along that
+        ray. Every point of this box is then a layout whose ribbons cannot
+        overlap and whose two lines cannot cross at their sample points, so
+        the optimizer spends its budget on designs, not on refusals; the
+        price is that a ribbon's centroid keeps within half a sector of its
+        axis.
+        """
         obs, _ = orbits(design, surface)
         c = np.asarray(surface.domain.center, dtype=float)
-        boundary = np.asarray(surface.domain.boundary, dtype=float)
-        cuts = cuts_of(design, surface)
-        ang = end_angles(cuts, c)
-        flat = cuts.reshape(-1, 2)
-        sector = math.pi / (2 * design.n_ribbons)
-        rim = np.hypot(*(boundary - c).T)
-        # windows about the straight layout: a random design in them is most
-        # often a valid layout (lines crossing are refused, not solved)
-        end_window = 0.5 * sector
-        inner_window = 0.15 * float(rim.max())
+        cuts = cuts_of(design, surface).reshape(-1, 2)
         names, lo, hi, start = [], [], [], []
         for o in obs:
             j = o.representative
             nm = point_name(j)
-            if o.slot in END_SLOTS:
-                r, line = j // 8, (j // 4) % 2
-                a0 = _default_angle(design, r, line, o.slot)
-                a = a0 + float(np.mod(ang[r, line, 0 if o.slot == 0 else 1] - a0 + math.pi,
-                                      2 * math.pi) - math.pi)
-                names.append(f"{nm}.angle")
-                lo.append(a0 - end_window)
-                hi.append(a0 + end_window)
-                start.append(a)
-            else:
-                d0 = _default_point(design, surface, j)
-                names += [f"{nm}.y", f"{nm}.z"]
-                lo += [max(d0[0] - inner_window, boundary[:, 0].min()),
-                       max(d0[1] - inner_window, boundary[:, 1].min())]
-                hi += [min(d0[0] + inner_window, boundary[:, 0].max()),
-                       min(d0[1] + inner_window, boundary[:, 1].max())]
-                start += [flat[j, 0], flat[j, 1]]
+            s, r = _sector_coordinates(design, surface, j, cuts[j], c)
+            names.append(f"{nm}.s")
+            lo.append(S_RANGE[0])
+            hi.append(S_RANGE[1])
+            start.append(s)
+            if o.slot not in END_SLOTS:
+                names.append(f"{nm}.r")
+                lo.append(R_RANGE[0])
+                hi.append(R_RANGE[1])
+                start.append(r)
         if widths:
             for group in ribbon_orbits(obs, design.n_ribbons):
                 r = group[0]
@@ -182,15 +176,8 @@ class CagedStrategy:
         return VariableSpace(tuple(names), lo, hi, np.clip(np.array(start, float), lo, hi))
 
     def repair(self, design, surface, space: VariableSpace, x: np.ndarray) -> np.ndarray:
-        """Clip to the box, then pull the inner sample points into D (2 % margin)."""
-        x = np.clip(np.asarray(x, dtype=float), space.lower, space.upper)
-        ys = [k for k, n in enumerate(space.names) if n.endswith(".y")]
-        if ys:
-            pts = np.array([[x[k], x[k + 1]] for k in ys])
-            fixed = np.asarray(repair_points(pts, surface), dtype=float)
-            for row, k in enumerate(ys):
-                x[k], x[k + 1] = fixed[row]
-        return x
+        """Clip to the box: every point of it is a layout (see ``variables``)."""
+        return np.clip(np.asarray(x, dtype=float), space.lower, space.upper)
 
     def design_at(self, design: CagedDesign, surface, space: VariableSpace,
                   x: np.ndarray) -> CagedDesign:
@@ -198,15 +185,22 @@ class CagedStrategy:
         obs, _ = orbits(design, surface)
         c = np.asarray(surface.domain.center, dtype=float)
         cuts = cuts_of(design, surface).reshape(-1, 2).copy()
-        k = 0
+        # one boundary query for every ray (each query is a root search)
+        k, plan = 0, []
         for o in obs:
-            if o.slot in END_SLOTS:
-                value, k = float(x[k]), k + 1
-            else:
-                value, k = x[k:k + 2].copy(), k + 2
+            theta = _sector_angle(design, o.representative, float(x[k]))
+            k += 1
+            r = None
+            if o.slot not in END_SLOTS:
+                r, k = float(x[k]), k + 1
+            plan.append((o, theta, r))
+        inner = [t for _, t, r in plan if r is not None]
+        rims = iter(rim_points(surface, inner) if inner else ())
+        for o, theta, r in plan:
+            value = theta if r is None else c + r * (next(rims) - c)
             cuts = _set_orbit(cuts, o, value, c, surface, snap=False)
-        cuts = _snap(cuts.reshape(design.n_ribbons, 2, 4, 2), surface)
-        over: dict = {"cuts": cuts}
+        cuts = _snap(cuts.reshape(design.n_ribbons, 2, 4, 2), surface).reshape(-1, 2)
+        over: dict = {"cuts": cuts.reshape(design.n_ribbons, 2, 4, 2)}
         if k < len(x):
             w = np.ones((design.n_ribbons, 2)) if design.widths is None else np.array(
                 design.widths, dtype=float)
@@ -221,15 +215,35 @@ class CagedStrategy:
                                                           strict=True)}}
 
 
-def _default_angle(design: CagedDesign, r: int, line: int, slot: int) -> float:
-    phi = design.phi0 + r * math.pi / design.n_ribbons
-    d = (1.0 if line == 0 else -1.0) * SPREAD * math.pi / (2 * design.n_ribbons)
-    return phi + (math.pi if slot == 0 else 0.0) + d
+#: range of a sample point's sector coordinate s and of an inner point's r
+S_RANGE = (0.3, 0.95)
+R_RANGE = (0.3, 0.7)
 
 
-def _default_point(design: CagedDesign, surface, j: int) -> np.ndarray:
-    """Sample point j (flat index) of the straight default layout (mm)."""
-    return default_cuts(design, surface).reshape(-1, 2)[j]
+def _arm(design: CagedDesign, j: int) -> tuple[float, float]:
+    """Axis angle (rad) of the arm that sample point j (flat index) shapes,
+    and the sign of its line's side: line 1 at +, line 2 at - (as laid out)."""
+    r, line, slot = j // 8, (j // 4) % 2, j % 4
+    axis = design.phi0 + r * math.pi / design.n_ribbons + (math.pi if slot in (0, 1) else 0.0)
+    return axis, (1.0 if line == 0 else -1.0)
+
+
+def _sector_angle(design: CagedDesign, j: int, s: float) -> float:
+    """Ray angle (rad) of sample point j at sector coordinate s."""
+    axis, sign = _arm(design, j)
+    return axis + sign * s * math.pi / (2 * design.n_ribbons)
+
+
+def _sector_coordinates(design: CagedDesign, surface, j: int, p, c) -> tuple[float, float]:
+    """(s, r) of sample point j at p (mm): see CagedStrategy.variables."""
+    axis, sign = _arm(design, j)
+    d = np.asarray(p, dtype=float) - c
+    theta = math.atan2(d[1], d[0])
+    off = math.remainder(theta - axis, 2 * math.pi)
+    s = sign * off / (math.pi / (2 * design.n_ribbons))
+    rim = rim_points(surface, [theta])[0] - c
+    r = float(np.hypot(*d) / max(np.hypot(*rim), 1e-300))
+    return float(s), r
 
 
 def _set_orbit(flat: np.ndarray, orbit, value, c, surface, snap: bool = True) -> np.ndarray:

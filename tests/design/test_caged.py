@@ -48,7 +48,7 @@ def test_mirrors_reduce_the_variables_as_the_paper_says(design, ellipsoid):
     own = [o for o in obs if all(k // 8 == 0 for k, _ in o.members)]
     assert sorted(point_name(o.representative) for o in own) == ["R1.A1", "R1.B1"]
     space = strategy_of(design).variables(design, ellipsoid, widths=False)
-    assert len(space.names) == 8 * 1 + 8 * 2  # 8 end orbits, 8 inner orbits
+    assert len(space.names) == 8 * 1 + 8 * 2  # 8 end orbits (s), 8 inner orbits (s, r)
     with_widths = strategy_of(design).variables(design, ellipsoid, widths=True)
     assert len(with_widths.names) == len(space.names) + 2 * 5  # ribbon orbits 1, 5, {2,8}, ...
 
