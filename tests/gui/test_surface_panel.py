@@ -138,32 +138,31 @@ def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
     w = make_window("hemisphere", solve=False)
     panel = w.surface_panel
     qtbot.waitUntil(lambda: not panel.thumb_timer.isActive(), timeout=60_000)
-    central = {"hemisphere", "paraboloid", "sinusoid", "drum"}
+    designable = {"hemisphere", "paraboloid", "sinusoid", "drum",  # central
+                  "ellipsoid", "ellipsoid-printed", "caged-23", "caged-24"}  # caged
     for name in core.preset_names():
         item = panel.preset_item(name)
-        if name in central:
+        if name in designable:
             assert panel.designable(name) and item.text() == name
         else:  # greyed, marked, and the tooltip says why (which strategy, not built)
             assert not panel.designable(name)
             assert "(not yet)" in item.text()
             assert item.foreground().color().name() == "#808080"
             assert item.toolTip().startswith("not designable yet: needs the ")
-            assert "Sec. 2.5.2" in item.toolTip() or "Sec. 3" in item.toolTip()
+            assert "Sec. 3" in item.toolTip()
     assert "Sec. 3" in panel.preset_item("general-27").toolTip()
-    assert "Sec. 2.5.2" in panel.preset_item("caged-24").toolTip()
     assert "Sec. 3" in panel.preset_item("arch").toolTip()
 
     # double-clicking one explains instead of half-loading it
     doc_before = w.state.document
     messages = []
     w.statusBar().messageChanged.connect(messages.append)
-    _double_click_preset(qtbot, panel, "caged-24")
+    _double_click_preset(qtbot, panel, "general-27")
     assert w.state.document is doc_before and w.undo_stack.count() == 0
-    assert any("preset caged-24 is not designable yet: needs the general caged strategy" in m
+    assert any("preset general-27 is not designable yet: needs the sliced strategy" in m
                for m in messages)
-    assert "caged-24 is not designable yet" in panel.gallery_message.text()
-    assert not any("use the general caged strategy" in m for m in messages)
-    assert [e for e in w.messages.find("surface") if "caged-24" in e.text]
+    assert "general-27 is not designable yet" in panel.gallery_message.text()
+    assert [e for e in w.messages.find("surface") if "general-27" in e.text]
     # loading a designable one afterwards clears the refusal
     w.set_surface("paraboloid", "preset paraboloid")
     assert core.surface_key(w.state.document) == "paraboloid"
@@ -171,15 +170,15 @@ def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
 
 
 def test_a_refused_preset_does_not_stay_marked_as_loaded(make_window, qtbot, tmp_path):
-    """Double-clicking ellipsoid left it highlighted over the hemisphere still
-    loaded, and opening a hemisphere project kept the refusal on screen."""
+    """Double-clicking a refused preset left it highlighted over the hemisphere
+    still loaded, and opening a hemisphere project kept the refusal on screen."""
     w = make_window("hemisphere", solve=False)
     panel = w.surface_panel
     gallery = panel.gallery
     w.save_to(tmp_path / "hemi.json")
-    _double_click_preset(qtbot, panel, "ellipsoid")
+    _double_click_preset(qtbot, panel, "arch")
     assert core.surface_key(w.state.document) == "hemisphere"
-    assert "ellipsoid is not designable yet" in panel.gallery_message.text()
+    assert "arch is not designable yet" in panel.gallery_message.text()
     w.resize(1280, 720)
     qtbot.wait(100)
     label = panel.gallery_message  # two wrapped lines, both whole
