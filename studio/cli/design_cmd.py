@@ -43,6 +43,9 @@ def add_design_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--symmetry", metavar="MIRRORS",
                    help="caged strategy: mirrors whose partners move together, 'y', 'z', "
                    "'y,z' or 'none' (default: detected from the surface)")
+    p.add_argument("--wedge", choices=("incline", "full"),
+                   help="caged strategy: each wedge imposes its incline (what it builds, "
+                   "default) or the whole target end frame (to compare the readings)")
     p.add_argument("--release", choices=("radial", "frame"),
                    help="bonding sites move radially (equal-biaxial release, default) or the "
                    "precursor is turned so the wedges impose the whole end frame")
@@ -103,6 +106,11 @@ def _overrides(args, design) -> dict:
         w = _pair(args.widths, "--widths")
         # a caged framework has (w1, w2) per ribbon: the option sets them all
         out["widths"] = (w,) * design.n_ribbons if caged else w
+    if getattr(args, "wedge", None) is not None:
+        if not caged:
+            raise UserError("--wedge applies to the caged strategy (a central design's "
+                            "release 'frame' makes its wedges impose the whole end frame)")
+        out["wedge"] = args.wedge
     sym = getattr(args, "symmetry", None)
     if sym is not None:
         if not caged:

@@ -17,8 +17,8 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "solve",
         help="simulate the buckling assembly of a design and measure its errors",
-        description="Build a central design and assemble it with the co-rotational "
-        "beam solver (see docs/solve-json.md).",
+        description="Build a design (central or caged strategy) and assemble it with the "
+        "co-rotational beam solver (see docs/solve-json.md).",
     )
     add_design_arguments(p)
     p.add_argument("--json", metavar="OUT", help="write the solve document here (- for stdout)")
@@ -31,7 +31,9 @@ def _summary(out: dict) -> str:
     def pct(v):
         return "n/a" if v is None else f"{100 * v:.3f} %"
 
-    apex = max(p[0] for p in out["ribbons"][0]["assembled"]["points"])
+    apex = max(p[0] for r in out["ribbons"] for p in r["assembled"]["points"])
+    per = [r for r in out["ribbons"] if "errors" in r] if len(s.get("solved_ribbons", [0])) > 1 \
+        else []
     return "\n".join([
         f"assembled in {len(s['load_factors'])} steps, {sum(s['iterations'])} Newton iterations, "
         f"{1000 * s['wall_time']:.1f} ms" + (" (warm start)" if s["warm_start"] else ""),
@@ -40,7 +42,12 @@ def _summary(out: dict) -> str:
         f"{out['stability']['lowest_eigenvalue']:.4g})",
         f"apex height X = {apex:.4f} mm, max strain {100 * out['strain']['max']:.4f} %",
         f"delta = {pct(e['delta'])}  (delta_C {pct(e['delta_C'])}, delta_e3 {pct(e['delta_e3'])}, "
-        f"delta_e1 {pct(e['delta_e1'])}, delta_theta {pct(e['delta_theta'])})",
+        f"delta_e1 {pct(e['delta_e1'])}, delta_theta {pct(e['delta_theta'])})"
+        + ("  mean over the ribbons (eq. 21)" if per else ""),
+        *(f"  ribbon {r['index'] + 1}: delta {pct(r['errors']['delta'])} (delta_C "
+          f"{pct(r['errors']['delta_C'])}, delta_e3 {pct(r['errors']['delta_e3'])}, delta_e1 "
+          f"{pct(r['errors']['delta_e1'])}, delta_theta {pct(r['errors']['delta_theta'])})"
+          for r in per),
         *(f"warning: {w}" for w in out.get("warnings", [])),
     ])
 

@@ -47,7 +47,7 @@ END_SLOTS = (0, 3)
 MIRRORS = ("y", "z")
 #: the keys of a caged "strategy" object in a project file
 KEYS = ("name", "n_ribbons", "cuts", "phi0", "central_fraction", "thickness", "widths",
-        "symmetry", "release")
+        "symmetry", "release", "wedge")
 #: the fraction of the rim radius at which the default B and C sit
 INNER_FRACTION = 0.5
 #: the default cutting lines at +-SPREAD pi/(2n) about each ribbon's axis: a
@@ -69,7 +69,9 @@ class CagedDesign:
     move together; None detects them from the surface. ``elements``: beam
     elements of one ribbon (split between its two arms by their lengths).
     ``thickness``: a rule "Ls/<divisor>" (Ls the mean ribbon length) or mm.
-    ``release``: "radial" or "frame" (studio.design.loads).
+    ``release``: "radial" or "frame" (studio.design.loads). ``wedge``: what
+    each wedge imposes, "incline" (what a wedge on the substrate builds, the
+    default) or "full" (the whole target end frame; to compare the readings).
     """
 
     surface: str | dict = "ellipsoid"
@@ -83,6 +85,7 @@ class CagedDesign:
     material: Material = field(default_factory=Material)
     elements: int = 60
     release: str = "radial"
+    wedge: str = "incline"
 
     strategy: ClassVar[str] = "caged"
 
@@ -129,6 +132,8 @@ class CagedDesign:
         thickness_of(self.thickness, 1.0)  # validates the rule
         if self.release not in ("radial", "frame"):
             raise DesignError(f"release must be 'radial' or 'frame', got {shown(self.release)}")
+        if self.wedge not in ("incline", "full"):
+            raise DesignError(f"wedge must be 'incline' or 'full', got {shown(self.wedge)}")
         if not isinstance(self.material, Material):
             raise DesignError(f"material must be a Material, got {shown(self.material)}")
 
@@ -137,7 +142,7 @@ class CagedDesign:
             self.surface, sort_keys=True)
         return hash((surface, self.n_ribbons, self.cuts, self.phi0, self.central_fraction,
                      self.thickness, self.widths, self.symmetry, self.material, self.elements,
-                     self.release))
+                     self.release, self.wedge))
 
     def variables(self) -> dict:
         """The strategy's variables as plain JSON data."""
@@ -151,6 +156,7 @@ class CagedDesign:
             "widths": None if self.widths is None else np.asarray(self.widths).tolist(),
             "symmetry": None if self.symmetry is None else list(self.symmetry),
             "release": self.release,
+            "wedge": self.wedge,
         }
 
 

@@ -280,7 +280,7 @@ def build_caged(design: CagedDesign, surface=None, rtol: float = RTOL) -> Framew
     for lay, line, S_fine, states, target, w_fine, _, dpsi, _, _ in parts:
         flat0, psi0 = flat_state(states[[0, -1]], c, 0.0)
         b = beta + dpsi
-        ends = end_loads_at(target, psi0, flat0, c, b)
+        ends = end_loads_at(target, psi0, flat0, c, b, design.wedge)
         widths = None if design.widths is None else design.widths[lay.index]
         w = w_fine * _arm_width(S_fine, line.start_S, line.length, widths)
         precursor = build_precursor(S_fine, states, c, every, w, thickness, b)

@@ -85,6 +85,8 @@ class CagedStrategy:
             elements=common["elements"],
             release=field(strategy, "release", str, "strategy.release")
             if "release" in strategy else "radial",
+            wedge=field(strategy, "wedge", str, "strategy.wedge")
+            if "wedge" in strategy else "incline",
         )
 
     def check(self, design: CagedDesign, surface) -> list[str]:

@@ -134,11 +134,24 @@ def end_loads(
     return beta, end_loads_at(target, psi_ref, flat_ref, center, beta)
 
 
+#: what a wedge imposes on its end: the incline it builds, or the whole target frame
+WEDGES = ("incline", "full")
+
+
 def end_loads_at(
     target: TargetRibbon, psi_ref: np.ndarray, flat_ref: np.ndarray, center: np.ndarray,
-    beta: float,
+    beta: float, wedge: str = "incline",
 ) -> tuple[EndLoad, EndLoad]:
-    """Both end loads of a precursor turned by ``beta`` (rad) about O (see end_loads)."""
+    """Both end loads of a precursor turned by ``beta`` (rad) about O (see end_loads).
+
+    ``wedge`` "incline" (default): the rotation is the incline a wedge on the
+    substrate builds, and the twist tau it cannot build is reported. "full":
+    the rotation carries the flat end frame onto the whole target end frame
+    (the incline and tau), the idealised reading a framework cannot get from
+    its one in-plane orientation beta; kept to compare the readings.
+    """
+    if wedge not in WEDGES:
+        raise ValueError(f"wedge must be one of {WEDGES}, got {wedge!r}")
     nodes = (0, target.n_elements)
     e1 = target.e1[list(nodes)]
     e3 = target.e3[list(nodes)]
@@ -152,6 +165,12 @@ def end_loads_at(
         d = flat_ref[k, 1:] - center
         p = np.array([0.0, center[0] + c * d[0] - s * d[1], center[1] + s * d[0] + c * d[1]])
         axis, alpha = inclines[k]
+        rotation = axis * alpha
+        if wedge == "full":
+            F1, F2, F3 = flat_frames(np.asarray(psi_ref, dtype=float)[k:k + 1] + beta)
+            flat = np.column_stack([F1[0], F2[0], F3[0]])
+            goal = np.column_stack([target.e1[node], target.e2[node], target.e3[node]])
+            rotation = Rotation.from_matrix(goal @ flat.T).as_rotvec()
         ends.append(
             EndLoad(
                 name=name,
@@ -160,7 +179,7 @@ def end_loads_at(
                 target_point=target.points[node].copy(),
                 precursor_point=p,
                 displacement=target.points[node] - p,
-                rotation=axis * alpha,
+                rotation=rotation,
                 axis=axis,
                 incline=float(alpha),
                 twist=float(taus[k]),
