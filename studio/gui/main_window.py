@@ -173,7 +173,7 @@ class ErrorReadout(QWidget):
         self.ribbon_table.setToolTip("each ribbon's errors, in %; the δ̄ above is their mean "
                                      "(eq. 21)")
         self.ribbon_table.setVisible(False)
-        outer.addWidget(self.ribbon_table, 1)
+        outer.addWidget(self.ribbon_table)
         outer.addStretch(1)
         self.labels: dict[str, QLabel] = {}
         for key, text in (*self.ROWS, ("max_strain", "max strain"), ("stable", "stable"),
@@ -238,6 +238,12 @@ class ErrorReadout(QWidget):
                 elif item.text() != text:
                     item.setText(text)
         table.setVisible(bool(rows))
+        if rows:
+            # tall enough for every row: the dock scrolls, not a table inside it
+            table.resizeRowsToContents()
+            height = (table.horizontalHeader().height() + 2 * table.frameWidth()
+                      + sum(table.rowHeight(r) for r in range(len(rows))))
+            table.setFixedHeight(height)
 
     def ribbon_rows(self) -> list[list[str]]:
         """The per-ribbon table as shown (text of each cell, row by row)."""

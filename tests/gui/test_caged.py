@@ -4,6 +4,7 @@ solve, errors of every ribbon, optimization; with real widgets and solves."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from gui_helpers import drag, save_shot
@@ -165,8 +166,9 @@ def test_best_variables_of_a_caged_problem_map_back_to_a_design(make_window):
     doc = core.preset_document("ellipsoid")
     problem = core.build_problem(doc, width_variables=True)
     x = np.array(problem.start, dtype=float)
-    k = problem.names.index(next(n for n in problem.names if n.endswith(".angle")))
-    x[k] += 0.02  # one end's ray angle, rad
+    # one end's variable (A or D: its place along the boundary), a small move
+    k = next(i for i, n in enumerate(problem.names) if n.split(".")[1][0] in "AD")
+    x[k] = x[k] + 0.02 * (problem.upper[k] - problem.lower[k])
     best = core.with_best(doc, problem.describe(x), tuple(x))
     np.testing.assert_allclose(core.build_problem(best, True).start, x, atol=1e-9)
     assert best.design.widths is not None
@@ -179,3 +181,33 @@ def test_best_variables_of_a_caged_problem_map_back_to_a_design(make_window):
         assert "2 variables" in str(exc) and "\n" not in str(exc)
     else:
         raise AssertionError("two variables were put into a caged design")
+
+
+def test_the_optimize_panel_runs_a_caged_problem_and_applies_its_best(make_window, qtbot):
+    w = make_window("ellipsoid", solve=False)
+    # a coarse mesh keeps the run's framework solves cheap (an undoable settings change)
+    w.apply_settings(replace(core.settings_of(w.state.document), elements=32))
+    panel = w.optimize_panel
+    panel.population.setValue(2)
+    panel.generations.setValue(1)
+    panel.workers.setValue(1)
+    panel.seed.setValue(5)
+    reports = []
+    panel.generationReported.connect(reports.append)
+    with qtbot.waitSignal(panel.runFinished, timeout=600_000) as finished:
+        qtbot.mouseClick(panel.start_button, Qt.MouseButton.LeftButton)
+        assert panel.running
+    outcome = finished.args[0]
+    assert outcome.ok, outcome.error
+    result = outcome.result
+    assert result.generations_done == 1 and [r.generation for r in reports] == [0, 1]
+    assert 0.0 < result.best_fitness < 1.0  # a solved framework's δ̄, not the penalty
+    # its variables are the caged strategy's, by name (end and inner sample points)
+    before = w.state.document
+    assert tuple(result.best_design["variables"]) == core.build_problem(before, False).names
+    qtbot.mouseClick(panel.apply_button, Qt.MouseButton.LeftButton)
+    applied = w.state.document
+    assert core.strategy_name(applied) == "caged" and applied != before
+    np.testing.assert_allclose(core.build_problem(applied, False).start, result.best_x,
+                               atol=1e-9)
+    assert w.undo_stack.undoText() == "Apply best design"

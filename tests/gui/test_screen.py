@@ -251,3 +251,25 @@ def test_label_repaints_stay_off_the_gl_compositor(make_window, qtbot, monkeypat
     assert native_ms < direct_ms / 3, (native_ms, direct_ms)
     drawn_now = wait_for_screen(qtbot, w.view3d, drawn)
     assert drawn(drawn_now)
+
+
+def test_a_caged_framework_is_on_the_screen_layout_and_3d(make_window, qtbot):
+    """The ellipsoid's framework as the X screen shows it: every ribbon's
+    cutting lines and handles in the layout, every assembled ribbon in 3D."""
+    w = make_window("ellipsoid")
+    assert w._last_result is not None and len(w._last_result.ribbons) == 8
+    shot = wait_for_screen(qtbot, w.view3d, drawn)
+    save_png(shot, "screen_caged_3d.png")
+    assert drawn(shot) and (shot.min(axis=2) > 240).mean() > 0.2
+    layout = wait_for_screen(qtbot, w.layout_view, drawn)
+    save_png(layout, "screen_caged_layout.png")
+    save_png(capture_widget(w), "screen_caged_window.png")
+
+    def share(colour: str, tol: int = 40) -> float:
+        rgb = np.array([int(colour[k:k + 2], 16) for k in (1, 3, 5)])
+        return float((np.abs(layout.astype(int) - rgb).max(axis=2) < tol).mean())
+
+    # dashed green cutting lines, blue end handles and red inner handles are drawn
+    assert share("#3a8a3a") > 0.001, "no cutting lines on the screen"
+    assert share("#2060c0") > 0.002, "no end handles on the screen"
+    assert share("#d04020") > 0.002, "no inner handles on the screen"
