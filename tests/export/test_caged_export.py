@@ -134,9 +134,10 @@ def test_thick_cut_is_one_part_enclosing_every_ribbon_and_the_joint(design_expor
     assert not [h for h in holes if Polygon(h).intersects(disc)]
 
 
-def test_fused_neighbours_are_flagged_with_their_overlap(design_export, design_doc):
-    """The ellipsoid's flat neighbours overlap beyond the joint (they tile the
-    target, not the plane): the cut fuses them and the export says where."""
+def test_fused_neighbours_are_the_overlaps_outside_the_joint(design_export, design_doc):
+    """A framework's flat neighbours may overlap beyond the joint (they tile
+    the target, not the plane): the cut fuses them, and the export lists
+    exactly the pairs an independent overlap of the document's outlines finds."""
     _, summary = design_export
     ribs = design_doc["ribbons"]
     (rec,) = summary.data["precursor"]["joints"]
@@ -148,12 +149,44 @@ def test_fused_neighbours_are_flagged_with_their_overlap(design_export, design_d
             area = x.difference(keep_out).area
             if area > 1e-3:
                 expected[(i, j)] = area
-    assert expected, "the ellipsoid's layout no longer fuses neighbours: update this test"
     got = {tuple(f["ribbons"]): f["area"] for f in summary.data["precursor"]["fused"]}
     assert set(got) == set(expected)
     for pair, area in expected.items():
         assert got[pair] == pytest.approx(area, rel=1e-2)
         assert any(f"ribbons {pair[0]} and {pair[1]} overlap" in f for f in summary.flags)
+
+
+def _two_straight_ribbons(angle, width, L=40.0):
+    """Two straight ribbons through O at ``angle`` (rad) with a caged joint at
+    their middle nodes (joint radius 0.05 L)."""
+    import synthetic as sy
+
+    c, s = np.cos(angle) * L / 2, np.sin(angle) * L / 2
+    doc = sy.design_doc([sy.straight_ribbon(0, (-L / 2, 0.0), (L / 2, 0.0), width),
+                         sy.straight_ribbon(1, (-c, -s), (c, s), width)])
+    doc["strategy"] = {"name": "caged", "central_fraction": 0.05}
+    doc["joints"] = [{"name": "O", "members": [{"ribbon": 0, "node": 20},
+                                              {"ribbon": 1, "node": 20}]}]
+    return doc
+
+
+def test_fused_reach_and_area_of_two_strips_are_analytic(tmp_path):
+    # strips of width w crossing at gamma overlap in a rhombus of area
+    # w^2 / sin(gamma) whose far corners lie w / (2 sin(gamma / 2)) from O
+    w, gamma = 3.0, np.radians(20.0)
+    summary = export_all(_two_straight_ribbons(gamma, w), tmp_path / "a",
+                         ExportOptions(figure=False))
+    (f,) = summary.data["precursor"]["fused"]
+    assert f["ribbons"] == [0, 1]
+    assert f["reach"] == pytest.approx(w / (2 * np.sin(gamma / 2)), rel=1e-6)
+    rhombus, disc = w * w / np.sin(gamma), np.pi * 2.0 ** 2
+    assert rhombus - disc < f["area"] < rhombus
+    assert summary.data["precursor"]["parts"] == 1
+    # at 90 deg the 2 mm strips overlap in a square inside the 2 mm joint radius
+    summary = export_all(_two_straight_ribbons(np.pi / 2, 2.0), tmp_path / "b",
+                         ExportOptions(figure=False))
+    assert summary.data["precursor"]["fused"] == []
+    assert not any("overlap on the flat" in f for f in summary.flags)
 
 
 def test_thin_layer_is_one_part_at_full_widths(solve_export, solve_doc):
