@@ -120,6 +120,17 @@ class Options:
     #: solved by Schur complement; False: one reverse Cuthill-McKee band (the
     #: reference path, ~80x slower per factorisation for a 16-arm star)
     bordered: bool = True
+    #: after a failed step, cap the next ones (cap_fraction x the failed
+    #: size, growing by cap_growth per accepted step) instead of doubling
+    #: back into the failure, and give up on a Newton iteration still above
+    #: its starting residual after stall_iter iterations. Why: the caged
+    #: framework's steps failed every third step, 21 iterations each (the
+    #: eq. 22 framework: 764 tangents -> 301). None: on for frameworks (rigid
+    #: joints), off for chains, whose recorded paths stay as they were
+    path_memory: bool | None = None
+    cap_fraction: float = 0.5
+    cap_growth: float = 1.2
+    stall_iter: int = 8
 
 
 def _upward_bias(p: Prepared, c: float, substrate: bool) -> np.ndarray | None:
@@ -209,6 +220,8 @@ class PathSolver:
         self.corr = None  # last accepted step's predictor error, for second_order
         self.corr_h = 1.0
         self._pending = (None, 1.0)
+        pm = self.opt.path_memory
+        self.memory = p.nb > 0 if pm is None else bool(pm)
 
     # ------------------------------------------------------------------ basics
     def load(self, lam: float) -> np.ndarray:
@@ -343,6 +356,8 @@ class PathSolver:
                 res0 = res
             elif res > 1e10 * max(res0, 1.0):
                 return False, it
+            elif self.memory and not shifted and it >= opt.stall_iter and res > res0:
+                return False, it  # diverging: a smaller step is cheaper
             shift = 0.0
             if shifted and not self.is_stable():
                 # smallest tried shift making sym(K) + mu I definite; the
@@ -522,6 +537,7 @@ class PathSolver:
             stops.add(self.imp_end)  # land exactly where the bias is gone
         stops = sorted(stops)
         dlam = opt.dlam0
+        cap = math.inf  # path_memory: bound on the next step after a failed one
         prev_inc = None
         attempts = 0
         reason = "step size below dlam_min"
@@ -534,7 +550,7 @@ class PathSolver:
             if opt.max_wall_time is not None and time.perf_counter() - t0 > opt.max_wall_time:
                 raise SolverError("wall-time limit reached", self.lam, self.res)
             lam = self.lam
-            target = lam + min(dlam, self.dlam_u, opt.dlam_max)
+            target = lam + min(dlam, cap, self.dlam_u, opt.dlam_max)
             if self.th_max > 0.0:
                 gmax = self.g + opt.rot_step / self.th_max
                 target = min(target, gmax ** (1.0 / self.lead) if gmax < 1.0 else lam_end)
@@ -552,6 +568,8 @@ class PathSolver:
                 self.restore(before)
                 self.record.rejected_steps += 1
                 dlam = opt.cut_back * (target - lam)
+                if self.memory:
+                    cap = opt.cap_fraction * (target - lam)
                 if dlam < opt.dlam_min:
                     raise SolverError(reason, self.lam, self.res)
                 continue
@@ -562,6 +580,8 @@ class PathSolver:
             if self.lam == stop and stop != lam_end and stop in opt.stops:
                 self._snapshot()
             step = target - lam
+            if self.memory:
+                cap *= opt.cap_growth
             if it <= opt.easy_iter:
                 dlam = 2.0 * step if not clipped else max(dlam, step)
             elif it > 10:
