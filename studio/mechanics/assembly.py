@@ -43,7 +43,7 @@ class Prepared:
     bw: int  # half bandwidth of the band block A of the reduced tangent
     n0: int  # reduced DOFs in the band block; the rest (nb) is the joints' border
     nb: int  # border size: free DOFs of the joint nodes (0: plain band)
-    joints: np.ndarray  # (nj,) joint nodes in the border (empty: plain band)
+    joints: np.ndarray  # (nj,) rigid joints: nodes of more than two elements
     pdofs: np.ndarray  # (np,) prescribed global DOFs
     pvals: np.ndarray  # (np,) their value at full load: displacement or rotation component
     protational: np.ndarray  # (np,) bool, rotation DOF
@@ -100,8 +100,9 @@ def _node_triads(n_nodes: int, elements: np.ndarray, R0e: np.ndarray) -> np.ndar
 MAX_JOINTS = 64
 
 
-def _node_order(N: int, el: np.ndarray, bordered: bool) -> tuple[np.ndarray, np.ndarray]:
-    """(node order, joint nodes numbered last as the border)."""
+def _node_order(N: int, el: np.ndarray,
+                bordered: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(node order, joint nodes, the joints numbered last as the border)."""
     M = el.shape[0]
     degree = np.bincount(el.ravel(), minlength=N)
     joints = np.flatnonzero(degree > 2)
@@ -128,13 +129,14 @@ def _node_order(N: int, el: np.ndarray, bordered: bool) -> tuple[np.ndarray, np.
         for a, b in zip(np.r_[0, cuts], np.r_[cuts, order.size], strict=True):
             if near[order[a]] and not near[order[b - 1]]:
                 order[a:b] = order[a:b][::-1].copy()
-        return np.concatenate([order, joints]), joints
+        return np.concatenate([order, joints]), joints, joints
+    none = np.empty(0, dtype=np.int64)
     # a chain numbered along itself is already optimal
     if np.abs(el[:, 0] - el[:, 1]).max() <= 1:
-        return np.arange(N), np.empty(0, dtype=np.int64)
+        return np.arange(N), joints, none
     graph = coo_matrix((np.ones(M), (el[:, 0], el[:, 1])), shape=(N, N)).tocsr()
     order = reverse_cuthill_mckee(graph + graph.T, symmetric_mode=True)
-    return np.asarray(order), np.empty(0, dtype=np.int64)
+    return np.asarray(order), joints, none
 
 
 def prepare(model: FrameModel, bordered: bool = True) -> Prepared:
@@ -184,14 +186,14 @@ def prepare(model: FrameModel, bordered: bool = True) -> Prepared:
     if len(set(pd)) != len(pd):
         raise ValueError("a DOF is prescribed twice")
 
-    order, joints = _node_order(N, el, bordered)
+    order, joints, border = _node_order(N, el, bordered)
     prescribed = np.zeros(6 * N, dtype=bool)
     prescribed[pdofs] = True
     all_dofs = (6 * np.asarray(order, dtype=np.int64)[:, None] + np.arange(6)).ravel()
     free = all_dofs[~prescribed[all_dofs]]
     rmap = np.full(6 * N, -1, dtype=np.int64)
     rmap[free] = np.arange(free.size)
-    jdofs = (6 * joints[:, None] + np.arange(6)).ravel()
+    jdofs = (6 * border[:, None] + np.arange(6)).ravel()
     nb = int(np.count_nonzero(~prescribed[jdofs]))
     n0 = int(free.size) - nb
     if nb and n0 == 0:  # nothing but joints is free: no band to border
@@ -223,7 +225,7 @@ def prepare(model: FrameModel, bordered: bool = True) -> Prepared:
         X=X, elements=el, R0e=R0e, T0=T0, l0=l0,
         EA=E * A, GJ=G * J, EIy=E * Is, EIz=E * Iw, half_t=half_t, half_w=half_w,
         rmap=rmap, free=free, bw=max(bw, 1), n0=n0, nb=nb,
-        joints=joints if nb else np.empty(0, dtype=np.int64), pdofs=pdofs,
+        joints=joints, pdofs=pdofs,
         pvals=np.array(pv, dtype=float), protational=np.array(prot, dtype=bool),
         f_ext=f_ext, support_nodes=support_nodes, free_nodes=np.flatnonzero(mask),
         length=length, has_rotation=has_rot,

@@ -221,7 +221,7 @@ class PathSolver:
         self.corr_h = 1.0
         self._pending = (None, 1.0)
         pm = self.opt.path_memory
-        self.memory = p.nb > 0 if pm is None else bool(pm)
+        self.memory = p.joints.size > 0 if pm is None else bool(pm)
 
     # ------------------------------------------------------------------ basics
     def load(self, lam: float) -> np.ndarray:

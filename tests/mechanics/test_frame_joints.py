@@ -80,7 +80,7 @@ def test_joints_are_numbered_last_as_a_border_of_a_narrow_band():
     assert p.nb == 6 and p.joints.tolist() == [0] and p.bw == 11
     assert p.free[p.n0:].tolist() == list(range(6))  # the joint's DOFs close the numbering
     ref = prepare(star_frame(16, 30), bordered=False)
-    assert ref.nb == 0 and ref.bw > 60  # RCM interleaves the 16 arms
+    assert ref.nb == 0 and ref.bw > 60 and ref.joints.tolist() == [0]  # RCM interleaves the arms
     assert prepare(_ladder()).nb == 12
     chain = prepare(hemisphere_ribbon(20))
     assert chain.nb == 0 and chain.n0 == chain.free.size and chain.bw == 11
