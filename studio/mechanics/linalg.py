@@ -120,6 +120,87 @@ def _upper_t_solve(lu, bw, x):
 
 
 @njit(cache=True)
+def _dense_solve(S, g):
+    """g <- S^-1 g by Gaussian elimination with partial pivoting, S overwritten
+    (the Schur complement: nb x nb, a few dozen); False if S is singular."""
+    n = S.shape[0]
+    for k in range(n):
+        p = k
+        for i in range(k + 1, n):
+            if abs(S[i, k]) > abs(S[p, k]):
+                p = i
+        if S[p, k] == 0.0:
+            return False
+        if p != k:
+            for j in range(n):
+                S[k, j], S[p, j] = S[p, j], S[k, j]
+            g[k], g[p] = g[p], g[k]
+        for i in range(k + 1, n):
+            f = S[i, k] / S[k, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    S[i, j] -= f * S[k, j]
+                g[i] -= f * g[k]
+    for k in range(n - 1, -1, -1):
+        v = g[k]
+        for j in range(k + 1, n):
+            v -= S[k, j] * g[j]
+        g[k] = v / S[k, k]
+    return True
+
+
+@njit(cache=True)
+def _schur_solve(lu, bw, B, Ct, D, shift, rhs, x):
+    """x = K^-1 rhs for K = [[A, B], [C, D]] (+ shift I), lu: A's factors from
+    _lu_factor_nopivot, Ct = C^T. With V = L^-1 B and W = U^-T C^T the Schur
+    complement is S = D - W^T V; both are nonzero only near the chain ends at
+    the joints (assembly numbers each chain towards its joint), so they cost
+    little, and x costs one forward and one backward sweep, as a band alone.
+    False if S is singular."""
+    n0, nb = B.shape
+    V = B.copy()
+    W = Ct.copy()
+    _lower_solve(lu, bw, V)
+    _upper_t_solve(lu, bw, W)
+    rows = np.empty(n0, dtype=np.int64)
+    nr = 0
+    for i in range(n0):
+        for c in range(nb):
+            if V[i, c] != 0.0 or W[i, c] != 0.0:
+                rows[nr] = i
+                nr += 1
+                break
+    S = D.copy()
+    for a in range(nb):
+        S[a, a] += shift
+    for t in range(nr):
+        i = rows[t]
+        for a in range(nb):
+            wa = W[i, a]
+            if wa != 0.0:
+                for b in range(nb):
+                    S[a, b] -= wa * V[i, b]
+    y = np.empty((n0, 1))
+    y[:, 0] = rhs[:n0]
+    _lower_solve(lu, bw, y)
+    g = rhs[n0:].copy()
+    for t in range(nr):
+        i = rows[t]
+        for a in range(nb):
+            g[a] -= W[i, a] * y[i, 0]
+    if not _dense_solve(S, g):
+        return False
+    for t in range(nr):
+        i = rows[t]
+        for b in range(nb):
+            y[i, 0] -= V[i, b] * g[b]
+    _upper_solve(lu, bw, y)
+    x[:n0] = y[:, 0]
+    x[n0:] = g
+    return True
+
+
+@njit(cache=True)
 def _lu_solve_nopivot(ab, bw, rhs, lu, x):
     """x = K^-1 rhs by the banded LU without pivoting of a copy of ab; False
     on a tiny pivot (the caller then pivots)."""
@@ -252,29 +333,13 @@ class BorderedTangent:
             ab[2 * bw] += shift
         if self.nb == 0:
             return solve_general(ab, bw, rhs, self.lu)
-        n0 = self.n0
         if not _lu_factor_nopivot(ab, bw, self.lu):
             return self._pivoted_solve(ab, rhs, shift)
-        # A = L U: with V = L^-1 B and W = U^-T C^T the Schur complement is
-        # S = D - W^T V; both are nonzero only near the chain ends at the
-        # joints (assembly numbers each chain towards its joint), so they cost
-        # little and x costs one forward and one backward sweep, as a band alone
-        V = np.array(self.B, order="F")
-        W = np.array(self.Ct, order="F")
-        _lower_solve(self.lu, bw, V)
-        _upper_t_solve(self.lu, bw, W)
-        S = self.D - W.T @ V
-        if shift != 0.0:
-            S[np.diag_indices(self.nb)] += shift
-        y = np.array(rhs[:n0]).reshape(n0, 1)
-        _lower_solve(self.lu, bw, y)
-        try:
-            xb = np.linalg.solve(S, rhs[n0:] - W.T @ y[:, 0])
-        except np.linalg.LinAlgError:
+        x = np.empty(self.n)
+        if not _schur_solve(self.lu, bw, self.B, self.Ct, self.D, float(shift),
+                            np.ascontiguousarray(rhs, dtype=float), x):
             return np.full_like(rhs, np.nan)
-        y[:, 0] -= V @ xb
-        _upper_solve(self.lu, bw, y)
-        return np.concatenate([y[:, 0], xb])
+        return x
 
     def _pivoted_solve(self, ab: np.ndarray, rhs: np.ndarray, shift: float) -> np.ndarray:
         """The Schur solve on LAPACK's pivoted band LU of A (a tiny pivot
