@@ -475,6 +475,9 @@ class MainWindow(QMainWindow):
         st.statusMessage.connect(self.statusBar().showMessage)
         st.pathChanged.connect(self._update_title)
         st.selectionChanged.connect(self.layout_view.set_selected)
+        # a caged framework's numeric entry is the selected handle's
+        st.selectionChanged.connect(lambda _i: self._sync_points(self.state.document)
+                                    if self.state.document is not None else None)
         self.undo_stack.cleanChanged.connect(lambda clean: self.setWindowModified(not clean))
         self.live.finished.connect(self._live_finished)
         self.live.busyChanged.connect(self._busy_changed)
@@ -630,7 +633,7 @@ class MainWindow(QMainWindow):
             return
         self.layout_view.set_points(pts.points, pts.names, pts.movable, pts.kinds,
                                     pts.partners)
-        self.point_editor.set_points(pts.points, pts.names, pts.movable)
+        self.point_editor.set_points(pts.points, pts.names, pts.movable, self.state.selection)
 
     def _live_finished(self, outcome: Outcome) -> None:
         if self._closing:
@@ -699,9 +702,12 @@ class MainWindow(QMainWindow):
                 details.append(f"surface: {core.surface_key(doc)}")
                 try:
                     pts = core.sample_points(doc)
-                    details += [f"{n} = ({y:.3f}, {z:.3f}) mm"
-                                for n, (y, z), m in zip(pts.names, pts.points, pts.movable,
-                                                       strict=True) if m]
+                    listed = [i for i, m in enumerate(pts.movable) if m]
+                    if len(listed) > 8:  # a framework's 64: the selected one and its partners
+                        sel = self.state.selection
+                        listed = [sel, *pts.partners[sel]] if sel in listed else []
+                    details += [f"{pts.names[i]} = ({pts.points[i][0]:.3f}, "
+                                f"{pts.points[i][1]:.3f}) mm" for i in listed]
                 except Exception:  # the points themselves may be what failed
                     pass
             self.messages.add("error", "solve", message, details)

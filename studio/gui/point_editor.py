@@ -1,4 +1,6 @@
-"""Numeric entry of the movable sample points (A, or A1, A2, ...), in mm.
+"""Numeric entry of the movable sample points, in mm: A (or A1, A2, ...) of
+the central strategy, the selected handle of a caged framework (its 64
+handles would not fit the dock).
 
 A drag is quick but imprecise; here the designer types y and z. Each typed
 value becomes the same undoable move as a drag (the main window pushes it),
@@ -26,10 +28,17 @@ class PointEditor(QWidget):
         self.rows: dict[int, tuple[QLabel, QDoubleSpinBox, QDoubleSpinBox]] = {}
         self._syncing = False
 
-    def set_points(self, points: np.ndarray, names: list[str], movable: list[bool]) -> None:
-        """Show the document's movable points (B mirrors A, so only A is offered)."""
-        shown = [i for i, (n, m) in enumerate(zip(names, movable, strict=True))
-                 if m and n.startswith("A")]
+    def set_points(self, points: np.ndarray, names: list[str], movable: list[bool],
+                   selected: int = -1) -> None:
+        """Show the document's movable points: the central strategy's A's (B
+        mirrors A, so only A is offered), or else the selected handle alone
+        (a caged handle "R3.B1"; its symmetry partners follow it)."""
+        central = [i for i, (n, m) in enumerate(zip(names, movable, strict=True))
+                   if m and n.startswith("A")]
+        if central or any("." not in n for n, m in zip(names, movable, strict=True) if m):
+            shown = central
+        else:
+            shown = [selected] if 0 <= selected < len(names) and movable[selected] else []
         if sorted(self.rows) != shown or any(self.rows[i][0].text() != f"{names[i]}:"
                                              for i in shown):
             self._rebuild(shown, names)
@@ -51,8 +60,11 @@ class PointEditor(QWidget):
         self.rows = {}
         for row, i in enumerate(shown):
             label = QLabel(f"{names[i]}:")
-            label.setToolTip(f"sample point {names[i]} of ribbon 0 (B is its mirror "
-                             "through O); type a value and press Enter — one undo step")
+            tip = (f"sample point {names[i]} of ribbon 0 (B is its mirror through O)"
+                   if names[i].startswith("A") else
+                   f"sample point {names[i]} (its symmetry partners move with it; an end "
+                   "A or D lands on the boundary of D along its ray from O)")
+            label.setToolTip(f"{tip}; type a value and press Enter — one undo step")
             boxes = []
             for axis in ("y", "z"):
                 box = QDoubleSpinBox()

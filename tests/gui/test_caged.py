@@ -7,6 +7,7 @@ import math
 from dataclasses import replace
 
 import numpy as np
+import pytest
 from gui_helpers import drag, save_shot
 from PySide6.QtCore import QPoint, Qt
 
@@ -211,3 +212,24 @@ def test_the_optimize_panel_runs_a_caged_problem_and_applies_its_best(make_windo
     np.testing.assert_allclose(core.build_problem(applied, False).start, result.best_x,
                                atol=1e-9)
     assert w.undo_stack.undoText() == "Apply best design"
+
+
+def test_the_numeric_entry_edits_the_selected_caged_handle(make_window, qtbot):
+    w = make_window("ellipsoid", solve=False)
+    lv = w.layout_view
+    assert w.point_editor.rows == {}  # 64 handles: none offered until one is selected
+    i = _top_handle(lv, "R3.B1")
+    qtbot.mouseClick(lv.viewport(), Qt.MouseButton.LeftButton, pos=lv.handle_view_pos(i))
+    assert w.state.selection == i
+    name = lv.handles[i].name
+    assert list(w.point_editor.rows) == [i]
+    before = core.sample_points(w.state.document)
+    ybox = w.point_editor.findChild(type(w.point_editor.rows[i][1]), f"point.{name}.y")
+    typed = round(float(before.points[i][0]) + 0.4, 2)  # mm, as the box holds it
+    ybox.setValue(typed)
+    after = core.sample_points(w.state.document)
+    assert after.points[i][0] == pytest.approx(typed, abs=1e-9)
+    assert after.points[i][1] == pytest.approx(before.points[i][1], abs=0.006)
+    for j in before.partners[i]:  # its mirror images moved with it
+        assert math.dist(after.points[j], before.points[j]) > 0.3
+    assert w.undo_stack.count() == 1
