@@ -35,6 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import breadth_first_order
 
 from studio.mechanics.assembly import Prepared, prepare, support_step_limit
 from studio.mechanics.element import apply_increment, assemble, relative_spins
@@ -80,6 +82,73 @@ def _increment_maxima(d_f, free):
         else:
             dw = max(dw, v)
     return du, dw
+
+
+@njit(cache=True)
+def _chain_tree(order, pred, x, T, chord, rel):
+    """Along a breadth-first order from its root (x[root], T[root] set):
+    x[b] = x[a] + T[a] chord[b], T[b] = T[a] rel[b] with a = pred[b]."""
+    for t in range(1, order.shape[0]):
+        b = order[t]
+        a = pred[b]
+        for i in range(3):
+            x[b, i] = x[a, i] + T[a, i, 0] * chord[b, 0] + T[a, i, 1] * chord[b, 1] \
+                + T[a, i, 2] * chord[b, 2]
+            for j in range(3):
+                T[b, i, j] = T[a, i, 0] * rel[b, 0, j] + T[a, i, 1] * rel[b, 1, j] \
+                    + T[a, i, 2] * rel[b, 2, j]
+
+
+def carried_start(start: Solution, model: FrameModel,
+                  p: Prepared | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+    """(positions (N, 3) mm, nodal rotations (N, 3, 3)) for solving ``model``
+    from ``start``, the solution of a nearby design on a different reference
+    (precursor), or None when no node is fully clamped or the frame is not
+    connected.
+
+    The old shape put on the new reference leaves membrane strains of the
+    order of the design change, which Newton does not remove (a ribbon is
+    ~1e5 times stiffer in them than in bending). Instead each element keeps
+    its local deformation (chord and relative rotation of its end triads in
+    its first node's section frame, minus the reference ones; its axial
+    strain exactly), re-chained on the new reference from a clamped support
+    along a breadth-first tree of the frame, through the joints: the chain
+    transfer of studio.assembly.warm, for any frame.
+    """
+    p = prepare(model) if p is None else p
+    root = next((s for s in model.supports if all(s.dofs)), None)
+    if root is None:
+        return None
+    N = p.X.shape[0]
+    el = p.elements
+    graph = coo_matrix((np.ones(el.shape[0]), (el[:, 0], el[:, 1])), shape=(N, N)).tocsr()
+    order, pred = breadth_first_order(graph, root.node, directed=False, return_predecessors=True)
+    if order.size != N:
+        return None
+    x_old, T_old = start.positions, start.triads
+    X_old = start.positions - start.displacements
+    T0_old = np.einsum("nji,njk->nik", start.rotations, T_old)  # Rg^T (Rg T0)
+    b = order[1:]
+    a = pred[b]
+    chord = np.zeros((N, 3))
+    rel = np.zeros((N, 3, 3))
+    c_old = np.einsum("nji,nj->ni", T_old[a], x_old[b] - x_old[a])
+    c0_old = np.einsum("nji,nj->ni", T0_old[a], X_old[b] - X_old[a])
+    c0_new = np.einsum("nji,nj->ni", p.T0[a], p.X[b] - p.X[a])
+    c = c_old - c0_old + c0_new
+    stretch = np.linalg.norm(c_old, axis=1) / np.linalg.norm(c0_old, axis=1)
+    chord[b] = c * (stretch * np.linalg.norm(c0_new, axis=1) / np.linalg.norm(c, axis=1))[:, None]
+    Q_old = np.einsum("nji,njk->nik", T_old[a], T_old[b])
+    Q0_old = np.einsum("nji,njk->nik", T0_old[a], T0_old[b])
+    Q0_new = np.einsum("nji,njk->nik", p.T0[a], p.T0[b])
+    rel[b] = Q_old @ np.transpose(Q0_old, (0, 2, 1)) @ Q0_new
+    x = np.empty((N, 3))
+    T = np.empty((N, 3, 3))
+    r = root.node
+    x[r] = p.X[r] + np.asarray(root.displacement, dtype=float)
+    T[r] = expm_so3(np.asarray(root.rotation, dtype=float)) @ p.T0[r]
+    _chain_tree(order.astype(np.int64), pred.astype(np.int64), x, T, chord, rel)
+    return x, np.einsum("nij,nkj->nik", T, p.T0)
 
 
 #: how many times a flat ribbon's path is restarted with a 3x stronger upward bias
@@ -596,6 +665,13 @@ class PathSolver:
             return False
         self.x[:] = p.X + start.displacements
         self.Rg[:] = start.rotations
+        moved = np.abs(start.positions - start.displacements - p.X).max() > 1e-9 * p.length
+        if moved and start.triads.shape == self.Rg.shape:
+            # a start on another reference (not carried over by the caller)
+            carried = carried_start(start, self.model, p)
+            if carried is not None:
+                self.x[:], self.Rg[:] = carried
+                self._measure("warm start carried onto the new reference")
         # increments from the guess to the new supports' final state
         self.dp[:] = 0.0
         for s in self.model.supports:

@@ -196,3 +196,33 @@ def test_path_memory_spares_a_framework_the_repeated_failed_steps():
     chain = hemisphere_ribbon(30)
     a, b = solve(chain), solve(chain, Options(path_memory=False))
     assert a.path.iterations == b.path.iterations and np.array_equal(a.positions, b.positions)
+
+
+def test_a_framework_warm_starts_after_its_precursor_changed():
+    # 1 % more in-plane curvature of every arm: a new reference, not only new
+    # loads; the start is carried over element by element through the joint
+    base = solve(star_frame(8, 20, curve=0.0))
+    moved = star_frame(8, 20, curve=0.01)
+    warm = solve(moved, start=base)
+    cold = solve(moved)
+    assert warm.path.warm_start
+    assert "warm start carried onto the new reference" in warm.path.measures
+    assert warm.path.total_iterations <= 8 < cold.path.total_iterations
+    assert np.abs(warm.positions - cold.positions).max() < 1e-6 * 25.0
+
+
+def test_the_carried_start_of_a_chain_is_the_chain_transfer():
+    from studio.assembly.frame import ribbon_model
+    from studio.assembly.simulate import simulate
+    from studio.assembly.warm import transfer
+    from studio.design.central import CentralDesign
+    from studio.design.ribbons import build_central
+    from studio.mechanics.solver import carried_start
+
+    d0 = CentralDesign(surface="hemisphere", points=((5.0, -15.0),))
+    d1 = CentralDesign(surface="hemisphere", points=((5.25, -15.0),))
+    sim = simulate(d0)
+    model = ribbon_model(build_central(d1).ribbons[0], d1.material)
+    x, Rg = carried_start(sim.solution, model)
+    ref = transfer(sim.solution, sim.model, model)
+    assert np.abs(x - ref.positions).max() < 1e-10 and np.abs(Rg - ref.rotations).max() < 1e-12
