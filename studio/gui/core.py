@@ -455,6 +455,11 @@ def settings_of(doc: Any) -> DesignSettings:
 def with_settings(doc: Any, s: DesignSettings) -> Any:
     design = _design(doc)
     thickness = f"Ls/{s.thickness_ratio:g}" if s.thickness_rule == "ratio" else float(s.thickness)
+    layout: dict[str, Any] = {}
+    if int(s.n_ribbons) != int(design.n_ribbons) and getattr(design, "cuts", None) is not None:
+        # a caged layout holds every ribbon's cutting lines: another n starts
+        # from the straight default layout (widths per ribbon go with it)
+        layout = {"cuts": None, "widths": None}
     try:
         new = dataclasses.replace(
             # replace, not rebuild: fields the dialog does not show (the elastic
@@ -462,7 +467,7 @@ def with_settings(doc: Any, s: DesignSettings) -> Any:
             design, material=dataclasses.replace(design.material, E=s.E, nu=s.nu),
             thickness=thickness,
             n_ribbons=int(s.n_ribbons), central_fraction=float(s.central_fraction),
-            elements=int(s.elements),
+            elements=int(s.elements), **layout,
         )
         out = _replace_design(doc, new)
         if hasattr(out, "weights"):

@@ -3,13 +3,16 @@ solve, errors of every ribbon, optimization; with real widgets and solves."""
 
 from __future__ import annotations
 
+import json
 import math
+import re
 from dataclasses import replace
 
 import numpy as np
 import pytest
 from gui_helpers import drag, save_shot
 from PySide6.QtCore import QPoint, Qt
+from PySide6.QtWidgets import QFileDialog
 
 from studio.gui import core
 
@@ -233,3 +236,44 @@ def test_the_numeric_entry_edits_the_selected_caged_handle(make_window, qtbot):
     for j in before.partners[i]:  # its mirror images moved with it
         assert math.dist(after.points[j], before.points[j]) > 0.3
     assert w.undo_stack.count() == 1
+
+
+def test_a_typed_caged_surface_solves_live_and_another_n_restarts_its_layout(make_window):
+    w = make_window("hemisphere")
+    surface = core.typed_surface("implicit", {"F": "x^2/1.5^2 + y^2 + z^2/0.8^2 - 20^2",
+                                              "side": "x > 0"})
+    w.set_surface(surface, "typed surface")
+    assert core.strategy_name(w.state.document) == "caged"
+    result = w._last_result
+    assert result.document is w.state.document and result.solved and not result.solve_error
+    assert len(result.ribbons) == 8 and len(w.readout.ribbon_rows()) == 8
+    assert w.readout.labels["delta"].text().endswith("%")
+    # a moved layout, then 6 ribbons: the 8-ribbon cutting lines cannot carry over
+    pts = core.sample_points(w.state.document)
+    i = pts.names.index("R2.B1")
+    w._point_typed(i, pts.points[i][0] + 0.3, pts.points[i][1])
+    assert w.state.document.design.cuts is not None
+    w.apply_settings(replace(core.settings_of(w.state.document), n_ribbons=6))
+    assert w.state.document.design.n_ribbons == 6
+    assert len(w.layout_view.handles) == 1 + 6 * 8
+    assert len(w._last_result.ribbons) == 6 and not w._last_result.solve_error
+
+
+def test_file_export_of_a_caged_framework_covers_every_ribbon(make_window, qtbot, tmp_path,
+                                                              monkeypatch):
+    w = make_window("ellipsoid", solve=False)
+    out = tmp_path / "fab"
+    monkeypatch.setattr(QFileDialog, "getExistingDirectory",
+                        staticmethod(lambda *a, **k: str(out)))
+    with qtbot.waitSignal(w.exportFinished, timeout=600_000) as done:
+        w.export_action.trigger()
+    outcome = done.args[0]
+    assert outcome.ok, outcome.error
+    files = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()}
+    assert any(f.endswith(".dxf") for f in files), files
+    # a wedge under each of the 16 bonded ends (8 ribbons, two ends each)
+    ends = {m.groups() for f in files if (m := re.match(r"wedges/wedge_r(\d+)_([LR])", f))}
+    assert ends == {(str(r), e) for r in range(8) for e in "LR"}, files
+    report = json.loads((out / "report.json").read_text())
+    assert len(report["wedges"]) == 16
+    assert "exported to" in w.statusBar().currentMessage()
