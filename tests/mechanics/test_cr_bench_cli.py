@@ -11,7 +11,8 @@ def test_bench_solve_json(tmp_path, capsys):
     data = json.loads(out.read_text())
     assert data["benchmark"] == "solve"
     assert set(data["cases"]) == {"hemisphere_60", "warm_start_1pct", "drag_update_1pct",
-                                  "elastica_50", "hemisphere_60_analytic"}
+                                  "elastica_50", "hemisphere_60_analytic",
+                                  "ellipsoid_framework", "ellipsoid_framework_warm_1pct"}
     for case in data["cases"].values():
         assert case["median_ms"] > 0 and case["steps"] >= 1
     # moving the real design's sample point by 1 % of r warm-starts (no fallback)
