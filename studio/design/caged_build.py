@@ -26,6 +26,7 @@ Readings (docs/strategies.md says why):
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
@@ -39,7 +40,7 @@ from studio.design.loads import end_loads_at, framework_beta
 from studio.design.precursor import OUTLINE_PER_ELEMENT, build_precursor, flat_state
 from studio.design.ribbons import Ribbon, below_platform, outline_fold
 from studio.design.strategy import Copy, FrameworkBuild, Joint
-from studio.design.surfaces import resolve_surface, rim_points
+from studio.design.surfaces import _memo, resolve_surface, rim_points
 from studio.design.target import target_ribbon
 from studio.design.validity import _inside, _segments_cross, path_problems
 from studio.design.width import normalised_width
@@ -199,6 +200,28 @@ def check_layout(design: CagedDesign, surface) -> tuple[list[str], list[Layout]]
     return ([cross] if cross else []), layouts
 
 
+#: integrated centroid lines kept per surface: a drag moves one handle and its
+#: mirror partners, so most ribbons of the next design have the same centroid
+LINE_CACHE = 64
+
+
+def _centroid(surface, lay: Layout, rtol: float):
+    """The integrated centroid of a layout, from the per-surface cache when
+    the same projection was integrated before (the line depends on nothing else)."""
+    memo = _memo(surface)
+    cache = memo.setdefault("caged_lines", OrderedDict())
+    key = (lay.points.tobytes(), float(rtol))
+    line = cache.get(key)
+    if line is None:
+        line = integrate_centroid(surface, lay.path, start_knot=2, rtol=rtol)
+        cache[key] = line
+        while len(cache) > LINE_CACHE:
+            cache.popitem(last=False)
+    else:
+        cache.move_to_end(key)
+    return line
+
+
 def _mesh(line, elements: int, every: int) -> tuple[np.ndarray, int]:
     """Fine arc lengths (mm) whose every ``every``-th sample is a node, with O
     a node: the elements split between the arms by their lengths."""
@@ -248,7 +271,7 @@ def build_caged(design: CagedDesign, surface=None, rtol: float = RTOL) -> Framew
     lines = []
     for lay in layouts:
         try:
-            lines.append(integrate_centroid(surface, lay.path, start_knot=2, rtol=rtol))
+            lines.append(_centroid(surface, lay, rtol))
         except DesignError as exc:
             raise DesignError(f"ribbon {lay.index + 1}: {exc}") from None
     Ls_mean = float(np.mean([ln.length for ln in lines]))
