@@ -12,6 +12,7 @@ Storage (Fortran order, so LAPACK takes the arrays without copying):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -150,6 +151,41 @@ def _dense_solve(S, g):
 
 
 @njit(cache=True)
+def _fcopy(B):
+    """A Fortran-ordered copy (columns contiguous, as the sweeps read them)."""
+    out = np.empty((B.shape[1], B.shape[0])).T
+    for c in range(B.shape[1]):
+        for i in range(B.shape[0]):
+            out[i, c] = B[i, c]
+    return out
+
+
+@njit(cache=True)
+def _touched_rows(V, W):
+    """Rows where V or W has a nonzero entry."""
+    n0, nb = V.shape
+    mark = np.zeros(n0, dtype=np.bool_)
+    for c in range(nb):
+        for i in range(n0):
+            if V[i, c] != 0.0 or W[i, c] != 0.0:
+                mark[i] = True
+    return np.flatnonzero(mark)
+
+
+@njit(cache=True)
+def _schur_update(S, W, V, rows):
+    """S -= W^T V over the given rows (the others are zero in W or V); a row
+    of a chain end is nonzero only in its own joint's columns."""
+    nb = S.shape[0]
+    for i in rows:
+        for a in range(nb):
+            wa = W[i, a]
+            if wa != 0.0:
+                for b in range(nb):
+                    S[a, b] -= wa * V[i, b]
+
+
+@njit(cache=True)
 def _schur_solve(lu, bw, B, Ct, D, shift, rhs, x):
     """x = K^-1 rhs for K = [[A, B], [C, D]] (+ shift I), lu: A's factors from
     _lu_factor_nopivot, Ct = C^T. With V = L^-1 B and W = U^-T C^T the Schur
@@ -158,46 +194,128 @@ def _schur_solve(lu, bw, B, Ct, D, shift, rhs, x):
     little, and x costs one forward and one backward sweep, as a band alone.
     False if S is singular."""
     n0, nb = B.shape
-    V = B.copy()
-    W = Ct.copy()
+    V = _fcopy(B)
+    W = _fcopy(Ct)
     _lower_solve(lu, bw, V)
     _upper_t_solve(lu, bw, W)
-    rows = np.empty(n0, dtype=np.int64)
-    nr = 0
-    for i in range(n0):
-        for c in range(nb):
-            if V[i, c] != 0.0 or W[i, c] != 0.0:
-                rows[nr] = i
-                nr += 1
-                break
+    rows = _touched_rows(V, W)
     S = D.copy()
     for a in range(nb):
         S[a, a] += shift
-    for t in range(nr):
-        i = rows[t]
-        for a in range(nb):
-            wa = W[i, a]
-            if wa != 0.0:
-                for b in range(nb):
-                    S[a, b] -= wa * V[i, b]
+    _schur_update(S, W, V, rows)
     y = np.empty((n0, 1))
     y[:, 0] = rhs[:n0]
     _lower_solve(lu, bw, y)
     g = rhs[n0:].copy()
-    for t in range(nr):
-        i = rows[t]
+    for i in rows:
         for a in range(nb):
             g[a] -= W[i, a] * y[i, 0]
     if not _dense_solve(S, g):
         return False
-    for t in range(nr):
-        i = rows[t]
+    for i in rows:
         for b in range(nb):
             y[i, 0] -= V[i, b] * g[b]
     _upper_solve(lu, bw, y)
     x[:n0] = y[:, 0]
     x[n0:] = g
     return True
+
+
+@njit(cache=True)
+def _band_ut_solve(c, x):
+    """x <- U^-T x in place (x: (n, k)), U the upper Cholesky factor in
+    LAPACK's band storage (U[i, j] at c[kd + i - j, j]); rows before a
+    column's first nonzero cost nothing."""
+    kd = c.shape[0] - 1
+    n = c.shape[1]
+    for col in range(x.shape[1]):
+        for k in range(n):
+            if x[k, col] != 0.0:
+                x[k, col] /= c[kd, k]
+                xk = x[k, col]
+                for j in range(k + 1, min(n - 1, k + kd) + 1):
+                    x[j, col] -= c[kd + k - j, j] * xk
+
+
+@njit(cache=True)
+def _band_u_solve(c, x):
+    """x <- U^-1 x in place (x: (n, k)), U as in _band_ut_solve."""
+    kd = c.shape[0] - 1
+    n = c.shape[1]
+    for col in range(x.shape[1]):
+        for k in range(n - 1, -1, -1):
+            x[k, col] /= c[kd, k]
+            xk = x[k, col]
+            for i in range(max(0, k - kd), k):
+                x[i, col] -= c[kd + i - k, k] * xk
+
+
+@njit(cache=True)
+def _dense_cholesky(S):
+    """Lower Cholesky factor of S in place; False if S is not positive definite."""
+    n = S.shape[0]
+    for j in range(n):
+        d = S[j, j]
+        for k in range(j):
+            d -= S[j, k] * S[j, k]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        S[j, j] = d
+        for i in range(j + 1, n):
+            v = S[i, j]
+            for k in range(j):
+                v -= S[i, k] * S[j, k]
+            S[i, j] = v / d
+        for i in range(j):
+            S[i, j] = 0.0
+    return True
+
+
+@njit(cache=True)
+def _bordered_cholesky(c, Bs, Ds, shift):
+    """(G = U^-T B_s, the lower Cholesky factor of D_s + shift I - G^T G, ok)
+    for A_s = U^T U (c): the Schur complement of the symmetric part, whose
+    definiteness with A_s's is that of the whole."""
+    G = _fcopy(Bs)
+    _band_ut_solve(c, G)
+    S = Ds.copy()
+    for a in range(S.shape[0]):
+        S[a, a] += shift
+    _schur_update(S, G, G, _touched_rows(G, G))
+    ok = _dense_cholesky(S)
+    return G, S, ok
+
+
+@njit(cache=True)
+def _bordered_cholesky_solve(c, G, L, X):
+    """X <- K_s^-1 X (X: (n0 + nb, k)) from _bordered_cholesky's factors."""
+    n0 = c.shape[1]
+    nb = L.shape[0]
+    Y = _fcopy(X[:n0])
+    _band_ut_solve(c, Y)
+    rows = _touched_rows(G, G)
+    for col in range(X.shape[1]):
+        g = X[n0:, col].copy()
+        for i in rows:
+            for a in range(nb):
+                g[a] -= G[i, a] * Y[i, col]
+        for a in range(nb):  # L z = g, L^T xb = z
+            v = g[a]
+            for k in range(a):
+                v -= L[a, k] * g[k]
+            g[a] = v / L[a, a]
+        for a in range(nb - 1, -1, -1):
+            v = g[a]
+            for k in range(a + 1, nb):
+                v -= L[k, a] * g[k]
+            g[a] = v / L[a, a]
+        for i in rows:
+            for b in range(nb):
+                Y[i, col] -= G[i, b] * g[b]
+        X[n0:, col] = g
+    _band_u_solve(c, Y)
+    X[:n0] = Y
 
 
 @njit(cache=True)
@@ -281,19 +399,18 @@ def lowest_mode(abu: np.ndarray) -> tuple[float, np.ndarray]:
 @dataclass
 class BorderedCholesky:
     """Cholesky factors of a symmetric bordered matrix [[A, B], [B^T, D]]:
-    c = chol(A) (banded, upper), Z = A^-1 B, L = chol(D - B^T Z) (dense, lower)."""
+    A = U^T U (c, LAPACK upper band), G = U^-T B, L = chol(D - G^T G) (dense,
+    lower)."""
 
     c: np.ndarray
-    Bs: np.ndarray
-    Z: np.ndarray
+    G: np.ndarray
     L: np.ndarray
 
     def solve(self, V: np.ndarray) -> np.ndarray:
         """K^-1 V for V (n0 + nb, k)."""
-        n0 = self.c.shape[1]
-        Y = lapack.dpbtrs(self.c, V[:n0])[0]
-        xb = lapack.dpotrs(self.L, V[n0:] - self.Bs.T @ Y, lower=1)[0]
-        return np.vstack([Y - self.Z @ xb, xb])
+        X = np.array(V, dtype=float, order="F")
+        _bordered_cholesky_solve(self.c, self.G, self.L, X)
+        return X
 
 
 class BorderedTangent:
@@ -404,14 +521,10 @@ class BorderedTangent:
         c = cholesky(abu)
         if self.nb == 0 or c is None:
             return c
-        Z, info = lapack.dpbtrs(c, self.Bs)
-        S = self.Ds - self.Bs.T @ Z
-        if shift != 0.0:
-            S[np.diag_indices(self.nb)] += shift
-        L, info = lapack.dpotrf(S, lower=1, clean=1)
-        if info != 0:
-            return None
-        return BorderedCholesky(c, self.Bs, Z, L)
+        # in numba: LAPACK's dpbtrs/dpotrf took ~30 ms here at nb = 42
+        # (OpenBLAS threads on a loaded machine), and U^-T B_s is sparse
+        G, L, ok = _bordered_cholesky(c, self.Bs, self.Ds, float(shift))
+        return BorderedCholesky(c, G, L) if ok else None
 
     def lowest_eigenvalue(self, factor, k: int = 4, rtol: float = 1e-10,
                           max_iter: int = 200) -> float:
