@@ -151,25 +151,81 @@ def _dense_solve(S, g):
 
 
 @njit(cache=True)
-def _fcopy(B):
-    """A Fortran-ordered copy (columns contiguous, as the sweeps read them)."""
-    out = np.empty((B.shape[1], B.shape[0])).T
-    for c in range(B.shape[1]):
-        for i in range(B.shape[0]):
-            out[i, c] = B[i, c]
-    return out
+def _rows_copy(B):
+    """A C-ordered copy of a border block and the mask of its nonzero rows.
+
+    The border's sweeps below run row by row over all its columns at once
+    and skip inactive rows: a column-by-column sweep spends its time testing
+    the zeros of every column (~0.2 ms per sweep at 7 joints)."""
+    n0, nb = B.shape
+    out = np.empty((n0, nb))
+    active = np.zeros(n0, dtype=np.bool_)
+    for c in range(nb):
+        for i in range(n0):
+            v = B[i, c]
+            out[i, c] = v
+            if v != 0.0:
+                active[i] = True
+    return out, active
 
 
 @njit(cache=True)
-def _touched_rows(V, W):
-    """Rows where V or W has a nonzero entry."""
-    n0, nb = V.shape
-    mark = np.zeros(n0, dtype=np.bool_)
-    for c in range(nb):
-        for i in range(n0):
-            if V[i, c] != 0.0 or W[i, c] != 0.0:
-                mark[i] = True
-    return np.flatnonzero(mark)
+def _lower_rows(lu, bw, x, active):
+    """x <- L^-1 x (L of _lu_factor_nopivot), x (n, k) C-ordered; active
+    marks the rows that may be nonzero, updated as the sweep fills them."""
+    n = lu.shape[1]
+    d = 2 * bw
+    k_ = x.shape[1]
+    for k in range(n):
+        if not active[k]:
+            continue
+        for i in range(k + 1, min(n - 1, k + bw) + 1):
+            m = lu[d + i - k, k]
+            if m != 0.0:
+                active[i] = True
+                for c in range(k_):
+                    x[i, c] -= m * x[k, c]
+
+
+@njit(cache=True)
+def _upper_t_rows(lu, bw, x, active):
+    """x <- U^-T x (U of _lu_factor_nopivot), as _lower_rows."""
+    n = lu.shape[1]
+    d = 2 * bw
+    k_ = x.shape[1]
+    for k in range(n):
+        if not active[k]:
+            continue
+        p = lu[d, k]
+        for c in range(k_):
+            x[k, c] /= p
+        for j in range(k + 1, min(n - 1, k + bw) + 1):
+            u = lu[d + k - j, j]
+            if u != 0.0:
+                active[j] = True
+                for c in range(k_):
+                    x[j, c] -= u * x[k, c]
+
+
+@njit(cache=True)
+def _band_ut_rows(cf, x, active):
+    """x <- U^-T x for the upper Cholesky factor cf in LAPACK's band storage
+    (U[i, j] at cf[kd + i - j, j]), as _lower_rows."""
+    kd = cf.shape[0] - 1
+    n = cf.shape[1]
+    k_ = x.shape[1]
+    for k in range(n):
+        if not active[k]:
+            continue
+        p = cf[kd, k]
+        for c in range(k_):
+            x[k, c] /= p
+        for j in range(k + 1, min(n - 1, k + kd) + 1):
+            u = cf[kd + k - j, j]
+            if u != 0.0:
+                active[j] = True
+                for c in range(k_):
+                    x[j, c] -= u * x[k, c]
 
 
 @njit(cache=True)
@@ -194,25 +250,24 @@ def _schur_solve(lu, bw, B, Ct, D, shift, rhs, x):
     little, and x costs one forward and one backward sweep, as a band alone.
     False if S is singular."""
     n0, nb = B.shape
-    V = _fcopy(B)
-    W = _fcopy(Ct)
-    _lower_solve(lu, bw, V)
-    _upper_t_solve(lu, bw, W)
-    rows = _touched_rows(V, W)
+    V, av = _rows_copy(B)
+    W, aw = _rows_copy(Ct)
+    _lower_rows(lu, bw, V, av)
+    _upper_t_rows(lu, bw, W, aw)
     S = D.copy()
     for a in range(nb):
         S[a, a] += shift
-    _schur_update(S, W, V, rows)
+    _schur_update(S, W, V, np.flatnonzero(av & aw))
     y = np.empty((n0, 1))
     y[:, 0] = rhs[:n0]
     _lower_solve(lu, bw, y)
     g = rhs[n0:].copy()
-    for i in rows:
+    for i in np.flatnonzero(aw):
         for a in range(nb):
             g[a] -= W[i, a] * y[i, 0]
     if not _dense_solve(S, g):
         return False
-    for i in rows:
+    for i in np.flatnonzero(av):
         for b in range(nb):
             y[i, 0] -= V[i, b] * g[b]
     _upper_solve(lu, bw, y)
@@ -277,12 +332,12 @@ def _bordered_cholesky(c, Bs, Ds, shift):
     """(G = U^-T B_s, the lower Cholesky factor of D_s + shift I - G^T G, ok)
     for A_s = U^T U (c): the Schur complement of the symmetric part, whose
     definiteness with A_s's is that of the whole."""
-    G = _fcopy(Bs)
-    _band_ut_solve(c, G)
+    G, active = _rows_copy(Bs)
+    _band_ut_rows(c, G, active)
     S = Ds.copy()
     for a in range(S.shape[0]):
         S[a, a] += shift
-    _schur_update(S, G, G, _touched_rows(G, G))
+    _schur_update(S, G, G, np.flatnonzero(active))
     ok = _dense_cholesky(S)
     return G, S, ok
 
@@ -292,9 +347,14 @@ def _bordered_cholesky_solve(c, G, L, X):
     """X <- K_s^-1 X (X: (n0 + nb, k)) from _bordered_cholesky's factors."""
     n0 = c.shape[1]
     nb = L.shape[0]
-    Y = _fcopy(X[:n0])
+    Y = np.asfortranarray(X[:n0])
     _band_ut_solve(c, Y)
-    rows = _touched_rows(G, G)
+    mark = np.zeros(n0, dtype=np.bool_)
+    for i in range(n0):
+        for a in range(nb):
+            if G[i, a] != 0.0:
+                mark[i] = True
+    rows = np.flatnonzero(mark)
     for col in range(X.shape[1]):
         g = X[n0:, col].copy()
         for i in rows:
