@@ -153,8 +153,9 @@ def about_text() -> str:
         "<p>Inverse design of 3D surfaces made by buckling-guided assembly: choose a target "
         "surface, move the sample points, and the studio designs the flat ribbons, solves "
         "their assembly and shows how close it comes (δ̄).</p>"
-        "<p>Strategies: central (surfaces of revolution). The caged and general caged "
-        "strategies of the paper are not built yet.</p>"
+        "<p>Strategies: central (surfaces of revolution, Sec. 2.1) and caged frameworks "
+        "(any closed caged surface, Sec. 2.5.2). The sliced strategy for open surfaces "
+        "(Sec. 3) is not built yet.</p>"
         f"<p>Python {platform.python_version()}, Qt {qVersion()}, VTK {vtk_version}</p>"
         "<p>Press F1 for the user guide.</p>"
     )

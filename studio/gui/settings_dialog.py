@@ -39,7 +39,8 @@ TIPS = {
             "fixed value in mm",
     "ratio": "t = Ls / ratio: the ribbon length over its thickness (dimensionless)",
     "thickness": "fixed ribbon thickness t, mm",
-    "n": "number of ribbons n of the central strategy, spaced by 2π/n around O",
+    "n": "number of ribbons n through O (central: spaced by 2π/n; caged: the straight "
+         "layout at π/n, another n restarts its layout)",
     "a": "central fraction a: the ribbon has a uniform width over |S − Ls/2| < a·Ls "
          "(a fraction of Ls, 0…0.49)",
     "elements": "beam elements per ribbon in the assembly solve: more is slower and finer",
@@ -116,7 +117,7 @@ class SettingsDialog(QDialog):
         f.addRow("Thickness rule", self.rule)
         f.addRow("Ls / t ratio", self.ratio)
         f.addRow("Thickness t", self.thickness)
-        layout_box = QGroupBox("Central discretization")
+        layout_box = QGroupBox("Discretization")
         f = QFormLayout(layout_box)
         f.addRow("Ribbons n", self.n)
         f.addRow("Central fraction a (of Ls)", self.a)
