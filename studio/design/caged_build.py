@@ -34,7 +34,7 @@ from scipy.spatial.transform import Rotation
 
 from studio.design.caged import CagedDesign, cuts_of
 from studio.design.central import slenderness_problem, thickness_of
-from studio.design.centroid import RTOL, integrate_centroid, projection_path
+from studio.design.centroid import integrate_centroid, projection_path
 from studio.design.errors import DesignError
 from studio.design.loads import end_loads_at, framework_beta
 from studio.design.precursor import OUTLINE_PER_ELEMENT, build_precursor, flat_state
@@ -252,7 +252,13 @@ def _psi_at_joint(target, node: int) -> float:
     return math.atan2(float(t[2]), float(t[1]))
 
 
-def build_caged(design: CagedDesign, surface=None, rtol: float = RTOL) -> FrameworkBuild:
+#: the caged build's integration tolerance: 1e-9 keeps every ribbon's Ls to
+#: ~1e-9 relative (against RTOL's 1e-11) and takes 0.63x its time, which for
+#: 8 ribbons is ~0.7 s of each design's ~2 s (the FE mesh's error is ~1e-4)
+CAGED_RTOL = 1e-9
+
+
+def build_caged(design: CagedDesign, surface=None, rtol: float = CAGED_RTOL) -> FrameworkBuild:
     """The framework of a caged design (surface resolved from the design if None).
 
     Raises DesignError naming the ribbon and the reason for an invalid layout.
