@@ -99,8 +99,8 @@ def _symmetry_problem(surface, n: int) -> str | None:
         return None
     message = (
         f"the central strategy needs a surface symmetric under rotation by pi/{n} about X; "
-        "it is not a surface of revolution and needs the general caged strategy (Sec. 2.5.2), "
-        "which is not built yet"
+        "it is not a surface of revolution: design it with the general caged strategy "
+        "(Sec. 2.5.2; --strategy caged)"
     )
     center = np.asarray(surface.domain.center, dtype=float)
     angles = np.linspace(0.0, 2.0 * math.pi, 13, endpoint=False) + 0.1234

@@ -15,7 +15,6 @@ from studio.design.central import CentralDesign
 from studio.design.document import DesignDocument
 from studio.optimize import load_checkpoint, run
 from studio.optimize.analytic import AnalyticProblem
-from studio.optimize.design_problem import build_problem
 from studio.optimize.checkpoint import (
     CHECKPOINT_FORMAT,
     CHECKPOINT_VERSION,
@@ -25,6 +24,7 @@ from studio.optimize.checkpoint import (
     fingerprint,
     problem_identity,
 )
+from studio.optimize.design_problem import build_problem
 
 TINY = ["--population", "2", "--workers", "1", "--elements", "10", "--quiet"]
 
