@@ -6,7 +6,11 @@ individual (studio.optimize.adaptive), the best ``elite`` designs pass
 unchanged into the next generation, and varied designs are repaired by the
 problem before evaluation. Only individuals with invalid fitness are
 evaluated, and an exact-design cache means identical clones are never
-solved twice.
+solved twice. Every generation records its diversity
+(studio.optimize.diversity); with ``restart_diversity`` a collapsed
+population restarts about its best. The loop, evaluation, records and
+checkpoints are shared with CMA-ES (studio.optimize.cmaes), a subclass of
+the search here.
 
 Reproducibility: all randomness comes from one ``random.Random(seed)``. DEAP's
 operators draw from the global ``random`` module, so the variation step swaps
@@ -449,7 +453,9 @@ def run(
     resume: str | None = None,
     map_fn: MapFn | None = None,
 ) -> RunResult:
-    """Minimise ``problem`` with the adaptive GA; returns when done or cancelled.
+    """Minimise ``problem`` with the adaptive GA, or with CMA-ES when
+    ``settings.method == "cmaes"`` (studio.optimize.cmaes); returns when done
+    or cancelled.
 
     ``state`` receives a :class:`GenerationReport` after every generation and
     is polled for cancel/pause between evaluation chunks (default: a fresh

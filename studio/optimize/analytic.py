@@ -7,6 +7,7 @@ unpickle them by module name.
 
 from __future__ import annotations
 
+import functools
 import multiprocessing
 import os
 from dataclasses import dataclass, field, fields
@@ -16,6 +17,13 @@ import numpy as np
 from studio.optimize.problem import Evaluation, failed
 
 
+@functools.lru_cache(maxsize=8)
+def _rotation(n: int) -> np.ndarray:
+    """A fixed random rotation of R^n (the same in every process)."""
+    q, r = np.linalg.qr(np.random.default_rng(20_240_000 + n).standard_normal((n, n)))
+    return q * np.sign(np.diag(r))
+
+
 @dataclass(frozen=True)
 class AnalyticProblem:
     """Minimise a test function over a box, optionally with a disc constraint
@@ -23,7 +31,10 @@ class AnalyticProblem:
 
     kind: "sphere" (mean squared distance to ``centre``), "ellipsoid" (the
     same with weights 1 to 1000 spaced evenly in log over the variables: an
-    ill-conditioned valley, as coupled design variables make), "rastrigin"
+    ill-conditioned valley), "rotated" (that ellipsoid turned by a fixed
+    random rotation: its valley runs across every variable, as it does when
+    design variables are coupled, so moving one variable at a time is of little
+    use), "rastrigin"
     (multi-modal, minimum 0 at ``centre``) or "steps" (the sphere rounded
     down to multiples of ``step``: flat almost everywhere, for testing that
     refinement keeps only improvements).
@@ -55,7 +66,7 @@ class AnalyticProblem:
     upper: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
-        if self.kind not in ("sphere", "ellipsoid", "rastrigin", "steps"):
+        if self.kind not in ("sphere", "ellipsoid", "rotated", "rastrigin", "steps"):
             raise ValueError(f"unknown kind {self.kind!r}")
         centre = self.centre or (0.3,) * self.n
         if len(centre) != self.n:
@@ -90,9 +101,10 @@ class AnalyticProblem:
         sq = float(np.mean(d**2))
         if self.kind == "sphere":
             f = sq
-        elif self.kind == "ellipsoid":
+        elif self.kind in ("ellipsoid", "rotated"):
             weights = np.logspace(0.0, 3.0, self.n) if self.n > 1 else np.ones(1)
-            f = float(np.mean(weights * d**2))
+            r = _rotation(self.n) @ d if self.kind == "rotated" else d
+            f = float(np.mean(weights * r**2))
         elif self.kind == "steps":
             f = self.step * np.floor(sq / self.step)
         else:
