@@ -71,6 +71,12 @@ FILE_FILTER = "Buckle Studio project (*.json);;All files (*)"
 BUSY_AFTER_MS = 250  # a solve slower than this shows the busy indicator
 
 
+def _best_lines(request) -> list:
+    """Target centroid lines of an optimizer's best design (worker thread)."""
+    doc, best_design, best_x = request
+    return core.best_lines(doc, best_design, best_x)
+
+
 class _LoggedCall:
     """The live solve, with the traceback of an unexpected failure logged.
 
@@ -317,6 +323,11 @@ class MainWindow(QMainWindow):
         self._live_fn = LiveSolve() if synchronous else ProcessLiveSolve()
         self.live = LatestRequestWorker(_LoggedCall(self._live_fn), synchronous=synchronous,
                                         parent=self)
+        # the best design's target lines: a framework's build takes seconds, so
+        # it runs on its own thread (latest best wins) and never blocks the window
+        self._best_worker = LatestRequestWorker(_best_lines, synchronous=synchronous,
+                                                parent=self)
+        self._best_worker.finished.connect(self._best_ready)
         self._drag_id = 0
         self._dragging = False
         self._drag_index: int | None = None
@@ -876,11 +887,12 @@ class MainWindow(QMainWindow):
         return core.build_problem(self.state.document, width_variables)
 
     def _best_improved(self, report) -> None:
-        try:
-            lines = core.best_lines(self.state.document, report.best_design, report.best_x)
-        except Exception:  # drawing the best is a nicety; never break the run for it
-            lines = []
-        self.view3d.set_best(lines)
+        self._best_worker.submit((self.state.document, report.best_design, report.best_x))
+
+    def _best_ready(self, outcome: Outcome) -> None:
+        # drawing the best is a nicety; a failure never breaks the run for it
+        if not self._closing:
+            self.view3d.set_best(outcome.result if outcome.ok else [])
 
     def apply_best(self, best) -> None:
         try:
@@ -1080,6 +1092,7 @@ class MainWindow(QMainWindow):
         self.surface_panel.stop()
         self.optimize_panel.shutdown()
         self.live.shutdown()
+        self._best_worker.shutdown()
         if isinstance(self._live_fn, ProcessLiveSolve):
             self._live_fn.close()
         if self._export_thread is not None:
