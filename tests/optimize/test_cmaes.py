@@ -128,7 +128,9 @@ def test_a_damaged_cma_checkpoint_is_one_clear_error(tmp_path, rastrigin, edit, 
 def test_cmaes_beats_the_aga_with_30_variables_on_the_same_budget(kind):
     """20 x 30 generations, five seeds: every CMA-ES run ends better than every
     AGA run, the median by more than half (measured: sphere 0.052 against
-    0.275, Rastrigin-like 0.147 against 0.321)."""
+    0.275, Rastrigin-like 0.147 against 0.321). Per generation, the budget a
+    user sets; per evaluation the AGA's clones are free and the picture is
+    more mixed (docs/optimizer.md, "AGA or CMA-ES: measured")."""
     problem = shifted(30, kind)
     seeds = (1, 2, 3, 4, 5)
     aga = [run(problem, small(population=20, generations=30, seed=s)).best_fitness
@@ -175,3 +177,14 @@ def test_cli_method_flag(tmp_path, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "--method" in err and "'de'" in err
+
+
+def test_bench_optimize_method_flag(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "optimize", "--method", "cmaes", "--generations", "1",
+                 "--population", "4", "--workers", "1", "--elements", "10", "--quiet",
+                 "--json", str(out)]) == 0
+    figures = json.loads(out.read_text())
+    assert figures["method"] == "cmaes"
+    assert len(figures["best_per_generation"]) == len(figures["diversity_per_generation"]) == 2
+    assert "(cmaes)" in capsys.readouterr().out
