@@ -257,6 +257,21 @@ class _Reader:
         return ind
 
 
+def _covariance(c: np.ndarray) -> bool:
+    """True for a matrix CMA-ES can sample with: symmetric to rounding, positive
+    definite, finite eigenvalues (an update writes it symmetric to ~1e-16)."""
+    scale = float(np.max(np.abs(c))) if c.size else 0.0
+    if not np.isfinite(scale) or scale == 0.0 or scale > 1e150:
+        return False
+    if np.max(np.abs(c - c.T)) > 1e-9 * scale:
+        return False
+    try:
+        eig = np.linalg.eigvalsh(c)
+    except np.linalg.LinAlgError:
+        return False
+    return bool(np.all(np.isfinite(eig)) and eig.min() > 0.0)
+
+
 def _strategy(r: _Reader, data: dict, n: int, method: str) -> dict | None:
     """The CMA-ES state of a checkpoint, checked field by field."""
     if "strategy" not in data:
@@ -274,14 +289,19 @@ def _strategy(r: _Reader, data: dict, n: int, method: str) -> dict | None:
     for key in ("centroid", "pc", "ps"):
         where = f"strategy.{key}"
         out[key] = finite(r.floats(r.get(st, key, list, where), where, n), where)
+    # box units: a run restarts a distribution that strays this far (cmaes._BROKEN)
+    if max((abs(v) for v in out["centroid"]), default=0.0) > 1e6:
+        raise r.bad("strategy.centroid", "lies more than 1e6 boxes away")
     rows = r.get(st, "C", list, "strategy.C")
     if len(rows) != n:
         raise r.bad("strategy.C", f"must be a list of {n} rows")
     out["C"] = [finite(r.floats(row, f"strategy.C[{i}]", n), f"strategy.C[{i}]")
                 for i, row in enumerate(rows)]
+    if not _covariance(np.array(out["C"], dtype=float).reshape(n, n)):
+        raise r.bad("strategy.C", "is not a symmetric positive definite matrix")
     sigma = float(r.get(st, "sigma", (int, float), "strategy.sigma"))
-    if not (np.isfinite(sigma) and sigma > 0):
-        raise r.bad("strategy.sigma", "must be a positive number")
+    if not (np.isfinite(sigma) and 0 < sigma <= 1e6):
+        raise r.bad("strategy.sigma", "must be a positive number up to 1e6")
     out["sigma"] = sigma
     count = r.get(st, "update_count", int, "strategy.update_count")
     if count < 0:

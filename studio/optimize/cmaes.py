@@ -32,8 +32,9 @@ How it fits the run of studio.optimize.aga (a subclass of its search):
   run restarts as the AGA does (elite kept, the rest drawn about the best
   design) and the distribution starts again from that population, with step
   ``restart_spread``. A distribution that has
-  become numerically unusable (non-finite, or σ·√λ_max below 1e-12 of the
-  box) restarts the same way.
+  become numerically unusable (non-finite, σ·√λ_max below 1e-12 or above 1e6
+  boxes, or its mean more than 1e6 boxes away) restarts at the best design
+  with step ``cma_sigma``.
 """
 
 from __future__ import annotations
@@ -49,6 +50,8 @@ log = logging.getLogger(__name__)
 
 #: σ·√(largest eigenvalue of C) below this (box units) can no longer move a design
 _COLLAPSED = 1e-12
+#: a step or mean beyond this many boxes has lost the box (overflow ahead)
+_BROKEN = 1e6
 
 
 def reflect(u: np.ndarray) -> np.ndarray:
@@ -133,7 +136,8 @@ class CMASearch(_Search):
         if not (np.isfinite(s.sigma) and np.all(np.isfinite(s.C))
                 and np.all(np.isfinite(s.diagD))):
             return True
-        return float(s.sigma * np.max(s.diagD)) < _COLLAPSED
+        step = float(s.sigma * np.max(s.diagD))
+        return not _COLLAPSED <= step <= _BROKEN or float(np.max(np.abs(s.centroid))) > _BROKEN
 
     # -- generations -------------------------------------------------------------------
 

@@ -110,6 +110,14 @@ def test_cancel_then_resume_continues_exactly(tmp_path, rastrigin):
          "strategy.centroid must be a list of 3 numbers"),
         (lambda d: d["strategy"]["pc"].__setitem__(0, float("nan")), "strategy.pc must be finite"),
         (lambda d: d["strategy"].update(update_count="2"), "strategy.update_count has the wrong"),
+        # found by editing every leaf of the strategy: these reached numpy's eigh or overflowed
+        (lambda d: d["strategy"]["C"][1].__setitem__(1, -1.0),
+         "strategy.C is not a symmetric positive definite matrix"),
+        (lambda d: d["strategy"]["C"][2].__setitem__(0, 1e308),
+         "strategy.C is not a symmetric positive definite matrix"),
+        (lambda d: d["strategy"].update(sigma=1e308), "strategy.sigma must be a positive number"),
+        (lambda d: d["strategy"]["centroid"].__setitem__(1, 1e300),
+         "strategy.centroid lies more than 1e6 boxes away"),
     ],
 )
 def test_a_damaged_cma_checkpoint_is_one_clear_error(tmp_path, rastrigin, edit, expect):
