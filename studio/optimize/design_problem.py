@@ -136,6 +136,12 @@ def build_problem(source: str, widths: bool = False, elements: int | None = None
     return DesignProblem(doc, widths=widths)
 
 
+def best_document(problem: DesignProblem, x: np.ndarray) -> DesignDocument:
+    """The project (design document) of the design at x: its file re-solves to
+    the fitness the optimizer found (``studio solve FILE``)."""
+    return dataclasses.replace(problem.document, design=problem.design_at(x))
+
+
 def solve_document(problem: DesignProblem, x: np.ndarray) -> dict:
     """The full `studio solve` document of the design at x."""
     from studio.assembly.report import solve_document as _solve_document
