@@ -1,0 +1,31 @@
+"""Every published optimum re-solves to the figure docs/results.md reports
+(one `studio solve results/best/NAME.project.json` per row)."""
+
+from pathlib import Path
+
+import pytest
+
+from studio.assembly.simulate import simulate
+from studio.design.document import read_project
+
+BEST = Path(__file__).resolve().parents[1] / "results" / "best"
+
+#: delta-bar (%) as docs/results.md reports it, to its three decimals
+PUBLISHED = {
+    "hemisphere": 3.532,
+    "paraboloid": 2.169,
+    "sinusoid": 13.009,
+    "drum": 4.020,
+    "drum-fixed-width": 10.827,
+}
+
+
+def test_every_project_file_in_results_best_is_published():
+    assert sorted(p.name.removesuffix(".project.json") for p in BEST.glob("*.project.json")) \
+        == sorted(PUBLISHED)
+
+
+@pytest.mark.parametrize("name", sorted(PUBLISHED))
+def test_a_published_optimum_re_solves_to_its_figure(name):
+    doc = read_project(BEST / f"{name}.project.json")
+    assert 100 * simulate(doc).errors.delta == pytest.approx(PUBLISHED[name], abs=6e-4)
