@@ -26,7 +26,8 @@ def add_parser(subparsers) -> None:
         "optimize",
         help="find the design variables that best reproduce the target (adaptive GA)",
         description="Minimise the weighted error delta-bar (paper eq. 12, eq. 17 with --widths) "
-        "over the central sample point A with the adaptive genetic algorithm.",
+        "over the design's variables (the central sample point A, or a caged framework's "
+        "cutting lines) with the adaptive genetic algorithm or CMA-ES.",
     )
     p.add_argument("source", metavar="PRESET_OR_PROJECT", help="a preset name or a project file")
     p.add_argument("--generations", type=int, default=50, help="generations (default 50)")
@@ -47,6 +48,9 @@ def add_parser(subparsers) -> None:
         help="restart (keep the best, reseed the rest about it) when a generation's spread "
         "falls below D, a fraction of the box (e.g. 0.01; default 0: never)",
     )
+    p.add_argument("--save-best", metavar="PROJECT",
+                   help="write the best design as a project file (studio solve PROJECT "
+                   "re-solves it)")
     p.add_argument("--checkpoint", metavar="PATH", help="write a checkpoint every generation")
     p.add_argument("--resume", metavar="PATH", help="continue the run of this checkpoint")
     p.add_argument("--elements", type=int, default=None, help="beam elements per ribbon")
@@ -203,6 +207,7 @@ def run(args: argparse.Namespace) -> int:
     # a bad output path is refused now, not after the run it would lose
     check_output(args.json, "--json")
     check_output(args.checkpoint, "--checkpoint")
+    check_output(args.save_best, "--save-best")
     settings = _settings(args)
     if args.verbose:
         logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
@@ -236,4 +241,7 @@ def run(args: argparse.Namespace) -> int:
     print(_summary(result), file=sys.stderr if args.json == "-" else sys.stdout)
     if args.json is not None:
         write_json(args.json, result_document(result, args, solve, solve_error), "optimize")
+    if args.save_best is not None and result.best_evaluation.ok:
+        doc = central.best_document(problem, result.best_x)
+        write_json(args.save_best, doc.to_dict(), "optimize", indent=2)
     return 130 if result.cancelled else 0

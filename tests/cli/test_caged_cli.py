@@ -6,9 +6,10 @@ import json
 import numpy as np
 import pytest
 
+from studio.assembly.simulate import simulate
 from studio.cli import main
 from studio.design.caged import CagedDesign
-from studio.design.document import DesignDocument
+from studio.design.document import DesignDocument, read_project
 
 #: an egg-shaped dome (mirror y -> -y only): no preset, not a surface of revolution
 EGG = {"kind": "implicit", "F": "x^2/4 + y^2/9 + (z^2/25)*(1 + 0.3*z/5) - 1",
@@ -63,9 +64,13 @@ def test_solve_writes_every_ribbon_and_the_whole_model(solved):
 
 def test_optimize_and_export_the_typed_framework(project, tmp_path):
     res = tmp_path / "opt.json"
+    best = tmp_path / "best.project.json"
     assert main(["optimize", str(project), "--population", "4", "--generations", "1",
-                 "--workers", "1", "--quiet", "--json", str(res)]) == 0
+                 "--workers", "1", "--quiet", "--json", str(res), "--save-best", str(best)]) == 0
     out = json.loads(res.read_text())
+    # the saved project re-solves to the optimizer's best
+    again = simulate(read_project(best))
+    assert again.errors.delta == pytest.approx(out["best"]["evaluation"]["fitness"], rel=1e-9)
     assert out["names"][0].startswith("R1.")
     assert out["solve"]["strategy"]["name"] == "caged"
     assert 0.0 < out["solve"]["errors"]["delta"] < 1.0
