@@ -48,6 +48,11 @@ def add_parser(subparsers) -> None:
         help="restart (keep the best, reseed the rest about it) when a generation's spread "
         "falls below D, a fraction of the box (e.g. 0.01; default 0: never)",
     )
+    p.add_argument("--from-design", action="store_true",
+                   help="the project's own design is one of the initial population (a run "
+                   "then never ends worse than it)")
+    p.add_argument("--cma-sigma", type=float, default=None, metavar="S",
+                   help="CMA-ES's initial step, a fraction of the box (default 0.3)")
     p.add_argument("--save-best", metavar="PROJECT",
                    help="write the best design as a project file (studio solve PROJECT "
                    "re-solves it)")
@@ -153,6 +158,8 @@ def _settings(args: argparse.Namespace):
             refine=args.refine,
             method=args.method,
             restart_diversity=args.restart_diversity,
+            seed_start=bool(args.from_design),
+            **({} if args.cma_sigma is None else {"cma_sigma": args.cma_sigma}),
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None

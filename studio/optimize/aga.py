@@ -236,7 +236,11 @@ class _Search:
         centroid lines, which fail in milliseconds, and a start from valid
         designs only is worth far more than those evaluations cost.
         """
-        population = self.draw_population([])
+        keep = []
+        start = getattr(self.problem, "start", None)
+        if self.settings.seed_start and start is not None:
+            keep = [creator.Individual(self.repaired(start))]
+        population = self.draw_population(keep)
         if population is None:
             return False
         self.population = population

@@ -30,6 +30,7 @@ ALGORITHM_FIELDS = (
     "restart_diversity",
     "restart_spread",
     "cma_sigma",
+    "seed_start",
 )
 
 #: the search methods: the paper's adaptive GA, and CMA-ES (studio.optimize.cmaes)
@@ -97,6 +98,9 @@ class AGASettings:
     # CMA-ES: initial step size as a fraction of the box (a uniform draw in
     # the box has a spread of 0.29 per variable)
     cma_sigma: float = 0.3
+    # the problem's own design (its project's variables) is one of the initial
+    # population, so a run never ends worse than where the designer started
+    seed_start: bool = False
 
     def __post_init__(self) -> None:
         self._check_types()
