@@ -17,6 +17,12 @@ PUBLISHED = {
     "sinusoid": 13.009,
     "drum": 4.020,
     "drum-fixed-width": 10.827,
+    # the general caged surfaces (8-ribbon frameworks)
+    "ellipsoid": 0.789,
+    "ellipsoid-fixed-width": 0.789,
+    "ellipsoid-printed": 1.233,
+    "caged-23": 6.414,
+    "caged-24": 6.947,
 }
 
 
