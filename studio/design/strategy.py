@@ -160,7 +160,6 @@ def strategies() -> tuple[str, ...]:
 
 def _load_builtin() -> None:
     # the built-in strategies register on import; imported here (not at the top)
-    # because they import this module for its dataclasses
-    if _REGISTRY:
-        return
+    # because they import this module for its dataclasses (a module imported
+    # once costs nothing the second time)
     from studio.design import caged_strategy, central_strategy  # noqa: F401
