@@ -23,6 +23,7 @@ PUBLISHED = {
     "ellipsoid-printed": 1.233,
     "caged-23": 6.414,
     "caged-24": 6.947,
+    "caged-24-full-frame": 2.160,  # the full-frame wedge reading (docs/results.md)
 }
 
 
