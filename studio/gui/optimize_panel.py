@@ -22,6 +22,7 @@ from PySide6.QtCore import QObject, Qt, QTimer, Signal
 from PySide6.QtGui import QPainter
 from PySide6.QtWidgets import (
     QCheckBox,
+    QComboBox,
     QFormLayout,
     QGridLayout,
     QHBoxLayout,
@@ -99,6 +100,11 @@ TIPS = {
     "width": "also optimise the ribbon width profile (w̄1, w̄2, fractions of the widest "
              "width) besides the sample points",
     "refine": "after the last generation, refine the best design by a local search",
+    "method": "the paper's adaptive genetic algorithm, or CMA-ES, which keeps improving "
+              "where the GA's population collapses on a framework's 24-60 variables "
+              "(docs/optimizer.md)",
+    "from_design": "the current design is one of the first generation, so the run never "
+                   "ends worse than it",
 }
 
 
@@ -170,8 +176,13 @@ class OptimizePanel(QWidget):
         self.workers.setSuffix(" process" if self.workers.value() == 1 else " processes")
         self.width_variables = QCheckBox("width variables w̄1, w̄2")
         self.refine = QCheckBox("refine the best locally")
+        self.method = QComboBox()
+        self.method.addItem("adaptive GA (paper)", "aga")
+        self.method.addItem("CMA-ES", "cmaes")
+        self.from_design = QCheckBox("start from the current design")
         form = QFormLayout()
-        for label, box, tip in (("Population", self.population, "population"),
+        for label, box, tip in (("Method", self.method, "method"),
+                                ("Population", self.population, "population"),
                                 ("Generations", self.generations, "generations"),
                                 ("Seed", self.seed, "seed"),
                                 ("Workers", self.workers, "workers")):
@@ -181,7 +192,9 @@ class OptimizePanel(QWidget):
             form.addRow(name, box)
         self.width_variables.setToolTip(TIPS["width"])
         self.refine.setToolTip(TIPS["refine"])
+        self.from_design.setToolTip(TIPS["from_design"])
         form.addRow(self.width_variables)
+        form.addRow(self.from_design)
         form.addRow(self.refine)
 
         self.start_button = QPushButton("Start")
@@ -274,6 +287,8 @@ class OptimizePanel(QWidget):
             seed=self.seed.value(),
             workers=self.workers.value(),
             refine=self.refine.isChecked(),
+            method=self.method.currentData(),
+            seed_start=self.from_design.isChecked(),
         )
 
     def start(self) -> None:

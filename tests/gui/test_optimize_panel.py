@@ -208,3 +208,18 @@ def test_generation_ticks_are_whole_generations_in_a_narrow_dock(make_window):
             assert 2 <= len(ticks) <= 11, (width, generations, ticks)
             label_px = panel.fontMetrics().horizontalAdvance(str(generations)) + 14
             assert len(ticks) * label_px <= width, (width, generations, ticks)
+
+
+def test_cmaes_from_the_current_design_is_chosen_in_the_panel(make_window, qtbot):
+    w, panel = _small_run(make_window, 6, 1)
+    panel.method.setCurrentIndex(panel.method.findData("cmaes"))
+    panel.from_design.setChecked(True)
+    settings = panel.settings()
+    assert settings.method == "cmaes" and settings.seed_start
+    with qtbot.waitSignal(panel.runFinished, timeout=240_000) as finished:
+        panel.start_button.click()
+    result = finished.args[0].result
+    assert result.settings["method"] == "cmaes"
+    # the current design (the straight meridian) was in the first generation
+    start = w.optimize_panel._problem_factory(False)
+    assert result.best_fitness <= start.evaluate(start.start).fitness + 1e-12
