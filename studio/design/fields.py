@@ -10,7 +10,11 @@ from studio.geometry.errors import shown
 
 #: the largest integer a field may hold before its range is even checked
 MAX_INT = 2**31
+
+
 def known_keys(obj: dict, known, path: str) -> None:
+    """Refuse keys of ``obj`` not in ``known`` (a misspelt optional key would
+    silently keep its default)."""
     unknown = sorted(str(k) for k in set(obj) - set(known))
     if unknown:
         names = ", ".join(shown(k, 30) for k in unknown[:5])
@@ -21,6 +25,7 @@ def known_keys(obj: dict, known, path: str) -> None:
 
 
 def field(obj: dict, key: str, types, path: str):
+    """``obj[key]``, which must be one of ``types`` (not a bool)."""
     if key not in obj:
         raise DesignError(f"project file: missing field {path}")
     value = obj[key]
@@ -33,12 +38,14 @@ def field(obj: dict, key: str, types, path: str):
 
 
 def num(obj: dict, key: str, path: str) -> float:
+    """``obj[key]`` as a finite float."""
     if key not in obj:
         raise DesignError(f"project file: missing field {path}")
     return number(obj[key], path)
 
 
 def number(value, path: str) -> float:
+    """``value`` as a finite float (not a bool, not a string)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise DesignError(f"project file: {path} must be a finite number, got {shown(value)}")
     try:
@@ -49,6 +56,7 @@ def number(value, path: str) -> float:
 
 
 def int_field(obj: dict, key: str, path: str) -> int:
+    """``obj[key]`` as a small integer (not a bool)."""
     if key not in obj:
         raise DesignError(f"project file: missing field {path}")
     value = obj[key]
@@ -61,6 +69,7 @@ def int_field(obj: dict, key: str, path: str) -> int:
 
 
 def points(value, path: str):
+    """A list of [y, z] (mm) as a tuple of pairs, or None."""
     if value is None:
         return None
     if not isinstance(value, list) or not value:
@@ -80,6 +89,7 @@ def points(value, path: str):
 
 
 def thickness(obj: dict, path: str):
+    """``obj["thickness"]``: a rule string "Ls/<divisor>" or a value in mm."""
     if "thickness" not in obj:
         raise DesignError(f"project file: missing field {path}")
     value = obj["thickness"]
@@ -89,6 +99,7 @@ def thickness(obj: dict, path: str):
 
 
 def widths(value, path: str):
+    """[w1, w2] as a pair of floats, or None."""
     if value is None:
         return None
     if not isinstance(value, list) or len(value) != 2:
