@@ -3,13 +3,13 @@ spec, and checked for the rotational symmetry the central strategy needs."""
 
 from __future__ import annotations
 
-import importlib
 import math
 import weakref
 
 import numpy as np
 
 from studio.design.errors import DesignError
+from studio.geometry import presets
 from studio.geometry.errors import shown
 
 
@@ -17,10 +17,6 @@ def resolve_surface(spec):
     """A Surface from a preset name (str) or a surface spec (dict), its domain
     D already found: a surface whose D is unbounded, degenerate or not
     star-shaped is refused here, as a DesignError, not in the middle of a design."""
-    try:
-        presets = importlib.import_module("studio.geometry.presets")
-    except ModuleNotFoundError as exc:
-        raise DesignError("surface presets are not available (studio.geometry.presets)") from exc
     try:
         if isinstance(spec, str):
             surface = presets.load_preset(spec)

@@ -13,37 +13,35 @@ missing keys, raise SurfaceError naming them.
 
 from __future__ import annotations
 
-import importlib
-
 from studio.geometry.errors import shown
+from studio.geometry.explicit import ExplicitSurface
+from studio.geometry.implicit import ImplicitSurface
+from studio.geometry.parametric import ParametricSurface
+from studio.geometry.revolution import RevolutionSurface
 from studio.geometry.surface import Surface, SurfaceError
 
-#: kind -> (module, class, required keys, optional keys, {spec key: constructor argument})
+#: kind -> (class, required keys, optional keys, {spec key: constructor argument})
 KINDS = {
     "implicit": (
-        "studio.geometry.implicit",
-        "ImplicitSurface",
+        ImplicitSurface,
         ("F",),
         ("side", "scale", "region", "center", "extent", "height", "name"),
         {"F": "F_text"},
     ),
     "explicit": (
-        "studio.geometry.explicit",
-        "ExplicitSurface",
+        ExplicitSurface,
         ("f", "y_range", "z_range"),
         ("scale", "clip_to_platform", "region", "center", "extent", "name"),
         {"f": "f_text"},
     ),
     "parametric": (
-        "studio.geometry.parametric",
-        "ParametricSurface",
+        ParametricSurface,
         ("x", "y", "z", "alpha_range", "beta_range"),
         ("scale", "parameters", "center", "name"),
         {"x": "x_text", "y": "y_text", "z": "z_text"},
     ),
     "revolution": (
-        "studio.geometry.revolution",
-        "RevolutionSurface",
+        RevolutionSurface,
         ("control_points",),
         ("scale", "name"),
         {},
@@ -62,7 +60,7 @@ def surface_from_spec(spec: dict) -> Surface:
             if kind is not None
             else f"a surface spec needs a 'kind' ({', '.join(KINDS)})"
         )
-    modname, clsname, required, optional, rename = KINDS[kind]
+    cls, required, optional, rename = KINDS[kind]
     missing = [k for k in required if k not in spec]
     if missing:
         raise SurfaceError(f"{kind} surface spec is missing {', '.join(repr(k) for k in missing)}")
@@ -75,6 +73,5 @@ def surface_from_spec(spec: dict) -> Surface:
         raise SurfaceError(
             f"unknown key(s) {names} in {kind} surface spec (allowed: {allowed})"
         )
-    cls = getattr(importlib.import_module(modname), clsname)
     kwargs = {rename.get(k, k): v for k, v in spec.items() if k != "kind"}
     return cls(**kwargs)
