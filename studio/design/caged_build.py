@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
+from dataclasses import replace
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
@@ -36,13 +37,13 @@ from studio.design.caged import CagedDesign, cuts_of
 from studio.design.central import slenderness_problem, thickness_of
 from studio.design.centroid import integrate_centroid, projection_path
 from studio.design.errors import DesignError
-from studio.design.loads import end_loads_at, framework_beta
+from studio.design.loads import end_loads_at, framework_beta, wrap_angle
 from studio.design.precursor import OUTLINE_PER_ELEMENT, build_precursor, flat_state
 from studio.design.ribbons import Ribbon, below_platform, outline_fold
 from studio.design.strategy import Copy, FrameworkBuild, Joint
 from studio.design.surfaces import _memo, resolve_surface, rim_points
 from studio.design.target import target_ribbon
-from studio.design.validity import _inside, _segments_cross, path_problems
+from studio.design.validity import _inside, _segments_cross, path_problems, proper_crossings
 from studio.design.width import normalised_width
 from studio.geometry.surface import SurfaceError
 
@@ -50,10 +51,6 @@ from studio.geometry.surface import SurfaceError
 HALF_SAMPLES = 16
 #: samples of a whole cutting line for the inside-D and self-crossing checks
 LINE_SAMPLES = 48
-
-
-def _wrap(a):
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 class Layout:
@@ -104,13 +101,8 @@ def _crossings(halves: list[np.ndarray], owners: list[tuple[int, int, int]]) -> 
     keep = w[i] != w[j]
     i, j = i[keep], j[keep]
     a, b, c, d = s[i, 0], s[i, 1], s[j, 0], s[j, 1]
-
-    def orient(o, u, v):
-        return (u[:, 0] - o[:, 0]) * (v[:, 1] - o[:, 1]) - (u[:, 1] - o[:, 1]) * (v[:, 0] - o[:, 0])
-
     scale = float(np.max(np.hypot(*(s[:, 1] - s[:, 0]).T))) ** 2
-    tol = 1e-9 * scale
-    hit = (orient(a, b, c) * orient(a, b, d) < -tol) & (orient(c, d, a) * orient(c, d, b) < -tol)
+    hit = proper_crossings(a, b, c, d, 1e-9 * scale)
     if not hit.any():
         return None
     k = int(np.flatnonzero(hit)[0])
@@ -130,9 +122,9 @@ def _order_problem(cuts: np.ndarray, center) -> str | None:
     ang = np.arctan2(*(cuts[:, :, [0, 3]] - np.asarray(center)).transpose(3, 0, 1, 2)[::-1])
     # arm (ribbon r, end e): its lines' ends ang[r, 0, e], ang[r, 1, e]
     a1, a2 = ang[:, 0, :].ravel(), ang[:, 1, :].ravel()
-    half = 0.5 * np.abs(_wrap(a1 - a2))
-    mid = a2 + 0.5 * _wrap(a1 - a2)
-    gap = np.abs(_wrap(mid[:, None] - mid[None, :]))
+    half = 0.5 * np.abs(wrap_angle(a1 - a2))
+    mid = a2 + 0.5 * wrap_angle(a1 - a2)
+    gap = np.abs(wrap_angle(mid[:, None] - mid[None, :]))
     over = gap < half[:, None] + half[None, :] - 1e-9
     np.fill_diagonal(over, False)
     if not over.any():
@@ -300,7 +292,7 @@ def build_caged(design: CagedDesign, surface=None, rtol: float = CAGED_RTOL) -> 
         fold = outline_fold(S_fine, states[:, 2], w_fine)
         if fold:
             raise DesignError(f"ribbon {lay.index + 1}: {fold}")
-        dpsi = float(_wrap(_psi_at_joint(target, n_back) - states[n_back * every, 2]))
+        dpsi = float(wrap_angle(_psi_at_joint(target, n_back) - states[n_back * every, 2]))
         flat_ref, psi_ref = flat_state(states[[0, -1]], c, dpsi)
         parts.append((lay, line, S_fine, states, target, w_fine, n_back, dpsi, flat_ref,
                       psi_ref))
@@ -323,6 +315,4 @@ def build_caged(design: CagedDesign, surface=None, rtol: float = CAGED_RTOL) -> 
 
 
 def _with_width(target, width):
-    from dataclasses import replace
-
     return replace(target, width=np.asarray(width, dtype=float))

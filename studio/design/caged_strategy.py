@@ -25,6 +25,7 @@ from studio.design.caged import (
     orbits,
     point_name,
     ribbon_orbits,
+    snap_ends,
 )
 from studio.design.caged_build import build_caged, check_layout
 from studio.design.central import WIDTH_MAX, WIDTH_MIN
@@ -201,7 +202,7 @@ class CagedStrategy:
         for o, theta, r in plan:
             value = theta if r is None else c + r * (next(rims) - c)
             cuts = _set_orbit(cuts, o, value, c, surface, snap=False)
-        cuts = _snap(cuts.reshape(design.n_ribbons, 2, 4, 2), surface).reshape(-1, 2)
+        cuts = snap_ends(cuts.reshape(design.n_ribbons, 2, 4, 2), surface).reshape(-1, 2)
         over: dict = {"cuts": cuts.reshape(design.n_ribbons, 2, 4, 2)}
         if k < len(x):
             w = np.ones((design.n_ribbons, 2)) if design.widths is None else np.array(
@@ -262,12 +263,6 @@ def _set_orbit(flat: np.ndarray, orbit, value, c, surface, snap: bool = True) ->
         else:
             out[k] = v
     return out
-
-
-def _snap(cuts: np.ndarray, surface) -> np.ndarray:
-    from studio.design.caged import snap_ends
-
-    return snap_ends(cuts, surface)
 
 
 CAGED = register(CagedStrategy())

@@ -56,7 +56,8 @@ class EndLoad:
     twist: float  # tau, rad: rotation about e1 the wedge cannot build
 
 
-def _wrap(a):
+def wrap_angle(a):
+    """Angles (rad) wrapped to [-pi, pi)."""
     return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
@@ -120,7 +121,7 @@ def end_loads(
     else:
         chord_t = _chord_angle(target.points[0], target.points[-1])
         chord_f = _chord_angle(flat_ref[0], flat_ref[1])
-        candidates = (float(_wrap(chord_t - chord_f)),)
+        candidates = (float(wrap_angle(chord_t - chord_f)),)
     best = None
     for beta in candidates:
         _, _, E3b = flat_frames(psi_ref + beta)
@@ -230,4 +231,4 @@ def framework_beta(
     step = 2.0 * math.pi / 25
     res = minimize_scalar(cost, bounds=(start - step, start + step), method="bounded",
                           options={"xatol": 1e-10})
-    return float(_wrap(res.x))
+    return float(wrap_angle(res.x))

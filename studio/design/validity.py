@@ -27,24 +27,24 @@ def _inside(surface, pts: np.ndarray) -> np.ndarray:
     return np.isfinite(x) & contains
 
 
+def _orient(o, u, w):
+    return (u[:, 0] - o[:, 0]) * (w[:, 1] - o[:, 1]) - (u[:, 1] - o[:, 1]) * (w[:, 0] - o[:, 0])
+
+
+def proper_crossings(a, b, c, d, tol: float) -> np.ndarray:
+    """Which segments a-b cross segments c-d (rows of (m, 2) arrays, mm) at an
+    interior point of both; ``tol`` (mm^2) keeps touching and collinear
+    segments out."""
+    return ((_orient(a, b, c) * _orient(a, b, d) < -tol)
+            & (_orient(c, d, a) * _orient(c, d, b) < -tol))
+
+
 def _segments_cross(p: np.ndarray) -> bool:
     """Whether a polyline (M, 2) crosses itself (non-adjacent segments intersect)."""
     a, b = p[:-1], p[1:]
-    d = b - a
-    m = len(a)
-    i, j = np.triu_indices(m, k=2)
-
-    def orient(o, u, w):
-        return (u[:, 0] - o[:, 0]) * (w[:, 1] - o[:, 1]) - (u[:, 1] - o[:, 1]) * (w[:, 0] - o[:, 0])
-
-    o1 = orient(a[i], b[i], a[j])
-    o2 = orient(a[i], b[i], b[j])
-    o3 = orient(a[j], b[j], a[i])
-    o4 = orient(a[j], b[j], b[i])
-    scale = float(np.max(np.hypot(*d.T))) ** 2
-    tol = 1e-12 * scale
-    cross = (o1 * o2 < -tol) & (o3 * o4 < -tol)
-    return bool(np.any(cross))
+    i, j = np.triu_indices(len(a), k=2)
+    scale = float(np.max(np.hypot(*(b - a).T))) ** 2
+    return bool(np.any(proper_crossings(a[i], b[i], a[j], b[j], 1e-12 * scale)))
 
 
 def path_problems(surface, path: ProjectionPath) -> list[str]:
