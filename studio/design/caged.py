@@ -26,15 +26,12 @@ from typing import ClassVar
 
 import numpy as np
 
-from studio.design.central import WIDTH_MAX, WIDTH_MIN, thickness_of
+from studio.design.central import WIDTH_MAX, WIDTH_MIN, check_layout_fields, check_release
 from studio.design.errors import DesignError
 from studio.design.limits import (
     ELEMENTS,
     MAX_RIBBON_ELEMENTS,
     N_RIBBONS,
-    PHI0,
-    finite_number,
-    in_range,
 )
 from studio.design.material import Material
 from studio.design.surfaces import _memo, rim_points
@@ -123,15 +120,8 @@ class CagedDesign:
                 raise DesignError(f"symmetry must be a list of mirrors from {list(MIRRORS)}, "
                                   f"got {shown(self.symmetry)}")
             object.__setattr__(self, "symmetry", tuple(sorted(set(self.symmetry))))
-        phi0 = finite_number(self.phi0, "phi0")
-        object.__setattr__(self, "phi0", in_range(phi0, PHI0, "phi0", "rad (-2 pi to 2 pi)"))
-        a = finite_number(self.central_fraction, "central_fraction")
-        if not 0.0 <= a < 0.5:
-            raise DesignError(f"central_fraction must lie in [0, 0.5), got {a}")
-        object.__setattr__(self, "central_fraction", a)
-        thickness_of(self.thickness, 1.0)  # validates the rule
-        if self.release not in ("radial", "frame"):
-            raise DesignError(f"release must be 'radial' or 'frame', got {shown(self.release)}")
+        check_layout_fields(self)
+        check_release(self)
         if self.wedge not in ("incline", "full"):
             raise DesignError(f"wedge must be 'incline' or 'full', got {shown(self.wedge)}")
         if not isinstance(self.material, Material):

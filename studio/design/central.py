@@ -116,13 +116,7 @@ class CentralDesign:
                     f"points must be one or more (y, z) pairs, got {shown(self.points)}"
                 )
             object.__setattr__(self, "points", pts)
-        phi0 = _number(self.phi0, "phi0")
-        object.__setattr__(self, "phi0", in_range(phi0, PHI0, "phi0", "rad (-2 pi to 2 pi)"))
-        a = _number(self.central_fraction, "central_fraction")
-        if not 0.0 <= a < 0.5:
-            raise DesignError(f"central_fraction must lie in [0, 0.5), got {a}")
-        object.__setattr__(self, "central_fraction", a)
-        thickness_of(self.thickness, 1.0)  # validates the rule
+        check_layout_fields(self)
         if self.widths is not None:
             try:
                 w = tuple(_number(v, "a width variable") for v in self.widths)
@@ -131,8 +125,7 @@ class CentralDesign:
             if len(w) != 2 or not all(WIDTH_MIN <= v <= WIDTH_MAX for v in w):
                 raise DesignError(f"widths must be (w1, w2) in [0.05, 1], got {shown(self.widths)}")
             object.__setattr__(self, "widths", w)
-        if self.release not in ("radial", "frame"):
-            raise DesignError(f"release must be 'radial' or 'frame', got {shown(self.release)}")
+        check_release(self)
         if not isinstance(self.material, Material):
             raise DesignError(f"material must be a Material, got {shown(self.material)}")
 
@@ -155,6 +148,24 @@ class CentralDesign:
             "widths": None if self.widths is None else list(self.widths),
             "release": self.release,
         }
+
+
+def check_layout_fields(design) -> None:
+    """Check and normalise the fields every strategy's design shares: phi0
+    (rad), central_fraction and the thickness rule (DesignError naming one)."""
+    phi0 = finite_number(design.phi0, "phi0")
+    object.__setattr__(design, "phi0", in_range(phi0, PHI0, "phi0", "rad (-2 pi to 2 pi)"))
+    a = finite_number(design.central_fraction, "central_fraction")
+    if not 0.0 <= a < 0.5:
+        raise DesignError(f"central_fraction must lie in [0, 0.5), got {a}")
+    object.__setattr__(design, "central_fraction", a)
+    thickness_of(design.thickness, 1.0)  # validates the rule
+
+
+def check_release(design) -> None:
+    """Refuse a release other than "radial" or "frame" (studio.design.loads)."""
+    if design.release not in ("radial", "frame"):
+        raise DesignError(f"release must be 'radial' or 'frame', got {shown(design.release)}")
 
 
 def thickness_of(rule: str | float, Ls: float) -> float:
