@@ -35,6 +35,11 @@ from studio.geometry.errors import shown
 
 #: normalised width bounds (Sec. 2.5.1)
 WIDTH_MIN, WIDTH_MAX = 0.05, 1.0
+#: control values k of a width profile, and the minimum width's range (mm)
+PROFILE_CONTROLS = (2, 16)
+MIN_WIDTH_MM = (1e-3, 10.0)
+#: the default minimum manufacturable width (mm)
+DEFAULT_MIN_WIDTH = 0.5
 
 _RULE = re.compile(r"^\s*Ls\s*/\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*$")
 
@@ -53,7 +58,11 @@ class CentralDesign:
     ``thickness`` is a rule "Ls/<divisor>" or a fixed value in mm. ``widths``
     (w1, w2) in [0.05, 1] scale the width by a spline through
     (w1, w2, 1, w2, w1) at S = 0, Ls/4, Ls/2, 3Ls/4, Ls (eq. 16); None keeps
-    the full width of eq. 8. ``elements`` is the mesh of one ribbon: every
+    the full width of eq. 8. ``width_profile`` (k = 2..16 values in (0, 1],
+    instead of ``widths``) scales it by a PCHIP through them at evenly spaced
+    |S - Ls/2| / (Ls/2) from the joint (first) to the bonded end (last);
+    the cut width is then never below ``min_width`` (mm, clipped: see
+    studio.design.width.profiled_width). ``elements`` is the mesh of one ribbon: every
     array is sampled at its ``elements + 1`` nodes. ``release`` is how the
     bonding sites move when the substrate is released: "radial" (an
     equal-biaxial prestrain, the default) or "frame" (the precursor turned so
@@ -70,6 +79,8 @@ class CentralDesign:
     material: Material = field(default_factory=Material)
     elements: int = 60
     release: str = "radial"
+    width_profile: tuple[float, ...] | None = None
+    min_width: float = DEFAULT_MIN_WIDTH
 
     #: the strategy that builds this design (studio.design.strategy)
     strategy: ClassVar[str] = "central"
@@ -125,6 +136,7 @@ class CentralDesign:
             if len(w) != 2 or not all(WIDTH_MIN <= v <= WIDTH_MAX for v in w):
                 raise DesignError(f"widths must be (w1, w2) in [0.05, 1], got {shown(self.widths)}")
             object.__setattr__(self, "widths", w)
+        check_profile_fields(self)
         check_release(self)
         if not isinstance(self.material, Material):
             raise DesignError(f"material must be a Material, got {shown(self.material)}")
@@ -134,11 +146,12 @@ class CentralDesign:
             self.surface, sort_keys=True
         )
         return hash((surface, self.n_ribbons, self.points, self.phi0, self.central_fraction,
-                     self.thickness, self.widths, self.material, self.elements, self.release))
+                     self.thickness, self.widths, self.material, self.elements, self.release,
+                     self.width_profile, self.min_width))
 
     def variables(self) -> dict:
         """The strategy's variables as plain JSON data."""
-        return {
+        out = {
             "name": "central",
             "n_ribbons": self.n_ribbons,
             "points": None if self.points is None else [list(p) for p in self.points],
@@ -148,6 +161,13 @@ class CentralDesign:
             "widths": None if self.widths is None else list(self.widths),
             "release": self.release,
         }
+        # written only when a profile is set, so the other files stay what
+        # older studios read
+        if self.width_profile is not None:
+            out["width_profile"] = list(self.width_profile)
+        if self.width_profile is not None or self.min_width != DEFAULT_MIN_WIDTH:
+            out["min_width"] = self.min_width
+        return out
 
 
 def check_layout_fields(design) -> None:
@@ -160,6 +180,36 @@ def check_layout_fields(design) -> None:
         raise DesignError(f"central_fraction must lie in [0, 0.5), got {a}")
     object.__setattr__(design, "central_fraction", a)
     thickness_of(design.thickness, 1.0)  # validates the rule
+
+
+def check_profile_fields(design) -> None:
+    """Check and normalise width_profile (k values in (0, 1]) and min_width
+    (mm); DesignError naming the field."""
+    m = finite_number(design.min_width, "min_width")
+    object.__setattr__(design, "min_width", in_range(m, MIN_WIDTH_MM, "min_width", "mm"))
+    if design.width_profile is None:
+        return
+    if design.widths is not None:
+        raise DesignError(
+            "width_profile and widths are exclusive: give the k control values of "
+            "width_profile or the two width variables (w1, w2) of widths, not both"
+        )
+    try:
+        values = tuple(finite_number(v, "a width_profile value") for v in design.width_profile)
+    except TypeError as exc:
+        raise DesignError(
+            f"width_profile must be a list of numbers, got {shown(design.width_profile)}"
+        ) from exc
+    lo, hi = PROFILE_CONTROLS
+    if not lo <= len(values) <= hi:
+        raise DesignError(f"width_profile must have {lo}..{hi} control values, got {len(values)}")
+    bad = [v for v in values if not 0.0 < v <= WIDTH_MAX]
+    if bad:
+        raise DesignError(
+            f"width_profile values must lie in (0, 1] (w-bar: 1 is eq. 8's full width), "
+            f"got {bad[0]:g}"
+        )
+    object.__setattr__(design, "width_profile", values)
 
 
 def check_release(design) -> None:

@@ -13,16 +13,34 @@ import dataclasses
 
 import numpy as np
 
-from studio.design.central import WIDTH_MAX, WIDTH_MIN, CentralDesign, half_points, sample_sequence
+from studio.design.central import (
+    DEFAULT_MIN_WIDTH,
+    PROFILE_CONTROLS,
+    WIDTH_MAX,
+    WIDTH_MIN,
+    CentralDesign,
+    half_points,
+    sample_sequence,
+)
 from studio.design.errors import DesignError
-from studio.design.fields import field, int_field, known_keys, num, points, thickness, widths
+from studio.design.fields import (
+    field,
+    int_field,
+    known_keys,
+    num,
+    number,
+    points,
+    thickness,
+    widths,
+)
 from studio.design.ribbons import build_central, check_design
 from studio.design.strategy import FrameworkBuild, Handle, VariableSpace, register
 from studio.design.validity import repair_points
+from studio.geometry.errors import shown
 
 #: the keys of a central "strategy" object in a project file
 KEYS = ("name", "n_ribbons", "points", "phi0", "central_fraction", "thickness", "widths",
-        "release")
+        "release", "width_profile", "min_width")
 
 
 def _names(k: int) -> list[str]:
@@ -50,6 +68,9 @@ class CentralStrategy:
             material=common["material"],
             elements=common["elements"],
             release=_release(strategy),
+            width_profile=_profile(strategy.get("width_profile", None), "strategy.width_profile"),
+            min_width=num(strategy, "min_width", "strategy.min_width")
+            if "min_width" in strategy else DEFAULT_MIN_WIDTH,
         )
 
     def check(self, design: CentralDesign, surface) -> list[str]:
@@ -125,6 +146,22 @@ class CentralStrategy:
         if "w1" in space.names:
             out["widths"] = [float(x[2]), float(x[3])]
         return out
+
+
+def _profile(value, path: str):
+    """[w-bar_0, ..., w-bar_k-1] (joint to end) as a tuple of floats, or None."""
+    if value is None:
+        return None
+    if not isinstance(value, list) or not value:
+        raise DesignError(
+            f"project file: {path} must be a list of control values or null, got {shown(value)}"
+        )
+    lo, hi = PROFILE_CONTROLS
+    if not lo <= len(value) <= hi:
+        raise DesignError(
+            f"project file: {path} must have {lo}..{hi} control values, got {len(value)}"
+        )
+    return tuple(number(v, f"{path}[{i}]") for i, v in enumerate(value))
 
 
 def _release(strategy: dict) -> str:

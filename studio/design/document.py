@@ -5,7 +5,9 @@
      "strategy": {"name": "central", "n_ribbons": 8, "points": [[y, z], ...] | null,
                   "phi0": 1.5708, "central_fraction": 0.05,
                   "thickness": "Ls/900" | <mm>, "widths": [w1, w2] | null,
-                  "release": "radial" | "frame"},
+                  "release": "radial" | "frame",
+                  "width_profile": [w-bar_0 (joint), ..., w-bar_k-1 (end)] (optional),
+                  "min_width": <mm, default 0.5> (optional)},
      "material": {"E": 2500.0, "nu": 0.34},
      "mesh": {"elements": 60},
      "weights": {"w_C": 0.5, "w_e3": 0.25, "w_e1": 0.25}}
@@ -162,7 +164,8 @@ class DesignDocument:
 
 #: a design's field -> the prefix that makes it the file's path
 _PATHS = {k: "strategy." for k in (
-    "n_ribbons", "points", "phi0", "central_fraction", "thickness", "widths", "release")}
+    "n_ribbons", "points", "phi0", "central_fraction", "thickness", "widths", "release",
+    "width_profile", "min_width")}
 _PATHS["elements"] = "mesh."
 
 

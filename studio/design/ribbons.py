@@ -24,7 +24,7 @@ from studio.design.strategy import Copy, FrameworkBuild
 from studio.design.surfaces import resolve_surface, symmetry_problem
 from studio.design.target import TargetRibbon, hold_radius, state_width, target_ribbon
 from studio.design.validity import check_points
-from studio.design.width import normalised_width
+from studio.design.width import normalised_width, profiled_width
 from studio.geometry.surface import SurfaceError
 
 
@@ -205,7 +205,10 @@ def build_ribbon0(
         fold = outline_fold(S_fine, states[:, 2], full_fine)
         if fold:
             raise DesignError(fold)
-    width_fine = full_fine * normalised_width(S_fine, Ls, design.widths)
+    if design.width_profile is not None:
+        width_fine = profiled_width(full_fine, S_fine, Ls, design.width_profile, design.min_width)
+    else:
+        width_fine = full_fine * normalised_width(S_fine, Ls, design.widths)
     precursor = build_precursor(S_fine, states, line.start_yz, every, width_fine, thickness, beta)
     return Ribbon(index=0, angle=0.0, target=target, precursor=precursor, ends=ends)
 
