@@ -342,6 +342,8 @@ def _ribbon(rib: dict[str, Any], default_thickness: float | None) -> Ribbon:
 def _uses_width_variables(doc: dict[str, Any], ribbons: tuple[Ribbon, ...]) -> bool:
     strat = doc.get("strategy")
     if isinstance(strat, dict):
+        if strat.get("width_profile") is not None:
+            return True  # a width profile narrows the ribbons as the two variables do
         for key in ("width_variables", "widths", "variable_width", "sandwich"):
             if key in strat:
                 return bool(strat[key])

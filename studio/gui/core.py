@@ -550,7 +550,8 @@ def design_drawing(built: Any) -> dict:
     of a built design (a FrameworkBuild)."""
     design = getattr(built, "design", None)
     cuts = cutting_lines(design) if design is not None else []
-    centroid_2d, target_3d, precursor, wedges = [], [], [], []
+    sandwich = design is not None and is_sandwich(design)
+    centroid_2d, target_3d, precursor, thin, wedges = [], [], [], [], []
     for r in built.ribbons:
         pts = np.asarray(r.target.points, dtype=float)
         target_3d.append(pts)
@@ -559,10 +560,47 @@ def design_drawing(built: Any) -> dict:
         left = np.asarray(p.outline_left, dtype=float)[:, 1:3]
         right = np.asarray(p.outline_right, dtype=float)[:, 1:3]
         precursor.append(np.vstack([left, right[::-1]]))
+        if sandwich:
+            thin.append(_thin_outline(r))
         for end in r.ends:
             wedges.append(_wedge(r, end))
     return {"centroid_2d": centroid_2d, "target_3d": target_3d, "precursor": precursor,
-            "wedges": wedges, "cutting_2d": cuts}
+            "thin_precursor": thin, "wedges": wedges, "cutting_2d": cuts}
+
+
+def is_sandwich(doc: Any) -> bool:
+    """Whether the design narrows its ribbons below eq. 8's width (the two width
+    variables or a width profile), so that a thin full-width layer is cut too
+    and closes the gaps the narrower ribbons leave (Sec. 2.5.1)."""
+    design = _design(doc)
+    return (getattr(design, "widths", None) is not None
+            or getattr(design, "width_profile", None) is not None)
+
+
+def _thin_outline(ribbon) -> np.ndarray:
+    """The thin layer's flat outline of one ribbon, closed (M, 2) of (y, z) mm:
+    the flat centroid +- w/2 along E2 at the full width w of eq. 8, at the nodes
+    (the width is piecewise smooth between them)."""
+    p = ribbon.precursor
+    pts = np.asarray(p.points, dtype=float)[:, 1:3]
+    half = 0.5 * np.asarray(ribbon.target.width, dtype=float)[:, None]
+    e2 = np.asarray(p.E2, dtype=float)[:, 1:3]
+    return np.vstack([pts + half * e2, (pts - half * e2)[::-1]])
+
+
+def precursor_cut(outlines: list[np.ndarray]) -> list[np.ndarray]:
+    """What the laser cuts of one layer: the ribbons' closed outlines (M, 2) mm
+    united at the joint, as the export's CUT_THICK/CUT_THIN (studio.export),
+    every boundary ring an open (k, 2) array (exteriors first of each part)."""
+    import shapely
+    from shapely.geometry import Polygon
+
+    from studio.export.outline import contours
+
+    polys = [Polygon(o).buffer(0) for o in outlines if len(o) >= 3]
+    if not polys:
+        return []
+    return contours(shapely.unary_union(polys))
 
 
 def _wedge(ribbon, end) -> WedgeDraw:
@@ -631,11 +669,17 @@ def build_of(sim: Any) -> Any:
 
 def ribbons_to_draw(sim: Any) -> list[RibbonDraw]:
     out = []
-    for r in sim.ribbons:
+    build_ = getattr(sim, "build", None)
+    full = None
+    if build_ is not None and is_sandwich(sim.design):
+        # the thin layer is cut at eq. 8's width of each ribbon's own target
+        full = [np.asarray(b.target.width, dtype=float) for b in build_.ribbons]
+    for k, r in enumerate(sim.ribbons):
         triads = np.asarray(r.triads, dtype=float)
         out.append(RibbonDraw(points=np.asarray(r.points, dtype=float), e2=triads[:, :, 1],
                               width=np.asarray(r.width, dtype=float),
-                              u1=np.asarray(r.u1, dtype=float)))
+                              u1=np.asarray(r.u1, dtype=float),
+                              width_full=None if full is None else full[k]))
     return out
 
 

@@ -28,6 +28,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from studio.gui import core
+
 HANDLE_PX = 12  # handle diameter on screen, independent of zoom
 #: above this many handles their names are tooltips only (a caged layout has 65)
 LABELLED_HANDLES = 16
@@ -148,6 +150,8 @@ class LayoutView(QGraphicsView):
         self._show_precursor = False
         self._boundary = np.zeros((0, 2))
         self._precursor: list[np.ndarray] = []
+        self._thin: list[np.ndarray] = []
+        self._cut_rings: tuple[list[np.ndarray], list[np.ndarray]] | None = None
 
     # -- content -------------------------------------------------------------
     def set_domain(self, boundary: np.ndarray, clamp: Clamp | None,
@@ -216,11 +220,25 @@ class LayoutView(QGraphicsView):
         finally:
             self.syncing = False
 
-    def set_precursor(self, outlines: list[np.ndarray]) -> None:
-        """Flat precursor outlines (closed polylines (M, 2) in mm)."""
+    def set_precursor(self, outlines: list[np.ndarray],
+                      thin: list[np.ndarray] | None = None) -> None:
+        """Flat precursor outlines (closed polylines (M, 2) in mm), one per ribbon
+        at its cut width w'; ``thin`` the sandwich's thin layer at the full width
+        of eq. 8, one per ribbon (None or empty: no thin layer)."""
         self._precursor = [np.asarray(o, dtype=float) for o in outlines]
+        self._thin = [np.asarray(o, dtype=float) for o in (thin or [])]
+        self._cut_rings = None  # united when next drawn
         if self._show_precursor:
             self._draw_precursor()
+
+    def precursor_cut(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """The rings drawn for the precursor: the thick layer's cut and the thin
+        layer's (empty without one), each ring (k, 2) mm, united at the joint
+        as the DXF's CUT_THICK and CUT_THIN are."""
+        if self._cut_rings is None:
+            self._cut_rings = (core.precursor_cut(self._precursor),
+                               core.precursor_cut(self._thin))
+        return self._cut_rings
 
     def show_precursor(self, on: bool) -> None:
         """Toggle between the YZ layout and the flat precursor."""
@@ -264,13 +282,31 @@ class LayoutView(QGraphicsView):
         self._clear_precursor()
         if not self._precursor:
             return
-        pen = QPen(QColor("#a03000"), 0)
-        brush = QBrush(QColor(220, 120, 40, 60))
-        for outline in self._precursor:
-            self._precursor_items.append(
-                self.scene().addPath(polyline_path(outline, closed=True), pen, brush)
-            )
-        allpts = np.vstack(self._precursor)
+        thick, thin = self.precursor_cut()
+        # the real outline: what the laser cuts, the ribbons united at the joint
+        # (holes between arms stay holes: odd-even fill of all rings in one path)
+        for rings, pen, brush, z in (
+            (thin, QPen(QColor("#1878a0"), 0, Qt.PenStyle.DashLine),
+             QBrush(QColor(60, 170, 210, 45)), -1),
+            (thick, QPen(QColor("#a03000"), 0), QBrush(QColor(220, 120, 40, 90)), 0),
+        ):
+            if not rings:
+                continue
+            path = QPainterPath()
+            path.setFillRule(Qt.FillRule.OddEvenFill)
+            for ring in rings:
+                path.addPath(polyline_path(ring, closed=True))
+            item = self.scene().addPath(path, pen, brush)
+            item.setZValue(z)
+            self._precursor_items.append(item)
+        if thin:
+            note = QGraphicsSimpleTextItem("dashed: thin layer (full width, eq. 8)")
+            note.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIgnoresTransformations)
+            pts = np.vstack(thin)
+            note.setPos(to_scene(pts[:, 0].min(), pts[:, 1].max()))
+            self.scene().addItem(note)
+            self._precursor_items.append(note)
+        allpts = np.vstack(self._precursor + self._thin)
         (ymin, zmin), (ymax, zmax) = allpts.min(axis=0), allpts.max(axis=0)
         self._precursor_items += self._dimension(ymin, ymax, zmin, horizontal=True)
         self._precursor_items += self._dimension(zmin, zmax, ymax, horizontal=False)
@@ -294,7 +330,7 @@ class LayoutView(QGraphicsView):
     def _fit(self) -> None:
         rect = QRectF()
         if self._show_precursor and self._precursor:
-            pts = np.vstack(self._precursor)
+            pts = np.vstack(self._precursor + self._thin)
             (y0, z0), (y1, z1) = pts.min(axis=0), pts.max(axis=0)
             pad = 0.15 * max(y1 - y0, z1 - z0)  # room for the dimension lines
             rect = QRectF(to_scene(y0, z1), to_scene(y1 + pad, z0 - pad))

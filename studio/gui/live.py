@@ -38,6 +38,9 @@ class LiveResult:
     cutting_2d: list[np.ndarray] = field(default_factory=list)  # (N, 2), two per ribbon
     target_3d: list[np.ndarray] = field(default_factory=list)  # (N, 3) per ribbon
     precursor: list[np.ndarray] = field(default_factory=list)  # closed (M, 2) outlines
+    #: the sandwich's thin layer at eq. 8's full width, closed (M, 2) per ribbon
+    #: (empty: the design has no width variables, no thin layer is cut)
+    thin_precursor: list[np.ndarray] = field(default_factory=list)
     wedges: list[WedgeDraw] = field(default_factory=list)
     ribbons: list[RibbonDraw] = field(default_factory=list)  # assembled, empty if failed
     errors: dict[str, float] = field(default_factory=dict)  # fractions (0.04 = 4 %)

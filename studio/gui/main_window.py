@@ -463,6 +463,12 @@ class MainWindow(QMainWindow):
         v = bar.addMenu("&View")
         for name in ("top", "side", "iso"):
             self._action(v, f"Camera: {name}", lambda _=False, n=name: self.view3d.set_camera(n))
+        self.thin_layer_action = QAction("Sandwich thin layer", self, checkable=True,
+                                         checked=True)
+        self.thin_layer_action.setToolTip("the thin full-width layer (eq. 8) under ribbons "
+                                          "narrowed by width variables or a width profile")
+        self.thin_layer_action.toggled.connect(self.view3d.set_thin_layer_visible)
+        v.addAction(self.thin_layer_action)
         v.addSeparator()
         self._action(v, "Save screenshot…", self.save_screenshot)
         v.addSeparator()
@@ -692,7 +698,7 @@ class MainWindow(QMainWindow):
         if result is not None:
             self.layout_view.set_centroid_lines(result.centroid_2d)
             self.layout_view.set_cutting_lines(result.cutting_2d)
-            self.layout_view.set_precursor(result.precursor)
+            self.layout_view.set_precursor(result.precursor, result.thin_precursor)
             self.view3d.set_target_lines(result.target_3d, render=False)
         else:
             self.layout_view.set_centroid_lines([])
@@ -749,7 +755,7 @@ class MainWindow(QMainWindow):
             self._sync_points(self.state.document)
         self.layout_view.set_centroid_lines(result.centroid_2d)
         self.layout_view.set_cutting_lines(result.cutting_2d)
-        self.layout_view.set_precursor(result.precursor)
+        self.layout_view.set_precursor(result.precursor, result.thin_precursor)
         # one render per applied result: in software GL (Xvfb) a render is the
         # most expensive part of an update
         self.view3d.set_target_lines(result.target_3d, render=False)

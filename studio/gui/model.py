@@ -19,6 +19,9 @@ class RibbonDraw:
     e2: np.ndarray  # (N, 3) in-plane width direction of the section
     width: np.ndarray  # (N,) mm
     u1: np.ndarray  # (N,) out-of-plane displacement, mm (colour)
+    #: the sandwich's thin layer: the full width w(S) of eq. 8 at the same nodes
+    #: (mm); None for a design without width variables (no thin layer is cut)
+    width_full: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

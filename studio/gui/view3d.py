@@ -1,4 +1,5 @@
-"""The 3D view: target surface, target centroid lines, assembled ribbons, wedges.
+"""The 3D view: target surface, target centroid lines, assembled ribbons (and the
+sandwich's thin layer), wedges.
 
 It takes plain arrays (no core objects), so it can be fed by the live solve,
 the optimiser's best design or a loaded project alike. Every VTK object is
@@ -9,6 +10,7 @@ case while a handle is dragged.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
 
@@ -83,6 +85,36 @@ def strip_mesh(ribbons: list[RibbonDraw]) -> pv.PolyData:
     mesh.point_data["Normals"] = np.vstack(normals)
     mesh.point_data.active_normals_name = "Normals"
     mesh.point_data.active_scalars_name = "U1 (mm)"
+    return mesh
+
+
+#: the thin layer is drawn this fraction of the ribbon's length under the thick
+#: one (along e1, the underside): apart enough for the depth buffer, close
+#: enough to read as one sandwich
+THIN_OFFSET = 0.004
+THIN_COLOUR = "#7fc8e0"
+
+
+def thin_layer_mesh(ribbons: list[RibbonDraw]) -> pv.PolyData:
+    """The sandwich's thin layer (Sec. 2.5.1): a strip of the full width w(S) of
+    eq. 8 along each assembled ribbon that has one (``width_full``), just under
+    the thick strip, so the gaps the narrower thick ribbons leave show in it."""
+    layers = []
+    for r in ribbons:
+        if r.width_full is None:
+            continue
+        p = np.asarray(r.points, dtype=float)
+        if len(p) < 2:
+            continue
+        e2 = np.asarray(r.e2, dtype=float)
+        nrm = np.cross(e2, np.gradient(p, axis=0))
+        nrm /= np.maximum(np.linalg.norm(nrm, axis=1), 1e-12)[:, None]
+        length = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+        layers.append(dataclasses.replace(r, points=p + THIN_OFFSET * length * nrm,
+                                          width=np.asarray(r.width_full, dtype=float)))
+    mesh = strip_mesh(layers)
+    if "U1 (mm)" in mesh.point_data:
+        mesh.point_data.remove("U1 (mm)")  # one colour: U1 belongs to the thick ribbons
     return mesh
 
 
@@ -190,6 +222,9 @@ class View3D(QWidget):
         self._wedge_mesh: pv.PolyData | None = None
         self._wedge_actor = None
         self._best_actor = None
+        self._thin_mesh: pv.PolyData | None = None
+        self._thin_actor = None
+        self._thin_visible = True
         self._camera_set = False
         self._closed = False
         self._fast = False
@@ -285,6 +320,7 @@ class View3D(QWidget):
             if -0.05 < lo < 0.0:
                 lo = 0.0  # a bonded end's round-off below the substrate reads "-0.0" at %.1f
             self.plotter.update_scalar_bar_range((lo, hi if hi > lo else lo + 1e-9))
+        self._set_thin(ribbons)
         self._set_wedges(list(wedges))
         if render:
             self.render()
@@ -296,6 +332,46 @@ class View3D(QWidget):
         if self._ribbon_actor is None:
             return None
         return np.array(self._ribbon_actor.mapper.dataset.points)
+
+    def _set_thin(self, ribbons: list[RibbonDraw]) -> None:
+        mesh = thin_layer_mesh(ribbons)
+        old = self._thin_mesh
+        if old is not None and mesh.n_points and old.n_points == mesh.n_points \
+                and old.n_cells == mesh.n_cells:
+            old.points[:] = mesh.points  # same strips: move them in place
+            old.point_data["Normals"][:] = mesh.point_data["Normals"]
+            old.Modified()
+            return
+        if self._thin_actor is not None:
+            self.plotter.remove_actor(self._thin_actor, render=False)
+            self._thin_actor = None
+        self._thin_mesh = None
+        if mesh.n_points:
+            self._thin_mesh = mesh
+            self._thin_actor = self.plotter.add_mesh(
+                mesh, color=THIN_COLOUR, scalars=None, name="thin-layer", render=False,
+                show_scalar_bar=False,
+            )
+            self._thin_actor.GetProperty().SetInterpolationToGouraud()
+            self._thin_actor.SetVisibility(self._thin_visible)
+
+    def set_thin_layer_visible(self, on: bool) -> None:
+        """Show or hide the sandwich's thin layer (drawn only for designs that have one)."""
+        self._thin_visible = bool(on)
+        if self._thin_actor is not None:
+            self._thin_actor.SetVisibility(self._thin_visible)
+        self.render()
+
+    @property
+    def thin_layer_shown(self) -> bool:
+        """Whether a thin layer is drawn and visible now (tests)."""
+        return self._thin_actor is not None and bool(self._thin_actor.GetVisibility())
+
+    def drawn_thin_points(self) -> np.ndarray | None:
+        """The coordinates the thin layer's actor draws (tests)."""
+        if self._thin_actor is None:
+            return None
+        return np.array(self._thin_actor.mapper.dataset.points)
 
     def _set_wedges(self, wedges: list[WedgeDraw]) -> None:
         mesh = wedges_mesh(wedges)
@@ -355,10 +431,11 @@ class View3D(QWidget):
             self.plotter.interactor.update()
 
     def clear_ribbons(self) -> None:
-        for actor in (self._ribbon_actor, self._wedge_actor):
+        for actor in (self._ribbon_actor, self._wedge_actor, self._thin_actor):
             if actor is not None:
                 self.plotter.remove_actor(actor, render=False)
         self._ribbon_actor = self._wedge_actor = self._ribbon_mesh = self._wedge_mesh = None
+        self._thin_actor = self._thin_mesh = None
         # the colour bar's range belongs to the ribbons just removed
         if "U1 (mm)" in self.plotter.scalar_bars:
             self.plotter.remove_scalar_bar("U1 (mm)", render=False)
