@@ -35,6 +35,14 @@ def add_design_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ribbons", type=int, metavar="n", help="number of ribbons (default 8)")
     p.add_argument("--elements", type=int, metavar="N", help="elements per ribbon (default 60)")
     p.add_argument("--widths", metavar="w1,w2", help="normalised width variables in [0.05, 1]")
+    p.add_argument("--width-profile", metavar="moment|v0,v1,...",
+                   help="central strategy: w-bar through k control values from the joint to "
+                   "the bonded end, or 'moment' for the closed form EI kappa = M0 - P X of a "
+                   "planar ribbon (docs/width-profiles.md)")
+    p.add_argument("--profile-controls", type=int, metavar="k",
+                   help="control values of --width-profile moment (2..16, default 8)")
+    p.add_argument("--min-width", type=float, metavar="mm",
+                   help="minimum manufacturable width of a width profile (mm, default 0.5)")
     p.add_argument("--central-fraction", type=float, metavar="a",
                    help="half length of the uniform centre, fraction of Ls (default 0.05)")
     p.add_argument("--thickness", metavar="t", help="thickness in mm, or a rule like Ls/900")
@@ -86,7 +94,51 @@ def document_from_args(args):
     over = _overrides(args, doc.design)
     if over:
         doc = dataclasses.replace(doc, design=dataclasses.replace(doc.design, **over))
-    return doc
+    return _with_profile(args, doc)
+
+
+def _with_profile(args, doc):
+    """The document with --width-profile / --min-width / --profile-controls applied."""
+    spec = getattr(args, "width_profile", None)
+    k = getattr(args, "profile_controls", None)
+    min_width = getattr(args, "min_width", None)
+    if spec is None and k is None and min_width is None:
+        return doc
+    if doc.design.strategy != "central":
+        raise UserError("--width-profile, --profile-controls and --min-width apply to the "
+                        "central strategy (a caged ribbon's width is set by its cutting lines "
+                        "and widths)")
+    if spec is not None and getattr(args, "widths", None) is not None:
+        raise UserError("--width-profile and --widths are exclusive: give one width scheme")
+    if k is not None and (spec or "").strip() != "moment":
+        raise UserError("--profile-controls sets the control count of --width-profile moment")
+    over = {}
+    if min_width is not None:
+        over["min_width"] = min_width
+    if spec is not None:
+        over["widths"] = None
+        if spec.strip() != "moment":
+            over["width_profile"] = _profile_values(spec)
+    design = dataclasses.replace(doc.design, **over)
+    if spec is not None and spec.strip() == "moment":
+        from studio.design.profile import DEFAULT_CONTROLS, moment_profile
+        from studio.design.surfaces import resolve_surface
+
+        profile = moment_profile(design, resolve_surface(design.surface),
+                                 DEFAULT_CONTROLS if k is None else k)
+        design = dataclasses.replace(design, width_profile=profile)
+    return dataclasses.replace(doc, design=design)
+
+
+def _profile_values(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise UserError(f"--width-profile must be 'moment' or numbers 'v0,v1,...', got "
+                        f"{text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise UserError(f"--width-profile values must be finite, got {text!r}")
+    return values
 
 
 def _overrides(args, design) -> dict:
@@ -138,7 +190,9 @@ def _summary(out: dict) -> str:
         f"{out['strategy']['name']} strategy on {name}",
         f"ribbons: {len(out['ribbons'])}, elements {len(r['S']) - 1} each",
         f"Ls = {r['length']:.4f} mm, t = {r['thickness']:.5f} mm, "
-        f"width {min(r['width']):.3f}..{max(r['width']):.3f} mm",
+        f"width {min(r['width']):.3f}..{max(r['width']):.3f} mm"
+        + (f" (width profile, min_width {out['strategy']['min_width']:g} mm)"
+           if out["strategy"].get("width_profile") else ""),
         f"precursor orientation beta = {math.degrees(r['precursor']['beta']):.3f} deg",
     ]
     for e in r["ends"]:

@@ -25,6 +25,8 @@ def add_parser(subparsers) -> None:
 
 
 def _summary(out: dict) -> str:
+    from studio.design.profile import manufacturing_lines
+
     e = out["errors"]
     s = out["solver"]
 
@@ -48,6 +50,7 @@ def _summary(out: dict) -> str:
           f"{pct(r['errors']['delta_C'])}, delta_e3 {pct(r['errors']['delta_e3'])}, delta_e1 "
           f"{pct(r['errors']['delta_e1'])}, delta_theta {pct(r['errors']['delta_theta'])})"
           for r in per),
+        *manufacturing_lines(out["manufacturing"]),
         *(f"warning: {w}" for w in out.get("warnings", [])),
     ])
 
@@ -56,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     from studio.assembly.report import solve_document
     from studio.assembly.simulate import SimulationError, simulate
     from studio.design.errors import DesignError
+    from studio.design.profile import manufacturing
     from studio.design.surfaces import resolve_surface
 
     try:
@@ -63,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
         surface = resolve_surface(doc.design.surface)
         sim = simulate(doc, surface=surface)
         out = solve_document(doc, sim, surface)
+        # what the cut parts need (issue 12): narrowest width, strain, the wedges' ends
+        out["manufacturing"] = manufacturing(sim.build, sim.max_strain)
     except (DesignError, SimulationError) as exc:
         raise UserError(str(exc)) from None
     if args.json is None:
