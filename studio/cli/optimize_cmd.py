@@ -39,6 +39,18 @@ def add_parser(subparsers) -> None:
     p.add_argument("--json", metavar="OUT", help="write the result here (- for stdout)")
     p.add_argument("--widths", action="store_true", help="also optimise the widths w1, w2")
     p.add_argument("--refine", action="store_true", help="polish the best by a local search")
+    p.add_argument("--refine-budget", type=int, default=None, metavar="N",
+                   help="evaluations of the local search (default 60)")
+    p.add_argument("--refine-method", choices=("Nelder-Mead", "Powell"), default=None,
+                   help="the local search (default Nelder-Mead)")
+    p.add_argument("--width-profile", metavar="moment|v0,v1,...",
+                   help="central strategy: optimise the k controls of a width profile, "
+                   "starting from the closed form ('moment', docs/width-profiles.md) or these "
+                   "values; the start is one of the initial population")
+    p.add_argument("--profile-controls", type=int, metavar="k",
+                   help="control values of --width-profile moment (2..16, default 8)")
+    p.add_argument("--min-width", type=float, metavar="mm",
+                   help="minimum manufacturable width of a width profile (mm, default 0.5)")
     p.add_argument(
         "--method", choices=("aga", "cmaes"), default="aga",
         help="aga: the paper's adaptive GA (default); cmaes: CMA-ES, for many variables",
@@ -158,11 +170,36 @@ def _settings(args: argparse.Namespace):
             refine=args.refine,
             method=args.method,
             restart_diversity=args.restart_diversity,
-            seed_start=bool(args.from_design),
+            # a width profile's start (the closed form) is the reason to use one
+            seed_start=bool(args.from_design or args.width_profile),
             **({} if args.cma_sigma is None else {"cma_sigma": args.cma_sigma}),
+            **({} if args.refine_budget is None else {"refine_budget": args.refine_budget}),
+            **({} if args.refine_method is None else {"refine_method": args.refine_method}),
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
+
+
+def _profile_arg(args: argparse.Namespace):
+    """--width-profile as "moment", a tuple of values or None (UserError if bad)."""
+    spec = args.width_profile
+    if args.profile_controls is not None and (spec or "").strip() != "moment":
+        raise UserError("--profile-controls sets the control count of --width-profile moment")
+    if spec is None:
+        return None
+    if args.widths:
+        raise UserError("--width-profile and --widths are exclusive: --width-profile makes its "
+                        "controls the width variables")
+    if spec.strip() == "moment":
+        return "moment"
+    try:
+        values = tuple(float(v) for v in spec.split(","))
+    except ValueError:
+        raise UserError(f"--width-profile must be 'moment' or numbers 'v0,v1,...', got "
+                        f"{spec!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise UserError(f"--width-profile values must be finite, got {spec!r}")
+    return values
 
 
 def _summary(result) -> str:
@@ -199,6 +236,9 @@ def result_document(result, args: argparse.Namespace, solve: dict | None, solve_
         "widths": bool(args.widths),
         "elements": args.elements,
     }
+    if args.width_profile is not None or args.min_width is not None:
+        out["problem"].update(width_profile=args.width_profile,
+                              profile_controls=args.profile_controls, min_width=args.min_width)
     out["solve"] = solve
     if solve_error:
         out["solve_error"] = solve_error
@@ -219,7 +259,9 @@ def run(args: argparse.Namespace) -> int:
     if args.verbose:
         logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
-        problem = central.build_problem(args.source, args.widths, args.elements)
+        problem = central.build_problem(
+            args.source, args.widths, args.elements, width_profile=_profile_arg(args),
+            controls=args.profile_controls, min_width=args.min_width)
     except DesignError as exc:
         raise UserError(str(exc)) from None
 

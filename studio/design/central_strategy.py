@@ -4,7 +4,8 @@ Its design is ``CentralDesign``; its build is n rotations of ribbon 0, which
 alone is solved (the shortcut the n-fold symmetry allows). The designer moves
 the sample points A1..Ak of the L half; -Ak..-A1 are their reflections
 through O and move with them. The optimization variables are A = (y_A, z_A)
-(one sample point, paper eq. 12) and optionally the widths (w1, w2) (eq. 17).
+(one sample point, paper eq. 12) and optionally the widths (w1, w2) (eq. 17),
+or, for a design with a width profile, its k control values b0..b(k-1).
 """
 
 from __future__ import annotations
@@ -37,6 +38,10 @@ from studio.design.ribbons import build_central, check_design
 from studio.design.strategy import FrameworkBuild, Handle, VariableSpace, register
 from studio.design.validity import repair_points
 from studio.geometry.errors import shown
+
+#: the lowest control value of a width profile the optimizer tries (the cut
+#: width is clipped at min_width anyway; w-bar must stay > 0)
+PROFILE_LOWER = 0.01
 
 #: the keys of a central "strategy" object in a project file
 KEYS = ("name", "n_ribbons", "points", "phi0", "central_fraction", "thickness", "widths",
@@ -116,7 +121,14 @@ class CentralStrategy:
         lower = [c[0], boundary[:, 1].min()]
         upper = [boundary[:, 0].max(), boundary[:, 1].max()]
         start = list(half_points(design, surface)[0])
-        if widths:
+        if widths and design.width_profile is not None:
+            # a design with a width profile optimises its k controls (joint .. end)
+            k = len(design.width_profile)
+            names += [f"b{j}" for j in range(k)]
+            lower += [PROFILE_LOWER] * k
+            upper += [WIDTH_MAX] * k
+            start += list(design.width_profile)
+        elif widths:
             names += ["w1", "w2"]
             lower += [WIDTH_MIN, WIDTH_MIN]
             upper += [WIDTH_MAX, WIDTH_MAX]
@@ -138,6 +150,8 @@ class CentralStrategy:
         over = {"points": ((float(x[0]), float(x[1])),)}
         if "w1" in space.names:
             over["widths"] = (float(x[2]), float(x[3]))
+        if "b0" in space.names:
+            over["width_profile"] = tuple(float(v) for v in x[2:])
         return dataclasses.replace(design, **over)
 
     def describe(self, space: VariableSpace, x: np.ndarray) -> dict:
@@ -145,6 +159,8 @@ class CentralStrategy:
         out = {"points": [[float(x[0]), float(x[1])]]}
         if "w1" in space.names:
             out["widths"] = [float(x[2]), float(x[3])]
+        if "b0" in space.names:
+            out["width_profile"] = [float(v) for v in x[2:]]
         return out
 
 

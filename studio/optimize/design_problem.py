@@ -2,7 +2,8 @@
 
 The strategy (studio.design.strategy) names the variables, their bounds and
 repair, and maps variables to a design: for the central strategy the sample
-point A = (y_A, z_A) (B = -A) and optionally the widths (w1, w2); for the
+point A = (y_A, z_A) (B = -A) and optionally the widths (w1, w2) or the k
+controls of a width profile; for the
 general caged strategy the representatives of the cutting lines' sample
 points under the surface's mirrors and optionally each ribbon's widths.
 Designs that cannot be built (a centroid that leaves D, cusps or crosses
@@ -110,6 +111,9 @@ class DesignProblem:
                 strategy[key] = "variables"
         if self.widths:
             strategy["widths"] = "variables"
+            if strategy.get("width_profile") is not None:
+                strategy["widths"] = None
+                strategy["width_profile"] = f"{len(strategy['width_profile'])} variables"
         return {
             "surface": d["surface"],
             "surface_spec": surface_spec(self.surface, d["surface"]),
@@ -128,12 +132,41 @@ class DesignProblem:
 CentralProblem = DesignProblem
 
 
-def build_problem(source: str, widths: bool = False, elements: int | None = None) -> DesignProblem:
-    """The problem for a preset name or a project file (DesignError if bad)."""
+def build_problem(source: str, widths: bool = False, elements: int | None = None,
+                  width_profile: str | tuple[float, ...] | None = None,
+                  controls: int | None = None,
+                  min_width: float | None = None) -> DesignProblem:
+    """The problem for a preset name or a project file (DesignError if bad).
+
+    ``width_profile`` "moment" starts from the closed form (studio.design.profile)
+    with ``controls`` values (default 8), a tuple from those values; either
+    makes the k controls variables (``widths`` implied). ``min_width`` (mm)
+    sets the design's minimum width first.
+    """
     doc = load_source(source)
+    over = {}
     if elements is not None:
-        doc = dataclasses.replace(doc, design=dataclasses.replace(doc.design, elements=elements))
-    return DesignProblem(doc, widths=widths)
+        over["elements"] = elements
+    if min_width is not None:
+        over["min_width"] = min_width
+    if width_profile is not None:
+        if doc.design.strategy != "central":
+            raise DesignError("a width profile applies to the central strategy")
+        over["widths"] = None
+        if not isinstance(width_profile, str):
+            over["width_profile"] = tuple(width_profile)
+    if over:
+        doc = dataclasses.replace(doc, design=dataclasses.replace(doc.design, **over))
+    if isinstance(width_profile, str):
+        from studio.design.profile import DEFAULT_CONTROLS, moment_profile
+
+        if width_profile != "moment":
+            raise DesignError(f"width profile must be 'moment' or values, got {width_profile!r}")
+        d = doc.design
+        profile = moment_profile(d, resolve_surface(d.surface),
+                                 DEFAULT_CONTROLS if controls is None else controls)
+        doc = dataclasses.replace(doc, design=dataclasses.replace(d, width_profile=profile))
+    return DesignProblem(doc, widths=widths or width_profile is not None)
 
 
 def best_document(problem: DesignProblem, x: np.ndarray) -> DesignDocument:
