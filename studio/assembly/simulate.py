@@ -11,20 +11,26 @@ every ribbon and their mean over the ribbons (eq. 21).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from studio.assembly.errors import PAPER_WEIGHTS, ShapeErrors, mean_errors, shape_errors
 from studio.assembly.framework import framework_model
-from studio.assembly.warm import transfer
 from studio.design.document import DesignDocument
 from studio.design.strategy import FrameworkBuild, strategy_of
 from studio.design.surfaces import resolve_surface
 from studio.geometry.errors import StudioInputError
 from studio.mechanics.model import FrameModel
 from studio.mechanics.results import Solution, SolverError
-from studio.mechanics.solver import Options, solve
+from studio.mechanics.solver import Options, PathSolver, solve
+
+#: most warm-started solves one continuation may take (intermediate designs
+#: and the design itself) before it gives up and the design is solved cold
+MAX_SUBSTEPS = 8
+#: the smallest sub-step, as a fraction of the whole move
+MIN_SUBSTEP = 1.0 / 32.0
 
 
 class SimulationError(StudioInputError, RuntimeError):
@@ -60,6 +66,10 @@ class Simulation:
     weights: tuple[float, float, float]
     ribbon_errors: tuple[ShapeErrors, ...] = ()  # each ribbon's (same order as ribbons)
     parts: tuple[np.ndarray, ...] = ()  # model node of each node of each solved ribbon
+    #: warm-started solves of intermediate designs this solve continued through
+    substeps: int = 0
+    #: a start was given, but the design was solved cold (from the flat precursor)
+    fallback: bool = False
 
     @property
     def max_strain(self) -> float:
@@ -154,6 +164,94 @@ def document_weights(doc: DesignDocument) -> tuple[float, float, float]:
     return (float(w["w_C"]), float(w["w_e3"]), float(w["w_e1"]))
 
 
+def _warm_only(model: FrameModel, options: Options | None, guess: Solution) -> Solution | None:
+    """The solver's warm start from ``guess`` alone (no full path behind it):
+    the solution, or None when Newton at load factor 1 does not reach an
+    accepted (stable, above the substrate) state. A guess on another
+    reference is carried onto the new precursor by the solver (see
+    studio.assembly.warm)."""
+    t0 = time.perf_counter()
+    ps = PathSolver(model, options)
+    if not ps.warm_start(guess):
+        return None
+    sol = ps.solution()
+    sol.path.wall_time = time.perf_counter() - t0
+    return sol
+
+
+def _moved_handles(strategy, before, after, surface) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(name, position in ``before``, in ``after``) of the handles that moved (mm),
+    one per group of symmetry partners (the strategy moves the partners along)."""
+    old = {h.name: h for h in strategy.handles(before, surface)}
+    out, covered = [], set()
+    for h in strategy.handles(after, surface):
+        o = old.get(h.name)
+        if not h.free or o is None or h.name in covered:
+            continue
+        p0, p1 = np.asarray(o.position, float), np.asarray(h.position, float)
+        if np.any(np.abs(p1 - p0) > 1e-12 * (1.0 + np.abs(p1))):
+            out.append((h.name, p0, p1))
+            covered.update(h.partners)
+    return out
+
+
+def _between(strategy, design, surface, moved, t: float):
+    """``design`` with each moved handle at the fraction ``t`` of its way from
+    where it was: an intermediate design of the move (0 < t < 1)."""
+    for name, p0, p1 in moved:
+        design = strategy.move_handle(design, surface, name, p0 + t * (p1 - p0))
+    return design
+
+
+def _continued(start: Simulation, design, surface, model: FrameModel,
+               options: Options | None) -> tuple[Solution | None, int]:
+    """Solve ``design`` (its model ``model``) warm from ``start``, continuing
+    along the move when the direct warm start fails.
+
+    A warm start converges to the nearby equilibrium only when the move is
+    small; when it does not, the move is cut into sub-steps (intermediate
+    designs with the moved handles part of the way, through the strategy's
+    own move_handle), each warm-started from the last, the step halved
+    after a failure and grown after a success. Returns (the solution or None
+    when the continuation gave up, the intermediate designs solved).
+    """
+    sol = _warm_only(model, options, start.solution)
+    if sol is not None:
+        return sol, 0
+    strategy = strategy_of(design)
+    try:
+        moved = _moved_handles(strategy, start.design, design, surface)
+    except StudioInputError:
+        return None, 0
+    if not moved or type(start.design) is not type(design):
+        return None, 0
+    prev_sol, prev_model = start.solution, start.model
+    done, step, solves, substeps = 0.0, 0.5, 1, 0
+    while solves < MAX_SUBSTEPS and step >= MIN_SUBSTEP:
+        t = min(1.0, done + step)
+        if t > 1.0 - 1e-12:
+            t, m = 1.0, model
+        else:
+            try:
+                inner = _between(strategy, design, surface, moved, t)
+                m, _ = framework_model(strategy.build(inner, surface), design.material)
+            except StudioInputError:  # an intermediate design that cannot be built
+                step *= 0.5
+                continue
+        solves += 1
+        got = None if m.n_nodes != prev_model.n_nodes else _warm_only(
+            m, options, prev_sol)
+        if got is None:
+            step *= 0.5
+            continue
+        if t == 1.0:
+            return got, substeps
+        prev_sol, prev_model, done = got, m, t
+        substeps += 1
+        step = min(2.0 * step, 1.0 - done)
+    return None, substeps
+
+
 def simulate(
     design,
     *,
@@ -168,8 +266,12 @@ def simulate(
     weights then apply unless ``weights`` is given; default the paper's).
     ``start``: a previous Simulation (best: its deformation is carried onto
     the new precursor, see studio.assembly.warm) or Solution of a nearby
-    design with the same mesh, to warm-start the solver (it falls back to the
-    full path when the warm start does not converge to an accepted state).
+    design with the same mesh, to warm-start the solver. From a Simulation,
+    a warm start that does not converge continues along the move in
+    sub-steps (intermediate designs, each warm-started from the last; the
+    result's ``substeps``); only when that gives up (or from a bare
+    Solution, when its warm start fails) is the design solved along the
+    full path from flat (the result's ``fallback``).
     Raises SimulationError naming the stage that failed.
     """
     if isinstance(design, DesignDocument):
@@ -185,14 +287,18 @@ def simulate(
     except StudioInputError as exc:  # DesignError, or a SurfaceError from a lazy query
         raise SimulationError(str(exc), "design") from exc
     model, parts = framework_model(build, design.material)
-    warm = start.solution if isinstance(start, Simulation) else start
-    if isinstance(start, Simulation):
-        # carry the last shape's local deformation onto the new precursor
-        warm = transfer(start.solution, start.model, model) or warm
-    if warm is not None and warm.n_nodes != model.n_nodes:
-        warm = None
+    substeps, sol = 0, None
     try:
-        sol = solve(model, options, start=warm)
+        if (isinstance(start, Simulation) and start.model.n_nodes == model.n_nodes
+                and not (options is not None and options.stops)):
+            sol, substeps = _continued(start, design, surface, model, options)
+            if sol is None:  # the continuation gave up: the full path from flat
+                sol = solve(model, options)
+        else:
+            warm = start.solution if isinstance(start, Simulation) else start
+            if warm is not None and warm.n_nodes != model.n_nodes:
+                warm = None
+            sol = solve(model, options, start=warm)
     except SolverError as exc:
         raise SimulationError(f"the assembly did not converge: {exc}", "solver",
                               exc.load_fraction) from exc
@@ -213,4 +319,5 @@ def simulate(
     errors = mean_errors([solved_errors[r] for r in build.solved])
     per_ribbon = tuple(solved_errors[c.source] for c in build.copies)
     return Simulation(design, build, model, sol, _assembled(build, sol, parts, triads), errors,
-                      tuple(weights), per_ribbon, parts)
+                      tuple(weights), per_ribbon, parts, substeps=substeps,
+                      fallback=start is not None and not sol.path.warm_start)

@@ -23,3 +23,62 @@ def test_transfer_keeps_element_lengths_of_the_new_precursor():
                    / np.linalg.norm(np.diff(a.model.nodes, axis=0), axis=1))
     got = np.linalg.norm(np.diff(guess.positions, axis=0), axis=1) / new_l0
     assert np.allclose(got, old_stretch, rtol=1e-9)  # no membrane strain is introduced
+
+
+# --- continuation along a move (issue 14: no cold fallback for moves <= 2 %) ---
+
+import dataclasses  # noqa: E402
+import math  # noqa: E402
+
+from studio.assembly.simulate import _warm_only  # noqa: E402
+from studio.design.surfaces import resolve_surface  # noqa: E402
+
+HEMI = resolve_surface("hemisphere")
+R_HEMI = 25.0  # mm, the hemisphere's radius: the surface size the 2 % refer to
+
+
+def _same_equilibrium(a, b):
+    """Two solutions of one design are the same state to the solver's tolerance
+    (utol: 1e-7 of the model length per Newton increment)."""
+    length = float(np.ptp(a.model.nodes, axis=0).max())
+    assert a.stable == b.stable
+    assert np.abs(a.solution.positions - b.solution.positions).max() < 1e-5 * length
+    assert abs(a.errors.delta - b.errors.delta) < 1e-6 * max(abs(b.errors.delta), 1e-3)
+
+
+def test_a_failed_warm_start_continues_in_substeps_to_the_cold_answer():
+    design = CentralDesign(surface="hemisphere", points=((10.0, -5.0),))
+    base = simulate(design, surface=HEMI)
+    moved = dataclasses.replace(design, points=((10.0 + 0.02 * R_HEMI, -5.0),))
+    sim = simulate(moved, surface=HEMI, start=base)
+    # the direct warm start from the last shape does not converge (the solver
+    # of 87b1244 fell back to the full path here): the continuation is what works
+    assert _warm_only(sim.model, None, base.solution) is None, \
+        "the direct warm start converges now: pick a larger move to test the continuation"
+    assert sim.substeps >= 1 and not sim.fallback
+    assert sim.solution.path.warm_start
+    _same_equilibrium(sim, simulate(moved, surface=HEMI))  # the same branch as a cold solve
+
+
+def test_no_cold_fallback_for_moves_up_to_2_percent():
+    for y0, z0 in ((10.0, -5.0), (5.0, -12.5)):
+        design = CentralDesign(surface="hemisphere", points=((y0, z0),))
+        base = simulate(design, surface=HEMI)
+        for k in range(8):
+            a = 2 * math.pi * k / 8
+            d = 0.02 * R_HEMI
+            moved = dataclasses.replace(design, points=((y0 + d * math.cos(a),
+                                                         z0 + d * math.sin(a)),))
+            sim = simulate(moved, surface=HEMI, start=base)
+            assert not sim.fallback, f"a cold solve after moving A by 2 % from {(y0, z0)}"
+            if sim.substeps:
+                _same_equilibrium(sim, simulate(moved, surface=HEMI))
+
+
+def test_a_start_on_an_unrelated_design_is_still_solved():
+    """A continuation that gives up ends in the full path: the right answer, flagged."""
+    base = simulate(CentralDesign(surface="hemisphere", points=((10.0, -5.0),)), surface=HEMI)
+    far = CentralDesign(surface="hemisphere", points=((-5.0, -15.0),))
+    sim = simulate(far, surface=HEMI, start=base)
+    _same_equilibrium(sim, simulate(far, surface=HEMI))
+    assert sim.fallback or sim.substeps  # far beyond one warm start either way
