@@ -435,6 +435,96 @@ def with_point(doc: Any, index: int, y: float, z: float) -> Any:
     return _replace_design(doc, new)
 
 
+# ---------------------------------------------------------------------------
+# width profiles (issue 12): k control values of w-bar from the joint to the end
+
+
+def takes_width_profile(doc: Any) -> bool:
+    """Whether the document's strategy has a width profile (the central one)."""
+    return hasattr(_design(doc), "width_profile")
+
+
+def width_profile_of(doc: Any) -> tuple[float, ...] | None:
+    """The document's width profile (w-bar at the k controls, joint first), or None."""
+    return getattr(_design(doc), "width_profile", None)
+
+
+def min_width_of(doc: Any) -> float | None:
+    """The smallest width the laser cuts (mm), None for a strategy without one."""
+    v = getattr(_design(doc), "min_width", None)
+    return None if v is None else float(v)
+
+
+def _profile_start(design: Any, k: int) -> np.ndarray:
+    """The profile a first edit starts from: the design's own, else its two width
+    variables (w1, w2) sampled at the k controls, else uniform (w-bar = 1)."""
+    from studio.design.width import normalised_width, profile_positions, profile_width
+
+    u = profile_positions(k)
+    if design.width_profile is not None:
+        current = np.asarray(design.width_profile, dtype=float)
+        if len(current) == k:
+            return current
+        # another k: the same curve, resampled (Ls = 2, S = 1 + u)
+        return np.asarray(profile_width(1.0 + u, 2.0, current), dtype=float)
+    if design.widths is not None:
+        return np.asarray(normalised_width(1.0 + u, 2.0, design.widths), dtype=float)
+    return np.ones(k)
+
+
+def with_width_profile(doc: Any, values: Any) -> Any:
+    """The document with the width profile ``values`` (w-bar, joint first; None:
+    uniform). A profile replaces the two width variables (they are exclusive)."""
+    design = _design(doc)
+    if not takes_width_profile(doc):
+        raise DesignProblem(f"the {strategy_name(doc)} strategy has no width profile")
+    profile = None if values is None else tuple(float(v) for v in values)
+    try:
+        new = dataclasses.replace(design, width_profile=profile,
+                                  widths=None if profile is not None else design.widths)
+    except _design_error() as exc:
+        raise DesignProblem(str(exc)) from exc
+    return _replace_design(doc, new)
+
+
+def with_profile_control(doc: Any, control: int, value: float, k: int) -> Any:
+    """The document with width control ``control`` (0: the joint .. k - 1: the
+    end) set to w-bar ``value``; a design without a k-point profile starts from
+    what its width is now (see _profile_start)."""
+    if not takes_width_profile(doc):
+        raise DesignProblem(f"the {strategy_name(doc)} strategy has no width profile")
+    values = _profile_start(_design(doc), int(k))
+    if not 0 <= control < len(values):
+        raise DesignProblem(f"width_profile has no control {control} (k = {len(values)})")
+    values[control] = float(value)
+    return with_width_profile(doc, values)
+
+
+def with_profile_controls(doc: Any, k: int) -> Any:
+    """The document's width profile resampled at ``k`` controls (PCHIP, so the
+    curve is the same where it can be); a uniform design stays uniform."""
+    design = _design(doc)
+    if not takes_width_profile(doc) or design.width_profile is None:
+        return doc
+    return with_width_profile(doc, _profile_start(design, int(k)))
+
+
+def moment_profile_document(doc: Any, k: int) -> Any:
+    """The document with the closed-form width profile of k controls
+    (studio.design.profile.moment_profile: EI kappa = M0 - P X on its target
+    meridian); DesignProblem when the closed form does not hold (a ribbon not
+    in one vertical plane) or finds no profile."""
+    if not takes_width_profile(doc):
+        raise DesignProblem(f"the {strategy_name(doc)} strategy has no width profile")
+    from studio.design.profile import moment_profile
+
+    try:
+        values = moment_profile(_design(doc), surface_of(doc), int(k))
+    except _design_error() as exc:
+        raise DesignProblem(str(exc)) from exc
+    return with_width_profile(doc, values)
+
+
 def settings_of(doc: Any) -> DesignSettings:
     design = _design(doc)
     rule = design.thickness

@@ -52,6 +52,7 @@ from studio.gui.settings_dialog import SettingsDialog
 from studio.gui.state import AppState
 from studio.gui.surface_panel import SurfacePanel
 from studio.gui.view3d import View3D
+from studio.gui.width_editor import WidthProfileBar, WidthProfileEditor
 from studio.gui.workers import LatestRequestWorker, Outcome, TaskThread
 
 APP_NAME = "Buckle Studio"
@@ -299,6 +300,7 @@ class MainWindow(QMainWindow):
 
     liveApplied = Signal(object)  # LiveResult drawn (tests, --screenshot)
     exportFinished = Signal(object)  # Outcome
+    profileComputed = Signal(object)  # Outcome of the moment profile (tests)
 
     def __init__(
         self,
@@ -330,6 +332,7 @@ class MainWindow(QMainWindow):
         self._best_worker.finished.connect(self._best_ready)
         self._drag_id = 0
         self._dragging = False
+        self._profile_dragging = False  # a width handle is held
         self._drag_index: int | None = None
         self._drag_step_mm = 0.0
         self._drag_size_mm = 0.0
@@ -338,6 +341,7 @@ class MainWindow(QMainWindow):
         self._last_result: LiveResult | None = None
         self._apply_times: list[float] = []
         self._export_thread: TaskThread | None = None
+        self._profile_thread: TaskThread | None = None
         self._closing = False
         #: the document the layout, 3D view and Errors panel describe (None: nothing yet)
         self.shown_document: Any = None
@@ -363,6 +367,10 @@ class MainWindow(QMainWindow):
         lb.addWidget(self.layout_view, 1)
         self.point_editor = PointEditor()
         lb.addWidget(self.point_editor)
+        # the width profile's handles live in the layout's scene, its controls under it
+        self.width_editor = WidthProfileEditor(self.layout_view)
+        self.width_bar = WidthProfileBar()
+        lb.addWidget(self.width_bar)
         lb.addWidget(self.precursor_toggle)
         self.surface_panel = SurfacePanel()
         self.optimize_panel = OptimizePanel(self._build_problem)
@@ -499,6 +507,13 @@ class MainWindow(QMainWindow):
         self.live.finished.connect(self._live_finished)
         self.live.busyChanged.connect(self._busy_changed)
         self.point_editor.pointEdited.connect(self._point_typed)
+        self.precursor_toggle.toggled.connect(lambda _on: self.width_editor.refresh())
+        self.width_editor.dragStarted.connect(self._profile_drag_started)
+        self.width_editor.profileMoved.connect(self._profile_moved)
+        self.width_editor.dragFinished.connect(self._profile_drag_finished)
+        self.width_bar.kChanged.connect(self._profile_k_changed)
+        self.width_bar.uniformRequested.connect(self.clear_width_profile)
+        self.width_bar.momentRequested.connect(self.moment_profile)
         self.layout_view.dragStarted.connect(self._drag_started)
         self.layout_view.pointMoved.connect(self._point_moved)
         self.layout_view.dragFinished.connect(self._drag_finished)
@@ -578,6 +593,8 @@ class MainWindow(QMainWindow):
             # are marked stale until this one is solved
             self._sync_points(doc)
             self.readout.set_stale(self.shown_document is not None)
+        if not self._profile_dragging:
+            self._sync_profile(doc)
         if self.live.synchronous:
             self._post_pending()
         elif not self.throttle.isActive():
@@ -638,6 +655,7 @@ class MainWindow(QMainWindow):
         self.layout_view.set_centroid_lines([])
         self.layout_view.set_cutting_lines([])
         self.layout_view.set_precursor([])
+        self.width_editor.set_ribbon(None, self._domain_size())
         self.surface_panel.show_document_surface(core.surface_spec_of(doc))
 
     def _sync_points(self, doc: Any) -> None:
@@ -651,6 +669,31 @@ class MainWindow(QMainWindow):
         self.layout_view.set_points(pts.points, pts.names, pts.movable, pts.kinds,
                                     pts.partners)
         self.point_editor.set_points(pts.points, pts.names, pts.movable, self.state.selection)
+
+    def _domain_size(self) -> float:
+        """Half the largest extent of the domain D (mm)."""
+        boundary = np.asarray(self.layout_view._boundary, dtype=float)
+        return 0.5 * float(np.ptp(boundary, axis=0).max()) if len(boundary) else 0.0
+
+    def _profile_ribbon(self, result: LiveResult) -> None:
+        """The width handles stand on ribbon 0 of the design drawn."""
+        line = result.centroid_2d[0] if result.centroid_2d else None
+        self.width_editor.set_ribbon(line, self._domain_size())
+
+    def _sync_profile(self, doc: Any) -> None:
+        """The width handles and their controls at the document's own profile."""
+        takes = doc is not None and core.takes_width_profile(doc)
+        self.width_bar.setVisible(takes)
+        self.width_editor.set_enabled(takes)
+        if not takes:
+            return
+        profile = core.width_profile_of(doc)
+        if profile is not None and self.width_bar.k_spin.value() != len(profile):
+            self.width_bar.k_spin.blockSignals(True)  # the document's k, not a k edit
+            self.width_bar.k_spin.setValue(len(profile))
+            self.width_bar.k_spin.blockSignals(False)
+        self.width_editor.set_profile(profile, self.width_bar.k_spin.value())
+        self.width_bar.show_profile(profile, core.min_width_of(doc))
 
     def _live_finished(self, outcome: Outcome) -> None:
         if self._closing:
@@ -699,6 +742,7 @@ class MainWindow(QMainWindow):
             self.layout_view.set_centroid_lines(result.centroid_2d)
             self.layout_view.set_cutting_lines(result.cutting_2d)
             self.layout_view.set_precursor(result.precursor, result.thin_precursor)
+            self._profile_ribbon(result)
             self.view3d.set_target_lines(result.target_3d, render=False)
         else:
             self.layout_view.set_centroid_lines([])
@@ -756,6 +800,7 @@ class MainWindow(QMainWindow):
         self.layout_view.set_centroid_lines(result.centroid_2d)
         self.layout_view.set_cutting_lines(result.cutting_2d)
         self.layout_view.set_precursor(result.precursor, result.thin_precursor)
+        self._profile_ribbon(result)
         # one render per applied result: in software GL (Xvfb) a render is the
         # most expensive part of an update
         self.view3d.set_target_lines(result.target_3d, render=False)
@@ -817,6 +862,112 @@ class MainWindow(QMainWindow):
         self._sync_points(self.state.document)
         if self.shown_document is not self.state.document and not self.readout.failed:
             self.readout.set_stale(True)
+
+    def _profile_drag_started(self, control: int) -> None:
+        self._drag_id += 1
+        self._profile_dragging = True
+        self._apply_times = []
+        self.view3d.set_fast(True)
+
+    def _profile_moved(self, control: int, value: float) -> None:
+        """A width handle dragged: the design with that control's new w-bar, one
+        undo step per drag, solved live like a sample point's drag."""
+        doc = self.state.document
+        if doc is None:
+            return
+        try:
+            new = core.with_profile_control(doc, control, value,
+                                            len(self.width_editor.values))
+        except core.DesignProblem as exc:
+            self.state.status(f"width profile refused: {exc}", 5000)
+            return
+        self.undo_stack.push(SetDocumentCommand(self.state, new, f"Width control {control}",
+                                                merge_key=("profile", self._drag_id)))
+
+    def _profile_drag_finished(self, control: int) -> None:
+        self._profile_dragging = False
+        self.view3d.set_fast(False)
+        if self._pending_doc is not None and not self.throttle.isActive():
+            self.throttle.start()  # the released profile is solved as it is
+        self._drag_id += 1
+        self._sync_profile(self.state.document)
+        if self.shown_document is not self.state.document and not self.readout.failed:
+            self.readout.set_stale(True)
+
+    def _profile_k_changed(self, k: int) -> None:
+        """Another number of width controls: the profile resampled (one undo step)."""
+        doc = self.state.document
+        if doc is None or core.width_profile_of(doc) is None:
+            self._sync_profile(doc)  # a uniform design: only the handles change
+            return
+        try:
+            new = core.with_profile_controls(doc, k)
+        except core.DesignProblem as exc:
+            self._refuse_profile(str(exc))
+            return
+        self.undo_stack.push(SetDocumentCommand(self.state, new, f"Width profile: k = {k}"))
+
+    def clear_width_profile(self) -> None:
+        """Uniform width again (eq. 8), one undo step."""
+        doc = self.state.document
+        if doc is None or core.width_profile_of(doc) is None:
+            return
+        try:
+            new = core.with_width_profile(doc, None)
+        except core.DesignProblem as exc:
+            self._refuse_profile(str(exc))
+            return
+        self.undo_stack.push(SetDocumentCommand(self.state, new, "Uniform width"))
+
+    def moment_profile(self) -> None:
+        """The closed-form ("moment") width profile of k controls, computed in a
+        worker (about a second) behind a progress dialog that can cancel it; one
+        undo step, or a one-line refusal when the closed form does not hold."""
+        doc = self.state.document
+        if doc is None or not core.takes_width_profile(doc) or self._profile_thread is not None:
+            return
+        k = self.width_bar.k_spin.value()
+        progress = QProgressDialog("Computing the moment width profile…", "Cancel", 0, 0, self)
+        progress.setWindowModality(Qt.WindowModality.WindowModal)
+        progress.setMinimumDuration(300)
+        cancelled = [False]
+        progress.canceled.connect(lambda: cancelled.__setitem__(0, True))
+        self._profile_thread = thread = TaskThread(
+            lambda: core.moment_profile_document(doc, k), "moment-profile", self)
+
+        def done(outcome: Outcome) -> None:
+            progress.canceled.disconnect()  # closing the dialog below is no cancel
+            progress.reset()
+            progress.close()
+            progress.deleteLater()
+            thread.wait()
+            thread.deleteLater()
+            self._profile_thread = None
+            if self._closing:
+                return
+            if cancelled[0]:
+                self.state.status("moment profile cancelled: the design is unchanged", 5000)
+            elif not outcome.ok:
+                self._refuse_profile(outcome.error)
+            elif self.state.document is not doc:
+                self.state.status("the design changed while the moment profile was computed: "
+                                  "not applied", 5000)
+            else:
+                self.undo_stack.push(SetDocumentCommand(self.state, outcome.result,
+                                                        "Moment width profile"))
+                values = core.width_profile_of(outcome.result) or ()
+                self.state.status("moment width profile: w̄ = "
+                                  + ", ".join(f"{v:.2f}" for v in values), 5000)
+            self.profileComputed.emit(outcome)
+
+        thread.done.connect(done)
+        thread.start()
+
+    def _refuse_profile(self, reason: str) -> None:
+        """A width profile the design refuses: one line, in the status bar and Messages."""
+        text = f"width profile refused: {core.refusal_text(reason).splitlines()[0]}"
+        self.state.status(text, 0)
+        self.messages.add("warning", "width profile", text)
 
     def _point_typed(self, index: int, y: float, z: float) -> None:
         """A sample point typed in the numeric entry: one undo step, like a drag."""
@@ -1103,5 +1254,7 @@ class MainWindow(QMainWindow):
             self._live_fn.close()
         if self._export_thread is not None:
             self._export_thread.wait()
+        if self._profile_thread is not None:
+            self._profile_thread.wait()
         self.view3d.close_view()
         QApplication.processEvents()

@@ -1,0 +1,234 @@
+"""The width-profile editor (issue 12): handles along ribbon 0 dragged live,
+the closed-form "Moment profile" button, refusals in one line, the sandwich's
+thin layer in 3D and the real precursor outline -- driven through the real
+widgets, and the handles and the thin layer read back from the X screen."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from gui_helpers import drag, record_critical, save_shot
+from PySide6.QtCore import Qt
+
+from studio.gui import core
+from studio.gui.layout_view import to_scene
+
+
+def _drag_control(w, control: int, value: float, half: int = -1, steps: int = 8) -> None:
+    """Drag width handle ``control`` with the mouse to where w-bar = ``value``."""
+    ed = w.width_editor
+    h = ed.handle_of(control, half)
+    target = h.anchor + value * ed.height * h.normal
+    lv = w.layout_view
+    start = ed.handle_view_pos(control, half)
+    end = lv.mapFromScene(to_scene(*target))
+    drag(lv.viewport(), start, end, steps=steps)
+
+
+def test_dragging_a_width_handle_profiles_the_design_live_with_one_undo_step(make_window, qtbot):
+    w = make_window("hemisphere")
+    ed = w.width_editor
+    assert ed.shown and w.width_bar.isVisible()
+    assert w.state.document.design.width_profile is None
+    k = w.width_bar.k_spin.value()
+    assert len(ed.values) == k and np.all(ed.values == 1.0)
+    uniform_delta = w._last_result.errors["delta"]
+    assert not w.view3d.thin_layer_shown  # no width variables: no thin layer
+    applied = []
+    w.liveApplied.connect(applied.append)
+
+    _drag_control(w, 2, 0.5)
+    qtbot.waitUntil(lambda: w._last_result.document is w.state.document, timeout=30_000)
+    profile = w.state.document.design.width_profile
+    assert profile is not None and len(profile) == k
+    assert abs(profile[2] - 0.5) < 0.03, profile  # the offset is w-bar (pixel rounding)
+    np.testing.assert_allclose(np.delete(profile, 2), 1.0)
+    # several live solves during the drag, the last of the released design
+    assert len(applied) >= 3
+    assert applied[-1].document is w.state.document
+    assert w._last_result.errors["delta"] != uniform_delta
+    assert w.readout.labels["delta"].text().endswith("%")
+    # the mirror on the R half moved with it, on screen too
+    mirror = ed.handle_of(2, +1)
+    assert abs(mirror.value_at(mirror.pos().x(), -mirror.pos().y()) - profile[2]) < 1e-6
+    # a profiled design is a sandwich: its thin layer is drawn at eq. 8's width
+    assert w.view3d.thin_layer_shown
+    r = w._last_result.ribbons[0]
+    assert r.width_full is not None and np.all(r.width_full >= r.width - 1e-9)
+    assert np.max(r.width_full - r.width) > 0.5  # mm: the thick ribbon is narrower
+    save_shot(w, "width_profile_after_drag")
+
+    assert w.undo_stack.count() == 1  # the drag is one step
+    w.undo_action.trigger()
+    assert w.state.document.design.width_profile is None
+    np.testing.assert_allclose(ed.values, 1.0)
+    qtbot.waitUntil(lambda: w._last_result.document is w.state.document, timeout=30_000)
+    assert not w.view3d.thin_layer_shown
+    w.redo_action.trigger()
+    assert w.state.document.design.width_profile == profile
+    assert abs(ed.values[2] - profile[2]) < 1e-9
+
+
+def test_k_resamples_the_profile_and_uniform_removes_it(make_window, qtbot):
+    w = make_window("hemisphere")
+    _drag_control(w, 1, 0.6)
+    before = w.state.document.design.width_profile
+    w.width_bar.k_spin.setValue(9)
+    after = w.state.document.design.width_profile
+    assert len(after) == 9 and len(w.width_editor.values) == 9
+    # the same PCHIP curve at the new controls
+    from studio.design.width import profile_width
+
+    u = np.linspace(0.0, 1.0, 9)
+    np.testing.assert_allclose(after, profile_width(1.0 + u, 2.0, before), atol=1e-12)
+    w.width_bar.uniform_button.click()
+    assert w.state.document.design.width_profile is None
+    assert w.undo_stack.count() == 3
+
+
+def test_moment_button_sets_the_closed_form_profile(make_window, qtbot):
+    from studio.design.profile import moment_profile
+
+    w = make_window("hemisphere")
+    uniform_delta = w._last_result.errors["delta"]
+    doc = w.state.document
+    w.width_bar.k_spin.setValue(6)
+    with qtbot.waitSignal(w.profileComputed, timeout=60_000) as sig:
+        qtbot.mouseClick(w.width_bar.moment_button, Qt.MouseButton.LeftButton)
+    assert sig.args[0].ok, sig.args[0].error
+    expected = moment_profile(doc.design, core.surface_of(doc), 6)
+    assert w.state.document.design.width_profile == pytest.approx(expected, abs=1e-12)
+    np.testing.assert_allclose(w.width_editor.values, expected)
+    assert w.undo_stack.count() == 1
+    qtbot.waitUntil(lambda: w._last_result.document is w.state.document, timeout=30_000)
+    moment_delta = w._last_result.errors["delta"]
+    print(f"hemisphere delta-bar: uniform {100 * uniform_delta:.3f} %, "
+          f"moment profile (k = 6) {100 * moment_delta:.3f} %")
+    # the closed form is the stiffness profile the meridian needs: it must beat eq. 8
+    assert moment_delta < uniform_delta
+    assert "w̄ joint → end" in w.width_bar.info.text()
+
+
+def test_a_refused_moment_profile_is_one_line_not_a_traceback(make_window, qtbot):
+    w = make_window("hemisphere")
+    doc = w.state.document
+    # A off the straight meridian: ribbon 0 leaves its vertical plane, where the
+    # moment balance EI kappa = M0 - P X does not hold
+    i = [h.name for h in w.layout_view.handles].index("A")
+    y, z = core.sample_points(doc).points[i]
+    w._point_typed(i, y + 6.0, z)
+    assert w.state.document is not doc
+    count = w.undo_stack.count()
+    with qtbot.waitSignal(w.profileComputed, timeout=60_000) as sig:
+        w.width_bar.moment_button.click()
+    assert not sig.args[0].ok
+    status = w.statusBar().currentMessage()
+    assert status.startswith("width profile refused: ")
+    assert "\n" not in status and "Traceback" not in status and "studio." not in status
+    entries = [e for e in w.messages.entries if e.source == "width profile"]
+    assert entries and entries[-1].text == status
+    assert not any("Traceback" in e.text or any("Traceback" in d for d in e.details)
+                   for e in w.messages.entries)
+    assert w.undo_stack.count() == count  # nothing changed
+    assert w.state.document.design.width_profile is None
+
+
+def test_a_project_with_a_bad_width_profile_is_refused_in_one_line(make_window, tmp_path,
+                                                                  monkeypatch):
+    w = make_window("hemisphere")
+    doc = core.with_width_profile(w.state.document, (1.0, 0.7, 0.5))
+    data = json.loads(core.document_to_json(doc))
+    data["strategy"]["width_profile"] = [1.0, 1.7, 0.5]  # w-bar above 1
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    shown = record_critical(monkeypatch)
+    before = w.state.document
+    assert not w.open_path(path)
+    assert len(shown) == 1 and "width_profile" in shown[0] and "Traceback" not in shown[0]
+    assert len(shown[0].splitlines()) == 2  # "Cannot open bad.json:" and the one reason
+    assert w.state.document is before
+
+
+def test_the_precursor_is_drawn_as_cut_with_its_thin_layer(make_window, qtbot):
+    w = make_window("hemisphere")
+    lv = w.layout_view
+    thick_uniform, thin_uniform = lv.precursor_cut()
+    assert len(thick_uniform) == 1 and thin_uniform == []  # one part, no thin layer
+    _drag_control(w, 4, 0.4)  # the bonded end narrowed
+    qtbot.waitUntil(lambda: w._last_result.document is w.state.document, timeout=30_000)
+    w.precursor_toggle.setChecked(True)
+    assert not w.width_editor.shown  # the handles belong to the layout, not the precursor
+    thick, thin = lv.precursor_cut()
+    assert len(thick) == 1 and len(thin) == 1
+    from shapely.geometry import Polygon
+
+    a_thick, a_thin = Polygon(thick[0]).area, Polygon(thin[0]).area
+    a_uniform = Polygon(thick_uniform[0]).area
+    # narrower ribbons: the thick film loses n times the integral of w - w'
+    # (the profile's own widths), the thin layer keeps eq. 8's full width
+    r = w._last_result.ribbons[0]
+    Ls = float(np.linalg.norm(np.diff(w._last_result.target_3d[0], axis=0), axis=1).sum())
+    S = np.linspace(0.0, Ls, len(r.width))
+    lost = 8 * float(np.sum(0.5 * np.diff(S) * ((r.width_full - r.width)[1:]
+                                               + (r.width_full - r.width)[:-1])))
+    assert lost > 100.0  # mm^2: a real narrowing
+    assert a_uniform - a_thick == pytest.approx(lost, rel=0.03)
+    assert a_thin == pytest.approx(a_uniform, rel=0.01)
+    save_shot(w, "width_profile_precursor")
+    w.precursor_toggle.setChecked(False)
+    assert w.width_editor.shown
+
+
+def test_caged_designs_have_no_width_editor(make_window):
+    w = make_window("ellipsoid")
+    assert not w.width_bar.isVisible()
+    assert not w.width_editor.shown
+
+
+# ---------------------------------------------------------------------------
+# on the X screen
+
+
+def _purple(img: np.ndarray) -> np.ndarray:
+    """Pixels of the editor's purple (#7a2aa8), as the screen has them."""
+    r, g, b = (img[..., c].astype(int) for c in range(3))
+    return (abs(r - 0x7A) < 30) & (abs(g - 0x2A) < 30) & (abs(b - 0xA8) < 30)
+
+
+def test_width_handles_and_thin_layer_on_the_x_screen(make_window, qtbot):
+    from PySide6.QtGui import QGuiApplication
+    from test_screen import capture_widget, changed_share, drawn, save_png, wait_for_screen
+
+    if QGuiApplication.platformName() != "xcb":
+        pytest.skip("reads the X screen: needs the xcb platform (Xvfb)")
+    w = make_window("hemisphere")
+    lv = w.layout_view
+    ed = w.width_editor
+    img = wait_for_screen(qtbot, lv.viewport(), lambda im: _purple(im).sum() > 50)
+    save_png(img, "screen_width_handles_before.png")
+    p = ed.handle_view_pos(3)
+    box = img[p.y() - 4: p.y() + 5, p.x() - 8: p.x() + 9]
+    assert _purple(box).sum() >= 6, "no width handle on the screen where the editor put it"
+
+    before3d = wait_for_screen(qtbot, w.view3d, drawn)
+    _drag_control(w, 3, 0.3)
+    qtbot.waitUntil(lambda: w._last_result.document is w.state.document, timeout=30_000)
+    img2 = capture_widget(lv.viewport())
+    save_png(img2, "screen_width_handles_after.png")
+    q = ed.handle_view_pos(3)
+    assert (q - p).manhattanLength() > 10
+    box = img2[q.y() - 4: q.y() + 5, q.x() - 8: q.x() + 9]
+    assert _purple(box).sum() >= 6, "the dragged handle is not where the screen shows it"
+    # the thin layer is on the screen, and the toggle takes it off
+    on = wait_for_screen(qtbot, w.view3d, lambda im: changed_share(before3d, im) > 0.01)
+    save_png(on, "screen_thin_layer_on.png")
+    w.thin_layer_action.setChecked(False)
+    off = wait_for_screen(qtbot, w.view3d, lambda im: changed_share(on, im) > 0.002)
+    save_png(off, "screen_thin_layer_off.png")
+    share = changed_share(on, off)
+    assert share > 0.002, f"hiding the thin layer changed {100 * share:.3f} % of the 3D pane"
+    w.thin_layer_action.setChecked(True)
+    again = wait_for_screen(qtbot, w.view3d, lambda im: changed_share(on, im) < 0.002)
+    assert changed_share(on, again) < 0.002
