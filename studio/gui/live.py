@@ -52,6 +52,12 @@ class LiveResult:
     solved: bool = True  # False: geometry only was asked for (or no solver)
     warm: bool = False  # the solve started from the previous solution
     solve_seconds: float = 0.0
+    #: intermediate designs the warm start continued through (a move too long
+    #: for one warm start, see studio.assembly.simulate)
+    substeps: int = 0
+    #: the previous solution was offered, yet the design was solved cold (the
+    #: full path from flat): what a drag must avoid
+    fallback: bool = False
 
 
 class LiveSolve:
@@ -94,6 +100,7 @@ class LiveSolve:
             ribbon_errors=core.ribbon_errors_of(sim),
             max_strain=core.max_strain_of(sim), stable=core.stable_of(sim),
             warm=start is not None, solve_seconds=time.perf_counter() - t0,
+            substeps=int(sim.substeps), fallback=bool(sim.fallback),
         )
         return self._memo
 
