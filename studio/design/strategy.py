@@ -136,11 +136,16 @@ def register(strategy: Strategy) -> Strategy:
     return strategy
 
 
+#: the presets' class names (studio.geometry.presets) that name a strategy:
+#: the paper's "general" surfaces (Sec. 3) are designed by slices
+ALIASES = {"general": "sliced"}
+
+
 def strategy_named(name: str) -> Strategy:
     """The strategy of this name (DesignError listing the known ones)."""
     _load_builtin()
     try:
-        return _REGISTRY[name]
+        return _REGISTRY[ALIASES.get(name, name)]
     except KeyError:
         raise DesignError(
             f"strategy {shown(name)} is not known (known: {', '.join(sorted(_REGISTRY))})"
@@ -162,4 +167,4 @@ def _load_builtin() -> None:
     # the built-in strategies register on import; imported here (not at the top)
     # because they import this module for its dataclasses (a module imported
     # once costs nothing the second time)
-    from studio.design import caged_strategy, central_strategy  # noqa: F401
+    from studio.design import caged_strategy, central_strategy, sliced_strategy  # noqa: F401

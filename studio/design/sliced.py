@@ -1,0 +1,568 @@
+"""The sliced strategy for general open surfaces (paper Sec. 3, Fig. 5(a)): its design.
+
+N parallel slices (default 7; eq. 29's preset uses 4) cross D from one place
+where the surface meets the assembly plane x = 0 to another; one connecting
+ribbon joins the slices' middles and is rigidly joined to each where it
+crosses it. Each slice is bounded by its own two cutting lines, each
+interpolated through five sample points (A, B, M, C, D): A and D on the
+boundary of D where the surface stands on the plane (one degree of freedom
+each: where they slide along it), B, M and C inside. The paper's arch has
+7 slices and 70 sample points.
+
+Coordinates. The slice direction ``d`` (the ``direction`` angle, rad from +Y
+towards +Z, chosen from the surface when None) and the across direction
+``n`` (d turned +90 deg) span the YZ plane about D's centre C; a point is
+C + a d + b n. The band of D across n, [b_min, b_max], is cut into N equal
+strips of width Delta; slice k's cutting lines lie in its strip. A sample
+point is described by (s, r): s in (0, 1) is how far its across coordinate
+lies from the strip's middle towards the strip's edge on its line's side
+(line 1 on +n, line 2 on -n; the default layout is s = 0.9, a 10 % gap
+between neighbours closed by the sandwich layer), r in [0, 1] where it lies
+along the chord of D at that across coordinate (A: 0, D: 1).
+
+Symmetry: a mirror of the surface through C along d ("along": a -> -a) or
+across it ("across": b -> -b) ties sample points into orbits, as for the
+caged strategy; mirrors "y" and "z" of the surface are these when d is
+along an axis.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from studio.design.caged import detect_mirrors
+from studio.design.central import WIDTH_MAX, WIDTH_MIN, check_release, thickness_of
+from studio.design.errors import DesignError
+from studio.design.limits import ELEMENTS, MAX_RIBBON_ELEMENTS, finite_number, in_range
+from studio.design.material import Material
+from studio.design.surfaces import _memo
+from studio.geometry.errors import shown
+
+#: the sample points of one cutting line, in order along the slice
+SLOTS = ("A", "B", "M", "C", "D")
+END_SLOTS = (0, 4)
+MID_SLOT = 2
+#: default r of each slot along its chord
+R_DEFAULT = (0.0, 0.25, 0.5, 0.75, 1.0)
+#: the default lines at s = SPREAD (a 10 % gap between neighbouring slices)
+SPREAD = 0.9
+N_SLICES = (2, 32)
+MIRRORS = ("along", "across")
+KEYS = ("name", "n_slices", "direction", "cuts", "widths", "connector_width", "symmetry",
+        "central_fraction", "thickness", "release", "wedge")
+#: an end counts as on the plane x = 0 below this fraction of D's extent
+PLANE_TOL = 1e-3
+#: candidate slice directions tried in order when none is given (rad from +Y):
+#: the axes first, then every 15 degrees
+DIRECTIONS = (math.pi / 2, 0.0) + tuple(k * math.pi / 12 for k in range(1, 12) if k != 6)
+#: samples along a chord when bracketing where it leaves D
+_MARCH = 160
+
+
+@dataclass(frozen=True)
+class SlicedDesign:
+    """Design variables of the sliced strategy (mm, rad, MPa).
+
+    ``cuts`` (n_slices, 2, 5, 2): each slice's two cutting lines, each the
+    (y, z) of A, B, M, C, D (A and D are moved onto the boundary of D along
+    their chord); None: the straight default layout. ``widths``
+    (n_slices + 1, 2): (w1, w2) of eq. 16 for every slice and, last, the
+    connector, each ribbon's arms mapped from its joint to its ends (None:
+    full width). ``connector_width`` (mm): the connector's full width (None:
+    the slices' mean width at their middles). ``direction``: slice direction
+    (rad from +Y towards +Z); None chooses it from the surface.
+    ``symmetry``: mirrors ("along", "across") whose partners move together;
+    None detects them. ``elements``: beam elements of each ribbon.
+    ``central_fraction`` a: each slice's width is held over |S - S_M| < a Ls
+    about the connector's crossing (eq. 20's joint region).
+    """
+
+    surface: str | dict = "arch"
+    n_slices: int = 7
+    direction: float | None = None
+    cuts: tuple | None = None
+    widths: tuple | None = None
+    connector_width: float | None = None
+    symmetry: tuple[str, ...] | None = None
+    central_fraction: float = 0.05
+    thickness: str | float = "Ls/900"
+    material: Material = field(default_factory=Material)
+    elements: int = 60
+    release: str = "radial"
+    wedge: str = "incline"
+
+    strategy: ClassVar[str] = "sliced"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.surface, (str, dict)) or not self.surface:
+            raise DesignError(
+                f"surface must be a preset name or a spec object, got {shown(self.surface)}"
+            )
+        for name, (lo, hi) in (("n_slices", N_SLICES), ("elements", ELEMENTS)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise DesignError(f"{name} must be an integer, got {v!r}")
+            if not lo <= v <= hi:
+                raise DesignError(f"{name} must lie in {lo}..{hi}, got {v}")
+        n = self.n_slices
+        if (n + 1) * self.elements > MAX_RIBBON_ELEMENTS:
+            raise DesignError(
+                f"(n_slices + 1) x elements must be at most {MAX_RIBBON_ELEMENTS}, got "
+                f"{n + 1} x {self.elements}"
+            )
+        if self.direction is not None:
+            d = finite_number(self.direction, "direction")
+            object.__setattr__(self, "direction", in_range(d, (-2 * math.pi, 2 * math.pi),
+                                                           "direction", "rad"))
+        if self.cuts is not None:
+            arr = _array(self.cuts, (n, 2, 5, 2), "cuts",
+                         "(n_slices x 2 lines x 5 points (A, B, M, C, D) of (y, z))")
+            object.__setattr__(self, "cuts", _tuples(arr))
+        if self.widths is not None:
+            arr = _array(self.widths, (n + 1, 2), "widths", "(n_slices + 1 ribbons x (w1, w2))")
+            if not np.all((arr >= WIDTH_MIN) & (arr <= WIDTH_MAX)):
+                raise DesignError(f"widths must lie in [{WIDTH_MIN}, {WIDTH_MAX}], got "
+                                  f"{shown(self.widths)}")
+            object.__setattr__(self, "widths", _tuples(arr))
+        if self.connector_width is not None:
+            w = finite_number(self.connector_width, "connector_width")
+            if not w > 0.0:
+                raise DesignError(f"connector_width must be positive (mm), got {w}")
+            object.__setattr__(self, "connector_width", w)
+        if self.symmetry is not None:
+            if isinstance(self.symmetry, str) or not all(m in MIRRORS for m in self.symmetry):
+                raise DesignError(f"symmetry must be a list of mirrors from {list(MIRRORS)}, "
+                                  f"got {shown(self.symmetry)}")
+            object.__setattr__(self, "symmetry", tuple(sorted(set(self.symmetry))))
+        a = finite_number(self.central_fraction, "central_fraction")
+        if not 0.0 <= a < 0.5:
+            raise DesignError(f"central_fraction must lie in [0, 0.5), got {a}")
+        object.__setattr__(self, "central_fraction", a)
+        thickness_of(self.thickness, 1.0)  # validates the rule
+        check_release(self)
+        if self.wedge not in ("incline", "full"):
+            raise DesignError(f"wedge must be 'incline' or 'full', got {shown(self.wedge)}")
+        if not isinstance(self.material, Material):
+            raise DesignError(f"material must be a Material, got {shown(self.material)}")
+
+    def __hash__(self) -> int:
+        surface = self.surface if isinstance(self.surface, str) else json.dumps(
+            self.surface, sort_keys=True)
+        return hash((surface, self.n_slices, self.direction, self.cuts, self.widths,
+                     self.connector_width, self.symmetry, self.central_fraction,
+                     self.thickness, self.material, self.elements, self.release, self.wedge))
+
+    @property
+    def n_ribbons(self) -> int:
+        """Slices and the connector."""
+        return self.n_slices + 1
+
+    def variables(self) -> dict:
+        """The strategy's part of the project file, as plain JSON data."""
+        return {
+            "name": "sliced",
+            "n_slices": self.n_slices,
+            "direction": self.direction,
+            "cuts": None if self.cuts is None else np.asarray(self.cuts).tolist(),
+            "widths": None if self.widths is None else np.asarray(self.widths).tolist(),
+            "connector_width": self.connector_width,
+            "symmetry": None if self.symmetry is None else list(self.symmetry),
+            "central_fraction": self.central_fraction,
+            "thickness": self.thickness,
+            "release": self.release,
+            "wedge": self.wedge,
+        }
+
+
+def _array(value, shape, what: str, form: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DesignError(f"{what} must be {form} numbers, got {shown(value)}") from None
+    if arr.shape != shape:
+        raise DesignError(f"{what} must be {form}: shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise DesignError(f"{what} must be finite numbers, got {shown(value)}")
+    return arr
+
+
+def _tuples(arr: np.ndarray):
+    if arr.ndim == 1:
+        return tuple(float(v) for v in arr)
+    return tuple(_tuples(a) for a in arr)
+
+
+# ------------------------------------------------------------- the chords
+
+
+def member(surface, pts) -> np.ndarray:
+    """Exact membership of points (m, 2) mm in D: the surface's own test where
+    it has one, else a finite lift."""
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    inside = getattr(surface, "inside", None)
+    if callable(inside):
+        return np.asarray(inside(pts[:, 0], pts[:, 1]), dtype=bool)
+    return np.isfinite(np.asarray(surface.lift(pts[:, 0], pts[:, 1]), dtype=float))
+
+
+def _extent(surface) -> float:
+    lo_y, hi_y, lo_z, hi_z = surface.domain.bounds
+    return float(max(hi_y - lo_y, hi_z - lo_z))
+
+
+def lift_near(surface, pts) -> np.ndarray:
+    """Heights x (m,) mm of the surface at points (m, 2) on or near D's
+    boundary: where the exact boundary point lifts to nothing (the last
+    rounding step of the bisection), the point 1e-9 of D's extent inside,
+    towards C."""
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    x = np.asarray(surface.lift(pts[:, 0], pts[:, 1]), dtype=float)
+    bad = ~np.isfinite(x)
+    if bad.any():
+        c = np.asarray(surface.domain.center, dtype=float)
+        d = c - pts[bad]
+        d /= np.maximum(np.hypot(*d.T), 1e-300)[:, None]
+        q = pts[bad] + 1e-9 * _extent(surface) * d
+        x[bad] = np.asarray(surface.lift(q[:, 0], q[:, 1]), dtype=float)
+    return x
+
+
+def frame(direction: float) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors d (along the slices) and n (across, d turned +90 deg)."""
+    d = np.array([math.cos(direction), math.sin(direction)])
+    return d, np.array([-d[1], d[0]])
+
+
+def band(surface, direction: float) -> tuple[float, float]:
+    """The across extent [b_min, b_max] (mm from C) of D for slices along ``direction``."""
+    _, n = frame(direction)
+    b = (surface.domain.boundary - surface.domain.center) @ n
+    return float(b.min()), float(b.max())
+
+
+def chords(surface, direction: float, b) -> np.ndarray:
+    """Where the chords of D at across coordinates b (m,) mm leave D: (m, 2)
+    along coordinates (a0 < a1) mm, the longest inside run of each chord,
+    found to rounding by bisection on the surface's exact membership. NaN
+    where a chord misses D."""
+    b = np.atleast_1d(np.asarray(b, dtype=float))
+    c = np.asarray(surface.domain.center, dtype=float)
+    d, n = frame(direction)
+    a_all = (surface.domain.boundary - c) @ d
+    reach = 1.05 * float(np.max(np.abs(a_all))) + 1e-9
+    t = np.linspace(-reach, reach, _MARCH + 1)
+    base = c + b[:, None, None] * n
+    pts = base + t[None, :, None] * d
+    ins = member(surface, pts.reshape(-1, 2)).reshape(len(b), len(t))
+    out = np.full((len(b), 2), np.nan)
+    lo_in, hi_in, lo_out, hi_out, rows = [], [], [], [], []
+    for i in range(len(b)):
+        row = ins[i]
+        if not row.any():
+            continue
+        # longest run of inside samples
+        edges = np.diff(np.concatenate([[0], row.astype(int), [0]]))
+        starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+        k = int(np.argmax(stops - starts))
+        s0, s1 = starts[k], stops[k]
+        rows.append(i)
+        lo_in.append(t[s0])
+        lo_out.append(t[s0 - 1] if s0 > 0 else t[0] - (t[1] - t[0]))
+        hi_in.append(t[s1])
+        hi_out.append(t[s1 + 1] if s1 < len(t) - 1 else t[-1] + (t[1] - t[0]))
+    if not rows:
+        return out
+    rows = np.array(rows)
+    ends = []
+    for a_in, a_out in ((np.array(lo_in), np.array(lo_out)), (np.array(hi_in), np.array(hi_out))):
+        for _ in range(60):
+            mid = 0.5 * (a_in + a_out)
+            live = (mid != a_in) & (mid != a_out)
+            if not live.any():
+                break
+            m = member(surface, base[rows, 0] + mid[:, None] * d)
+            a_in = np.where(live & m, mid, a_in)
+            a_out = np.where(live & ~m, mid, a_out)
+        ends.append(a_in)
+    out[rows, 0], out[rows, 1] = ends
+    return out
+
+
+def end_heights(surface, direction: float, b) -> tuple[np.ndarray, np.ndarray]:
+    """The chord ends (m, 2, 2) (y, z) mm at across coordinates b and the
+    surface's height x (m, 2) mm there."""
+    c = np.asarray(surface.domain.center, dtype=float)
+    d, n = frame(direction)
+    a = chords(surface, direction, b)
+    p = c + np.asarray(b, float)[:, None, None] * n + a[:, :, None] * d
+    x = lift_near(surface, p.reshape(-1, 2))
+    return p, x.reshape(a.shape)
+
+
+def slice_offsets(surface, direction: float, n_slices: int) -> tuple[np.ndarray, float]:
+    """The across coordinates of the slices' middles (mm from C) and the strip width Delta."""
+    lo, hi = band(surface, direction)
+    delta = (hi - lo) / n_slices
+    return lo + (np.arange(n_slices) + 0.5) * delta, delta
+
+
+def _direction_names(direction: float) -> str:
+    ang = math.degrees(direction) % 180.0
+    if abs(ang - 90.0) < 1e-9:
+        return "along Z"
+    if ang < 1e-9 or abs(ang - 180.0) < 1e-9:
+        return "along Y"
+    return f"at {ang:.0f} deg from Y"
+
+
+def plane_problem(surface, direction: float, n_slices: int) -> str | None:
+    """Why slices along ``direction`` do not all end on the plane x = 0
+    (naming the slice and where), or None."""
+    b, _ = slice_offsets(surface, direction, n_slices)
+    p, x = end_heights(surface, direction, b)
+    tol = PLANE_TOL * _extent(surface)
+    for k in range(n_slices):
+        for e, name in ((0, "A"), (1, "D")):
+            if not np.isfinite(x[k, e]):
+                return (f"slice {k + 1} ({_direction_names(direction)}) has no end {name}: its "
+                        "chord misses D")
+            if abs(x[k, e]) > tol:
+                y, z = p[k, e]
+                return (f"slice {k + 1} ({_direction_names(direction)}) ends at (y, z) = "
+                        f"({y:.3g}, {z:.3g}) mm, where the surface stands x = {x[k, e]:.3g} mm "
+                        "above the assembly plane x = 0 (a ribbon end must bond to the platform)")
+    return None
+
+
+def direction_of(design: SlicedDesign, surface) -> float:
+    """The design's slice direction (rad): as set, or the first candidate
+    (the axes, then every 15 deg) whose slices all end on the plane x = 0.
+    DesignError naming where the best candidate's slices fail."""
+    if design.direction is not None:
+        return float(design.direction)
+    memo = _memo(surface)
+    key = ("slice-direction", design.n_slices)
+    if key not in memo:
+        first = None
+        found = None
+        for cand in DIRECTIONS:
+            problem = plane_problem(surface, cand, design.n_slices)
+            if problem is None:
+                found = cand
+                break
+            first = first or problem
+        memo[key] = (found, first)
+    found, first = memo[key]
+    if found is None:
+        raise DesignError(f"no slice direction puts both ends of every slice on the plane "
+                          f"x = 0: {first}")
+    return found
+
+
+# --------------------------------------------------- (s, r) <-> (y, z)
+
+
+def index(k: int, line: int, slot: int) -> int:
+    """Flat index of sample point (slice k, line, slot)."""
+    return (k * 2 + line) * 5 + slot
+
+
+def unindex(j: int) -> tuple[int, int, int]:
+    return j // 10, (j // 5) % 2, j % 5
+
+
+def point_name(j: int) -> str:
+    """Slice k's line-1 A is "S{k+1}.A1"."""
+    k, line, slot = unindex(j)
+    return f"S{k + 1}.{SLOTS[slot]}{line + 1}"
+
+
+@dataclass(frozen=True)
+class Slicing:
+    """The slices' frame on a surface: direction, C, strip middles and width (mm)."""
+
+    direction: float
+    center: np.ndarray
+    offsets: np.ndarray
+    delta: float
+
+    def across(self, k: int, line: int, s):
+        """Across coordinate (mm from C) of line ``line`` of slice k at s."""
+        sign = 1.0 if line == 0 else -1.0
+        return self.offsets[k] + sign * np.asarray(s, float) * 0.5 * self.delta
+
+    def s_of(self, k: int, line: int, b):
+        sign = 1.0 if line == 0 else -1.0
+        return sign * (np.asarray(b, float) - self.offsets[k]) / (0.5 * self.delta)
+
+
+def slicing(design: SlicedDesign, surface) -> Slicing:
+    """The slices' frame (direction chosen or set)."""
+    direction = direction_of(design, surface)
+    offsets, delta = slice_offsets(surface, direction, design.n_slices)
+    return Slicing(direction, np.asarray(surface.domain.center, float), offsets, delta)
+
+
+def points_at(surface, sl: Slicing, ks, lines, s, r) -> np.ndarray:
+    """(y, z) mm of sample points given by slice, line, s and r (arrays (m,))."""
+    ks, lines = np.asarray(ks, int), np.asarray(lines, int)
+    b = np.array([sl.across(k, ln, sv) for k, ln, sv in zip(ks, lines, np.asarray(s, float),
+                                                              strict=True)])
+    a01 = chords(surface, sl.direction, b)
+    bad = ~np.isfinite(a01[:, 0])
+    if bad.any():
+        j = int(np.flatnonzero(bad)[0])
+        raise DesignError(f"slice {ks[j] + 1}: cutting line {lines[j] + 1} at across "
+                          f"{b[j]:.4g} mm misses D")
+    a = a01[:, 0] + np.asarray(r, float) * (a01[:, 1] - a01[:, 0])
+    d, n = frame(sl.direction)
+    return sl.center + b[:, None] * n + a[:, None] * d
+
+
+def coordinates(surface, sl: Slicing, cuts) -> tuple[np.ndarray, np.ndarray]:
+    """(s, r) of every sample point of ``cuts`` (n, 2, 5, 2), flat (n * 10,)."""
+    flat = np.asarray(cuts, float).reshape(-1, 2)
+    d, n = frame(sl.direction)
+    rel = flat - sl.center
+    a, b = rel @ d, rel @ n
+    ks = np.arange(len(flat)) // 10
+    lines = (np.arange(len(flat)) // 5) % 2
+    s = np.array([sl.s_of(k, ln, bv) for k, ln, bv in zip(ks, lines, b, strict=True)])
+    a01 = chords(surface, sl.direction, b)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = (a - a01[:, 0]) / (a01[:, 1] - a01[:, 0])
+    return s, r
+
+
+def default_cuts(design: SlicedDesign, surface) -> np.ndarray:
+    """The straight layout's cutting lines (n, 2, 5, 2), mm."""
+    sl = slicing(design, surface)
+    m = design.n_slices * 10
+    j = np.arange(m)
+    ks, lines, slots = j // 10, (j // 5) % 2, j % 5
+    r = np.asarray(R_DEFAULT)[slots]
+    return points_at(surface, sl, ks, lines, np.full(m, SPREAD), r).reshape(
+        design.n_slices, 2, 5, 2)
+
+
+def snap_ends(cuts, surface, sl: Slicing) -> np.ndarray:
+    """The cuts with A and D moved onto D's boundary along their chords."""
+    out = np.array(cuts, dtype=float)
+    flat = out.reshape(-1, 2)
+    _, n = frame(sl.direction)
+    j = np.array([index(k, ln, e) for k in range(out.shape[0]) for ln in (0, 1)
+                  for e in END_SLOTS])
+    b = (flat[j] - sl.center) @ n
+    a01 = chords(surface, sl.direction, b)
+    d, _ = frame(sl.direction)
+    slots = j % 5
+    a = np.where(slots == 0, a01[:, 0], a01[:, 1])
+    flat[j] = sl.center + b[:, None] * n + a[:, None] * d
+    return flat.reshape(out.shape)
+
+
+def cuts_of(design: SlicedDesign, surface) -> np.ndarray:
+    """The design's cutting lines (n, 2, 5, 2) mm, ends on the boundary of D."""
+    if design.cuts is None:
+        return default_cuts(design, surface)
+    return snap_ends(np.asarray(design.cuts, float), surface, slicing(design, surface))
+
+
+# ------------------------------------------------------------ symmetry
+
+
+def mirrors_of(design: SlicedDesign, surface) -> tuple[str, ...]:
+    """The design's mirrors: as set, or the surface's "y"/"z" mirrors read
+    in the slices' frame (only when the slices run along an axis)."""
+    if design.symmetry is not None:
+        return design.symmetry
+    direction = direction_of(design, surface)
+    ang = math.degrees(direction) % 180.0
+    found = detect_mirrors(surface)
+    out = []
+    if abs(ang - 90.0) < 1e-9:  # d = +Z: a mirror of z is "along", of y "across"
+        out += ["along"] if "z" in found else []
+        out += ["across"] if "y" in found else []
+    elif ang < 1e-9 or abs(ang - 180.0) < 1e-9:
+        out += ["along"] if "y" in found else []
+        out += ["across"] if "z" in found else []
+    return tuple(sorted(out))
+
+
+def mirror_index(j: int, mirror: str, n_slices: int) -> int:
+    """Where a mirror takes sample point j: "across" swaps slice k with
+    n - 1 - k and line 1 with line 2; "along" swaps A with D and B with C."""
+    k, line, slot = unindex(j)
+    if mirror == "across":
+        return index(n_slices - 1 - k, 1 - line, slot)
+    return index(k, line, 4 - slot)
+
+
+def mirror_sr(s: float, r: float, mirror: str) -> tuple[float, float]:
+    """(s, r) under a mirror: s is kept (it is measured on the line's own side)."""
+    return (s, r) if mirror == "across" else (s, 1.0 - r)
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """Sample points tied by symmetry: (flat index, group element) pairs, the
+    representative first; ``fixed_r``: a member is its own mirror image along
+    d, so r is 0.5 (a middle point on the mirror line)."""
+
+    slot: int
+    members: tuple[tuple[int, tuple[str, ...]], ...]
+    fixed_r: bool = False
+
+    @property
+    def representative(self) -> int:
+        return self.members[0][0]
+
+
+def _group(mirrors: tuple[str, ...]) -> list[tuple[str, ...]]:
+    out: list[tuple[str, ...]] = [()]
+    for m in mirrors:
+        out = out + [g + (m,) for g in out]
+    return out
+
+
+def orbits(design: SlicedDesign, surface) -> tuple[Orbit, ...]:
+    """The orbits of the sample points under the design's mirrors."""
+    mirrors = mirrors_of(design, surface)
+    group = _group(mirrors)
+    n = design.n_slices
+    seen = np.zeros(n * 10, dtype=bool)
+    out = []
+    for j in range(n * 10):
+        if seen[j]:
+            continue
+        members, fixed = [], False
+        for g in group:
+            k = j
+            for m in g:
+                k = mirror_index(k, m, n)
+            if k == j and "along" in g:
+                fixed = True
+            if not seen[k]:
+                seen[k] = True
+                members.append((k, g))
+        out.append(Orbit(slot=j % 5, members=tuple(members), fixed_r=fixed))
+    return tuple(out)
+
+
+def ribbon_orbits(design: SlicedDesign, surface) -> list[list[int]]:
+    """Ribbons tied by symmetry (slices k and n - 1 - k under "across"; the
+    connector, index n, alone), each list a representative first."""
+    n = design.n_slices
+    out = []
+    across = "across" in mirrors_of(design, surface)
+    for k in range(n):
+        if across and n - 1 - k < k:
+            continue
+        out.append([k] if not across or n - 1 - k == k else [k, n - 1 - k])
+    out.append([n])
+    return out
