@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from studio.design.fileio import atomic_write, fsync_dir
+from studio.design.profile import manufacturing_lines
 from studio.export.curves import CHORD_TOL
 from studio.export.document import Design, DocumentError, load_design
 from studio.export.outline import BONDING_LENGTH, contours, fused_pairs, joint_centre
@@ -236,9 +237,20 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
                                          design.centre[1:])
 
     thin_rings = contours(pre.thin_cut) if pre.thin_cut is not None else None
+    made = design.manufacturing
+    for e in (made or {}).get("ends", []):
+        if not e["wide_enough"]:
+            flags.append(f"bonded end {e['ribbon']}{e['name']} is {e['width']:.3f} mm wide: "
+                         f"narrower than the {made['wedge_min_width']:g} mm a wedge's bonding "
+                         "face holds")
     if opt.figure:
         notes = [f"cut: {parts} part{'s' if parts > 1 else ''}, {len(design.ribbons)} ribbons"
                  + (f", joint hub {sum(h.area for h in pre.hubs):.2f} mm^2" if pre.hubs else "")]
+        if pre.thin_cut is not None:
+            notes.append(f"sandwich: thin layer (CUT_THIN) {pre.thin_cut.area:.1f} mm^2 at "
+                         f"eq. 8's width, thick layer {pre.thick_cut.area:.1f} mm^2")
+        if made is not None:
+            notes.extend(manufacturing_lines(made))
         if fused:
             notes.append("fused outside the joint: " + ", ".join(
                 f"{a}-{b} (to {reach:.1f} mm)" for a, b, _, reach in fused))
@@ -301,6 +313,9 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
         "max_wedge_angle_deg": float(np.degrees(opt.max_wedge_angle)),
         "min_thickness": opt.min_thickness,
         "history": len(design.history),
+        # narrowest cut width, largest strain, each bonded end against its wedge
+        # (studio.design.profile.manufacturing, from a solve document; null otherwise)
+        "manufacturing": made,
     }
     summary = ExportSummary(out_dir, files, flags, data)
     report_path = out_dir / "report.json"

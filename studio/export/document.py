@@ -101,6 +101,10 @@ class Design:
     errors: dict[str, Any] = field(default_factory=dict)
     max_strain: float | None = None
     joints: tuple[Joint, ...] = ()
+    #: what the cut parts need (narrowest width, strain, each bonded end's width
+    #: against the wedge's), as studio.design.profile.manufacturing wrote it into
+    #: a solve document; None when the document carries none (a design document)
+    manufacturing: dict[str, Any] | None = None
     raw: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @property
@@ -429,6 +433,52 @@ def _joints(doc: dict[str, Any], ribbons: tuple[Ribbon, ...], strategy: dict[str
     return tuple(out)
 
 
+def _manufacturing(doc: dict[str, Any]) -> dict[str, Any] | None:
+    """The document's ``manufacturing`` block checked field by field (it is user
+    input: a DocumentError names the field), or None when there is none."""
+    m = doc.get("manufacturing")
+    if m is None:
+        return None
+    if not isinstance(m, dict):
+        raise DocumentError(f"manufacturing must be an object, got {type(m).__name__}")
+
+    def number(v: Any, what: str, optional: bool = False) -> float | None:
+        if v is None and optional:
+            return None
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+            raise DocumentError(f"manufacturing.{what} must be a finite number, got {v!r}")
+        return float(v)
+
+    ends = m.get("ends", [])
+    if not isinstance(ends, list):
+        raise DocumentError("manufacturing.ends must be a list")
+    out_ends = []
+    for i, e in enumerate(ends):
+        what = f"ends[{i}]"
+        if not isinstance(e, dict):
+            raise DocumentError(f"manufacturing.{what} must be an object")
+        rib, name, ok = e.get("ribbon"), e.get("name"), e.get("wide_enough")
+        if isinstance(rib, bool) or not isinstance(rib, int) or not isinstance(name, str) \
+                or not isinstance(ok, bool):
+            raise DocumentError(f"manufacturing.{what} needs an integer ribbon, a name and "
+                                f"a boolean wide_enough, got {e!r}"[:200])
+        out_ends.append({"ribbon": rib, "name": name, "width": number(e.get("width"),
+                         f"{what}.width"), "wide_enough": ok})
+    profile = m.get("width_profile")
+    if profile is not None:
+        if not isinstance(profile, list):
+            raise DocumentError("manufacturing.width_profile must be a list or null")
+        profile = [number(v, "width_profile[]") for v in profile]
+    return {
+        "min_width": number(m.get("min_width"), "min_width"),
+        "min_width_setting": number(m.get("min_width_setting"), "min_width_setting", True),
+        "width_profile": profile,
+        "max_strain": number(m.get("max_strain"), "max_strain", True),
+        "wedge_min_width": number(m.get("wedge_min_width"), "wedge_min_width"),
+        "ends": out_ends,
+    }
+
+
 def load_design(document: dict[str, Any]) -> Design:
     """Parse a design, solve or optimize document into a :class:`Design`."""
     doc, history = unwrap(document)
@@ -460,5 +510,6 @@ def load_design(document: dict[str, Any]) -> Design:
         errors=errors,
         max_strain=_find_max_strain(doc),
         joints=_joints(doc, ribbons, strategy, centre_xyz),
+        manufacturing=_manufacturing(doc),
         raw=doc,
     )

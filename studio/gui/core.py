@@ -859,12 +859,16 @@ def export(doc: Any, folder: Path):
     """
     from studio.assembly.report import solve_document
     from studio.design.output import design_document
+    from studio.design.profile import manufacturing
     from studio.export import export_all
 
     doc = _as_document(doc)
     surface = surface_of(doc)
     try:
-        data = solve_document(doc, simulate(doc), surface)
+        sim = simulate(doc)
+        data = solve_document(doc, sim, surface)
+        # the report's narrowest width, strain and ends, as `studio solve --json` has them
+        data["manufacturing"] = manufacturing(sim.build, sim.max_strain)
     except Exception:  # export the flat design even when the assembly fails
         data = design_document(doc, surface)
     return export_all(data, Path(folder))
