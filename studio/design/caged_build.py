@@ -33,9 +33,9 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 from scipy.spatial.transform import Rotation
 
-from studio.design.caged import CagedDesign, cuts_of
+from studio.design.caged import CagedDesign, cuts_of, detect_mirrors
 from studio.design.central import slenderness_problem, thickness_of
-from studio.design.centroid import integrate_centroid, projection_path
+from studio.design.centroid import MappedLine, integrate_centroid, projection_path
 from studio.design.errors import DesignError
 from studio.design.loads import end_loads_at, framework_beta, wrap_angle
 from studio.design.precursor import OUTLINE_PER_ELEMENT, build_precursor, flat_state
@@ -195,23 +195,121 @@ def check_layout(design: CagedDesign, surface) -> tuple[list[str], list[Layout]]
 #: integrated centroid lines kept per surface: a drag moves one handle and its
 #: mirror partners, so most ribbons of the next design have the same centroid
 LINE_CACHE = 64
+#: how close (relative to D's size) a projection must be to a mirror image of
+#: another for its centroid to be that line's image rather than integrated:
+#: the sample points of a symmetric layout agree to rounding (~1e-15)
+MIRROR_MATCH = 1e-11
+#: how exactly (relative) a surface must be mirror-symmetric for mirrored lines
+#: to be reused: the detection's 1e-7 would let an image differ from an
+#: integration by more than the integrator's own error
+MIRROR_EXACT = 1e-11
 
 
-def _centroid(surface, lay: Layout, rtol: float):
-    """The integrated centroid of a layout, from the per-surface cache when
-    the same projection was integrated before (the line depends on nothing else)."""
+def _exact_mirrors(surface) -> tuple[tuple[float, float], ...]:
+    """The projection maps diag(a_y, a_z) (mirrors through O and their
+    product) under which the surface, its domain and its normal field are
+    symmetric to MIRROR_EXACT, memoised per surface."""
+    memo = _memo(surface)
+    if "exact_mirrors" not in memo:
+        memo["exact_mirrors"] = _find_exact_mirrors(surface)
+    return memo["exact_mirrors"]
+
+
+def _find_exact_mirrors(surface) -> tuple[tuple[float, float], ...]:
+    c = np.asarray(surface.domain.center, dtype=float)
+    angles = np.linspace(0.0, 2.0 * math.pi, 13, endpoint=False) + 0.1234
+    rim = rim_points(surface, angles) - c
+    radius = np.hypot(*rim.T)
+    scale = float(radius.max())
+    frac = np.array([0.0, 0.1, 0.3, 0.5, 0.7, 0.9, 0.97])
+    rel = (frac[:, None, None] * rim[None, :, :]).reshape(-1, 2)
+    candidates = []
+    for m in detect_mirrors(surface):
+        candidates.append((-1.0, 1.0) if m == "y" else (1.0, -1.0))
+    if len(candidates) == 2:
+        candidates.append((-1.0, -1.0))
+    x0 = np.asarray(surface.lift(c[0] + rel[:, 0], c[1] + rel[:, 1]), dtype=float)
+    ok = np.isfinite(x0)
+    if not ok.any():
+        return ()
+    height = float(np.max(np.abs(x0[ok])))
+    size = max(scale, height)
+    n0 = np.asarray(surface.normal(np.column_stack([x0, c + rel])[ok]), dtype=float)
+    out = []
+    for a in candidates:
+        A = np.array(a)
+        ang = np.arctan2(A[1] * rim[:, 1], A[0] * rim[:, 0])
+        rim_m = rim_points(surface, ang) - c
+        if np.max(np.abs(np.hypot(*rim_m.T) - radius)) > MIRROR_EXACT * scale:
+            continue
+        q = c + rel * A
+        x1 = np.asarray(surface.lift(q[:, 0], q[:, 1]), dtype=float)
+        if not np.array_equal(np.isfinite(x1), ok):
+            continue
+        if np.max(np.abs(x1[ok] - x0[ok])) > MIRROR_EXACT * size:
+            continue
+        n1 = np.asarray(surface.normal(np.column_stack([x1, q])[ok]), dtype=float)
+        if np.max(np.abs(n1 - n0 * np.array([1.0, *a]))) > MIRROR_EXACT:
+            continue
+        out.append(a)
+    return tuple(out)
+
+
+def _image_of(lay: Layout, other: Layout, maps, tol: float):
+    """(map, reversed) such that ``lay``'s projection points are ``other``'s
+    under the map (in reverse order if reversed), or None."""
+    rel = other.points - other.center
+    for a in maps:
+        q = other.center + rel * np.array(a)
+        if np.max(np.abs(lay.points - q)) <= tol:
+            if lay is other:
+                continue  # the line is its own image point by point: nothing to reuse
+            return a, False
+        if np.max(np.abs(lay.points - q[::-1])) <= tol:
+            return a, True
+    return None
+
+
+def _centroids(surface, layouts: list[Layout], rtol: float) -> list:
+    """The centroid line of every layout, each integrated once: from the
+    per-surface cache when the same projection was integrated before (the
+    line depends on nothing else), as the exact image of another ribbon's
+    line where the surface and the two projections are mirror images, on
+    one half only where a ribbon is its own reversed mirror image.
+
+    Raises DesignError naming the ribbon whose line cannot be integrated."""
     memo = _memo(surface)
     cache = memo.setdefault("caged_lines", OrderedDict())
-    key = (lay.points.tobytes(), float(rtol))
-    line = cache.get(key)
-    if line is None:
-        line = integrate_centroid(surface, lay.path, start_knot=2, rtol=rtol)
+    maps = _exact_mirrors(surface)
+    size = float(np.max(np.abs(surface.domain.boundary - surface.domain.center)))
+    tol = MIRROR_MATCH * size
+    lines: list = []
+    for k, lay in enumerate(layouts):
+        key = (lay.points.tobytes(), float(rtol))
+        line = cache.get(key)
+        if line is not None:
+            cache.move_to_end(key)
+            lines.append(line)
+            continue
+        for i in range(k):
+            rel = _image_of(lay, layouts[i], maps, tol)
+            if rel is not None:
+                line = MappedLine(lines[i], lay.path, 2, *rel)
+                break
+        if line is None:
+            own = _image_of(lay, lay, maps, tol)
+            half = own[0] if own is not None and own[1] else None
+            try:
+                line = integrate_centroid(surface, lay.path, start_knot=2, rtol=rtol,
+                                          symmetric=half is not None,
+                                          half_map=half if half is not None else (-1.0, -1.0))
+            except DesignError as exc:
+                raise DesignError(f"ribbon {lay.index + 1}: {exc}") from None
         cache[key] = line
         while len(cache) > LINE_CACHE:
             cache.popitem(last=False)
-    else:
-        cache.move_to_end(key)
-    return line
+        lines.append(line)
+    return lines
 
 
 def _mesh(line, elements: int, every: int) -> tuple[np.ndarray, int]:
@@ -266,12 +364,7 @@ def build_caged(design: CagedDesign, surface=None, rtol: float = CAGED_RTOL) -> 
     c = np.asarray(surface.domain.center, dtype=float)
     n, a = design.n_ribbons, design.central_fraction
     every = OUTLINE_PER_ELEMENT
-    lines = []
-    for lay in layouts:
-        try:
-            lines.append(_centroid(surface, lay, rtol))
-        except DesignError as exc:
-            raise DesignError(f"ribbon {lay.index + 1}: {exc}") from None
+    lines = _centroids(surface, layouts, rtol)
     Ls_mean = float(np.mean([ln.length for ln in lines]))
     thickness = thickness_of(design.thickness, Ls_mean)
     slender = slenderness_problem(thickness, min(ln.length for ln in lines))

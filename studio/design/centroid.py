@@ -30,7 +30,12 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import make_interp_spline
 
 from studio.design.errors import DesignError
-from studio.geometry.expr import EvaluationLimit, evaluation_budget
+from studio.geometry.expr import (
+    EvaluationLimit,
+    ScalarDomain,
+    charge_evaluations,
+    evaluation_budget,
+)
 
 #: integration tolerance (relative; absolute is RTOL times the curve's size): 1e-11
 #: keeps Ls to ~1e-10 relative at ~2x the speed of 1e-12
@@ -239,8 +244,11 @@ class CentroidLine:
     Global arc length S runs from 0 at the curve's start (the end at u = 0) to
     ``length`` at its end. The state is (u, X, psi, y_flat, z_flat). A
     ``symmetric`` line was integrated on its forward half only: its backward
-    half is the rotation by pi about the X axis through the start point
-    (u -> 2 u0 - u, flat point -> 2 O - flat point, X and psi unchanged).
+    half is the image of the forward one under ``half_map`` = (a_y, a_z),
+    the map (y, z) -> O + diag(a_y, a_z) ((y, z) - O) of the projection,
+    run backwards: (-1, -1) is the rotation by pi about the X axis through
+    the start point (u -> 2 u0 - u, flat point -> 2 O - flat point, X and psi
+    unchanged), (1, -1) and (-1, 1) a mirror (see ``MappedLine``).
     """
 
     path: ProjectionPath
@@ -252,6 +260,8 @@ class CentroidLine:
     start_u: float
     start_yz: np.ndarray  # (2,)
     symmetric: bool = False
+    half_map: tuple[float, float] = (-1.0, -1.0)
+    start_psi: float = math.nan  # psi at the start point, rad
 
     @property
     def length(self) -> float:
@@ -275,7 +285,11 @@ class CentroidLine:
             if self.symmetric:
                 y = self.forward(-s[back]).T
                 y[:, 0] = 2.0 * self.start_u - y[:, 0]
-                y[:, 3:] = 2.0 * self.start_yz - y[:, 3:]
+                if self.half_map == (-1.0, -1.0):
+                    y[:, 3:] = 2.0 * self.start_yz - y[:, 3:]
+                else:
+                    _map_flat(y, self.half_map, self.start_psi, self.start_psi, self.start_yz,
+                              reverse=True)
                 out[back] = y
             else:
                 out[back] = self.backward(s[back]).T
@@ -287,6 +301,76 @@ class CentroidLine:
         return local_geometry(self.field, self.path, y[:, 0], y[:, 1])
 
 
+def _map_flat(y: np.ndarray, mirror, psi_from: float, psi_to: float, center, reverse: bool):
+    """Map the flat columns (psi, y, z) of states ``y`` (m, 5) in place from a
+    line whose flat centroid starts at ``center`` with angle ``psi_from`` onto
+    its image under the projection map diag(mirror) about O (run backwards
+    if ``reverse``), whose flat centroid starts there with ``psi_to``.
+
+    The map has determinant d = a_y a_z. It keeps the surface normal's image
+    and turns the tangent's image, so the image's in-plane curvature is d
+    kappa1 (same direction) or -d kappa1 (reversed): its flat tangent angle
+    is d psi + C, C = psi_to - d psi_from, and its flat centroid the image of
+    the flat centroid under the rotation (d = 1) or reflection (d = -1) Q
+    that takes angle psi to d psi + C, negated when reversed."""
+    d = float(mirror[0]) * float(mirror[1])
+    C = psi_to - d * psi_from
+    c, sn = math.cos(C), math.sin(C)
+    Q = np.array([[c, -d * sn], [sn, d * c]])
+    o = np.asarray(center, dtype=float)
+    rel = y[:, 3:] - o
+    y[:, 2] = d * y[:, 2] + C
+    y[:, 3:] = o + (-1.0 if reverse else 1.0) * (rel @ Q.T)
+
+
+class MappedLine:
+    """The centroid of a projection that is the exact image of another
+    line's projection under a mirror of the surface: (y, z) -> O + diag(
+    a_y, a_z) ((y, z) - O), in the same order or reversed (from the end
+    at u = U back). Its states are the image of the other's (u -> U - u when
+    reversed, X unchanged, the flat centroid mapped by ``_map_flat``), so no
+    second integration runs; its frames and curvatures come from its own
+    ``path`` as for any line (``geometry``). Right only where the surface
+    is symmetric under the mirror (the caller checks that).
+    """
+
+    def __init__(self, base, path: ProjectionPath, start_knot: int, mirror, reverse: bool):
+        self.base = base
+        self.path = path
+        self.field = base.field
+        self.mirror = (float(mirror[0]), float(mirror[1]))
+        self.reverse = bool(reverse)
+        self.start_u = float(path.knots[start_knot])
+        self.start_yz = np.asarray(base.start_yz, dtype=float)
+        self.length = base.length
+        self.start_S = self.length - base.start_S if self.reverse else base.start_S
+        self.start_psi = _start_psi(self.field, path, self.start_u, float(base.state(
+            [base.start_S])[0, 1]))
+        psi = getattr(base, "start_psi", math.nan)
+        self.base_psi = psi if math.isfinite(psi) else float(base.state([base.start_S])[0, 2])
+
+    def state(self, S) -> np.ndarray:
+        """The ODE state at global arc lengths S (m,) -> (m, 5)."""
+        S = np.clip(np.atleast_1d(np.asarray(S, dtype=float)), 0.0, self.length)
+        y = self.base.state(self.length - S if self.reverse else S)
+        if self.reverse:
+            y[:, 0] = self.path.length - y[:, 0]
+        _map_flat(y, self.mirror, self.base_psi, self.start_psi, self.start_yz, self.reverse)
+        return y
+
+    def geometry(self, S) -> LocalGeometry:
+        """Frame and curvatures at global arc lengths S (m,)."""
+        y = self.state(S)
+        return local_geometry(self.field, self.path, y[:, 0], y[:, 1])
+
+
+def _start_psi(field: SurfaceField, path: ProjectionPath, u0: float, X0: float) -> float:
+    """The default flat direction at the start: the target tangent's
+    horizontal direction there (rad in the YZ plane from +Y)."""
+    e3 = local_geometry(field, path, [u0], [X0]).e3[0]
+    return float(np.arctan2(e3[2], e3[1]))
+
+
 class _TooManySteps(Exception):
     """Internal: the integrator ran past MAX_RHS_CALLS."""
 
@@ -296,27 +380,43 @@ class _ScalarRhs:
 
     Same formulas as ``local_geometry`` (kept in step by a test): the
     integrator calls this ~10^3 times per ribbon, where numpy's per-call cost
-    on 3-vectors would dominate; only the normal stencil stays vectorised.
+    on 3-vectors would dominate. Where the surface offers
+    ``scalar_derivatives`` (implicit and explicit forms) the normal's
+    derivative is analytic, dn/dx = -(I - n n^T) H / |grad F|, from its
+    gradient and Hessian evaluated in floats at the one point; that is ~20x
+    cheaper than the 13-point finite-difference stencil of ``SurfaceField``
+    and more accurate (the stencil's rounding is ~1e-12 of the curvature).
+    Wherever the floats cannot answer (a domain error, a non-finite value)
+    the stencil is used, as for every other surface; ``analytic=False``
+    always uses it (the reference the fast path is tested against).
     """
 
-    def __init__(self, field: SurfaceField, path: ProjectionPath):
+    def __init__(self, field: SurfaceField, path: ProjectionPath, analytic: bool = True):
         self.field = field
         self.calls = 0
         self.breaks = path.breaks.tolist()
         self.last = len(self.breaks) - 2
         self.coef = [[tuple(c) for c in path.coef[j]] for j in range(4)]
+        make = getattr(field.surface, "scalar_derivatives", None) if analytic else None
+        self.derivatives = make() if callable(make) else None
 
     def __call__(self, _s, y):
         self.calls += 1
         if self.calls > MAX_RHS_CALLS:
             raise _TooManySteps
+        if self.derivatives is not None:
+            try:
+                out = self._rhs_analytic(y)
+            except ScalarDomain:
+                out = None
+            if out is not None:
+                return out
         out = self._rhs(y, robust=False)
         if not np.all(np.isfinite(out)):  # off the surface's own normal field: fall back
             out = self._rhs(y, robust=True)
         return out
 
-    def _rhs(self, y, robust: bool):
-        u, X, psi = float(y[0]), float(y[1]), float(y[2])
+    def _projection(self, u: float):
         i = min(max(bisect_right(self.breaks, u) - 1, 0), self.last)
         d = u - self.breaks[i]
         (a0y, a0z), (a1y, a1z), (a2y, a2z), (a3y, a3z) = (c[i] for c in self.coef)
@@ -326,6 +426,47 @@ class _ScalarRhs:
         dz = (3.0 * a0z * d + 2.0 * a1z) * d + a2z
         ddy = 6.0 * a0y * d + 2.0 * a1y
         ddz = 6.0 * a0z * d + 2.0 * a1z
+        return py, pz, dy, dz, ddy, ddz
+
+    def _rhs_analytic(self, y):
+        """The right-hand side from the analytic derivatives, or None where
+        they are not finite (the caller then uses the stencil)."""
+        u, X, psi = float(y[0]), float(y[1]), float(y[2])
+        py, pz, dy, dz, ddy, ddz = self._projection(u)
+        charge_evaluations(9)
+        (g0, g1, g2), (hxx, hxy, hxz, hyy, hyz, hzz) = self.derivatives(X, py, pz)
+        gn = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+        if not (0.0 < gn < math.inf):
+            return None
+        n0, n1, n2 = -g0 / gn, -g1 / gn, -g2 / gn
+        sp2 = dy * dy + dz * dz
+        sp = math.sqrt(sp2)
+        cy, cz = -dz / sp, dy / sp  # c_hat = (0, cy, cz)
+        tx, ty, tz = n1 * cz - n2 * cy, -n0 * cz, n0 * cy
+        tn = math.sqrt(tx * tx + ty * ty + tz * tz)
+        tx, ty, tz = tx / tn, ty / tn, tz / tn
+        du = (ty * dy + tz * dz) / sp2
+        kp = (dy * ddz - dz * ddy) / (sp2 * sp)
+        k_cyl = kp * (ty * ty + tz * tz)
+        # -t . (dn/dx) t = t^T H t / |g|, t being normal to n
+        Ht0 = hxx * tx + hxy * ty + hxz * tz
+        Ht1 = hxy * tx + hyy * ty + hyz * tz
+        Ht2 = hxz * tx + hyz * ty + hzz * tz
+        k_surf = (tx * Ht0 + ty * Ht1 + tz * Ht2) / gn
+        sy, sz = n2 * tx - n0 * tz, n0 * ty - n1 * tx  # s = n x t (c_hat has no x part)
+        a = n1 * cy + n2 * cz
+        b = sy * cy + sz * cz
+        if b == 0.0:
+            return None
+        kappa1 = (k_cyl - k_surf * a) / b
+        out = (du, tx, -kappa1)
+        if not all(math.isfinite(v) for v in out):
+            return None
+        return np.array([du, tx, -kappa1, math.cos(psi), math.sin(psi)])
+
+    def _rhs(self, y, robust: bool):
+        u, X, psi = float(y[0]), float(y[1]), float(y[2])
+        py, pz, dy, dz, ddy, ddz = self._projection(u)
         f = self.field
         P = np.array([X, py, pz])
         if robust:
@@ -380,12 +521,15 @@ def integrate_centroid(
     symmetric: bool = False,
     rtol: float = RTOL,
     method: str = "rk",
+    half_map: tuple[float, float] = (-1.0, -1.0),
+    analytic: bool = True,
 ) -> CentroidLine:
     """The centroid line of ``_integrate_centroid`` (mm, rad), its work bounded
     by MAX_RHS_CALLS steps and MAX_EVALUATIONS expression evaluations."""
     try:
         with evaluation_budget(MAX_EVALUATIONS):
-            return _integrate_centroid(surface, path, start_knot, psi0, symmetric, rtol, method)
+            return _integrate_centroid(surface, path, start_knot, psi0, symmetric, rtol, method,
+                                       half_map, analytic)
     except EvaluationLimit:
         raise DesignError(
             f"the centroid line needs more than {MAX_EVALUATIONS} evaluations of the surface: "
@@ -402,6 +546,8 @@ def _integrate_centroid(
     symmetric: bool = False,
     rtol: float = RTOL,
     method: str = "rk",
+    half_map: tuple[float, float] = (-1.0, -1.0),
+    analytic: bool = True,
 ) -> CentroidLine:
     """Integrate the centroid over ``path`` from its sample point ``start_knot``
     to both ends of the path (the rim of D), carrying the flat centroid.
@@ -410,7 +556,10 @@ def _integrate_centroid(
     (rad in the YZ plane from +Y; default: the target tangent's horizontal
     direction there). ``symmetric`` integrates the forward half only; it is
     right only for a path and surface symmetric under rotation by pi about
-    the X axis through the start point (the central strategy).
+    the X axis through the start point (the central strategy), or under the
+    mirror ``half_map`` with the path reversed (see ``CentroidLine``).
+    ``analytic`` False evaluates the normal's derivative by the stencil
+    only (the reference the analytic right-hand side is tested against).
     ``method`` "rk" integrates (DOP853); "auto" first tries Chebyshev
     collocation (studio.design.spectral) on a symmetric line whose half is one
     cubic piece, and integrates if that cannot vouch for its result;
@@ -431,13 +580,15 @@ def _integrate_centroid(
     x_ends = np.where(np.isfinite(x_ends) & (np.abs(x_ends) > 1e-6 * scale), x_ends, 0.0)
     field = SurfaceField(surface, scale)
     if psi0 is None:
-        e3 = local_geometry(field, path, [u0], [X0]).e3[0]
-        psi0 = float(np.arctan2(e3[2], e3[1]))
+        psi0 = _start_psi(field, path, u0, X0)
     if not math.isfinite(psi0):
         raise DesignError(
             f"the surface has no normal over the centre point ({y0:g}, {z0:g}) mm: its gradient "
             "is not finite there (an overflow, 0/0 or inf - inf)"
         )
+    half_map = (float(half_map[0]), float(half_map[1]))
+    if symmetric and half_map != (-1.0, -1.0) and method != "rk":
+        raise ValueError("a mirror-symmetric half is integrated by method 'rk' only")
     if symmetric and method in ("auto", "spectral"):
         inner = path.breaks[(path.breaks > u0 + 1e-9 * U) & (path.breaks < U * (1 - 1e-9))]
         if not len(inner):  # one cubic piece: analytic, collocation converges fast
@@ -449,10 +600,11 @@ def _integrate_centroid(
                 return CentroidLine(
                     path=path, field=field, backward=None, forward=half, s_back=half.length,
                     s_fwd=half.length, start_u=u0, start_yz=np.array([y0, z0]), symmetric=True,
+                    start_psi=psi0,
                 )
         if method == "spectral":
             raise DesignError("the spectral solver cannot solve this centroid line")
-    rhs = _ScalarRhs(field, path)
+    rhs = _ScalarRhs(field, path, analytic=analytic)
     state0 = np.array([u0, X0, psi0, y0, z0])
     s_max = 3.0 * U + 3.0 * abs(X0) + 1.0
     runs = [(1.0, U, x_ends[1])] if symmetric else [(-1.0, 0.0, x_ends[0]), (1.0, U, x_ends[1])]
@@ -477,5 +629,6 @@ def _integrate_centroid(
     back, s_back = sols.get(-1.0, (None, s_fwd))
     return CentroidLine(
         path=path, field=field, backward=back, forward=fwd, s_back=s_back, s_fwd=s_fwd,
-        start_u=u0, start_yz=np.array([y0, z0]), symmetric=symmetric,
+        start_u=u0, start_yz=np.array([y0, z0]), symmetric=symmetric, half_map=half_map,
+        start_psi=psi0,
     )

@@ -124,6 +124,21 @@ class ExplicitSurface(GraphSurface):
         H[..., 1, 1], H[..., 1, 2], H[..., 2, 1], H[..., 2, 2] = -fyy, -fyz, -fyz, -fzz
         return H
 
+    def scalar_derivatives(self):
+        """A function (x, y, z) mm -> (gradient (3,), Hessian (xx, xy, xz, yy,
+        yz, zz)) of F_mm = (x - f) / scale in floats (see ImplicitSurface)."""
+        s = self.scale
+        s2 = s**2  # divided, not multiplied by 1/s: the vectorized forms' rounding
+        fy, fz = (d.scalar for d in self._df)
+        fyy, fyz, fzz = (d.scalar for d in self._d2f)
+
+        def derivatives(x: float, y: float, z: float):
+            p = (y / s, z / s)
+            return ([1.0 / s, -fy(p) / s, -fz(p) / s],
+                    [0.0, 0.0, 0.0, -fyy(p) / s2, -fyz(p) / s2, -fzz(p) / s2])
+
+        return derivatives
+
     def spec(self) -> dict:
         out = {
             "kind": self.kind,

@@ -571,11 +571,120 @@ def func(name: str, *args: Node) -> Node:
 # the compiled expression
 
 
+# ---------------------------------------------------------------------------
+# scalar evaluation: the tree as nested closures over Python floats
+#
+# The centroid integrator evaluates a surface's gradient and Hessian at one
+# point ~10^3 times per ribbon, where numpy's per-call cost on 1-element
+# arrays (and the tree walk through dicts of arrays) is ~100x the arithmetic.
+# A closure per node calls the math module directly. math raises where numpy
+# returns inf or NaN (sqrt(-1), log(0), 1/0, an overflow): the caller catches
+# ScalarDomain and evaluates with numpy instead, so the rules stay numpy's.
+
+#: what a scalar evaluation raises where numpy would return inf or NaN
+ScalarDomain = (ArithmeticError, ValueError)
+
+
+def _sign(v: float) -> float:
+    if v != v:  # NaN, as np.sign
+        return v
+    return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+
+
+_SCALAR_FUNCTIONS = {
+    "sin": math.sin, "cos": math.cos, "tan": math.tan, "sqrt": math.sqrt, "exp": math.exp,
+    "log": math.log, "abs": abs, "arcsin": math.asin, "arccos": math.acos, "arctan": math.atan,
+    "arctan2": math.atan2, "sinh": math.sinh, "cosh": math.cosh, "tanh": math.tanh,
+    "sign": _sign,
+}
+
+
+def _scalar_closure(node: Node, index: dict[str, int]):
+    """A function of the tuple of variable values computing ``node`` in floats."""
+    if isinstance(node, Const):
+        value = float(node.value)
+        return lambda a: value
+    if isinstance(node, Var):
+        i = index[node.name]
+        return lambda a: a[i]
+    if isinstance(node, Neg):
+        f = _scalar_closure(node.arg, index)
+        return lambda a: -f(a)
+    if isinstance(node, Sum):
+        (op0, t0), *rest = node.items
+        first = _scalar_closure(t0, index)
+        if op0 == "-":
+            f0 = first
+            first = lambda a: -f0(a)  # noqa: E731
+        terms = [(op == "+", _scalar_closure(t, index)) for op, t in rest]
+        if len(terms) == 1:
+            plus, f1 = terms[0]
+            if plus:
+                return lambda a: first(a) + f1(a)
+            return lambda a: first(a) - f1(a)
+
+        def total(a):
+            acc = first(a)
+            for plus, f in terms:
+                acc = acc + f(a) if plus else acc - f(a)
+            return acc
+        return total
+    if isinstance(node, Product):
+        (op0, f0), *rest = node.items
+        head = _scalar_closure(f0, index)
+        if op0 == "/":
+            h0 = head
+            head = lambda a: 1.0 / h0(a)  # noqa: E731
+        factors = [(op == "*", _scalar_closure(f, index)) for op, f in rest]
+        if len(factors) == 1:
+            times, f1 = factors[0]
+            if times:
+                return lambda a: head(a) * f1(a)
+            return lambda a: head(a) / f1(a)
+
+        def product(a):
+            acc = head(a)
+            for times, f in factors:
+                acc = acc * f(a) if times else acc / f(a)
+            return acc
+        return product
+    if isinstance(node, Pow):
+        base = _scalar_closure(node.base, index)
+        if isinstance(node.exp, Const) and float(node.exp.value) == 2.0:
+            # numpy squares for ** 2; x * x is the same correctly rounded value
+            def square(a):
+                b = base(a)
+                return b * b
+            return square
+        exp = _scalar_closure(node.exp, index)
+        pw = math.pow  # float ** float would return a complex for a negative base
+        return lambda a: pw(base(a), exp(a))
+    if isinstance(node, Func):
+        fn = _SCALAR_FUNCTIONS[node.name]
+        args = [_scalar_closure(x, index) for x in node.args]
+        if len(args) == 1:
+            (g,) = args
+            return lambda a: fn(g(a))
+        g, h = args
+        return lambda a: fn(g(a), h(a))
+    raise AssertionError(type(node))  # pragma: no cover
+
+
+def charge_evaluations(calls: int) -> None:
+    """Count ``calls`` evaluations against the innermost ``evaluation_budget``
+    (for evaluators that bypass ``Expression.__call__``)."""
+    left = getattr(_EVALS, "left", None)
+    if left is not None:
+        if left < calls:
+            raise EvaluationLimit
+        _EVALS.left = left - calls
+
+
 class Expression:
     """A compiled, vectorized expression in named variables; ``order`` is 0
     for the user's text, 1 for a first derivative, 2 for a second..."""
 
-    __slots__ = ("text", "variables", "_root", "_diffs", "order")
+    __slots__ = ("text", "variables", "_root", "_diffs", "order", "_scalar")
 
     def __init__(self, text: str, variables: tuple[str, ...], root: Node, order: int = 0):
         self.text = text
@@ -583,6 +692,18 @@ class Expression:
         self._root = root
         self._diffs: dict[str, Expression] = {}
         self.order = order
+        self._scalar = None
+
+    @property
+    def scalar(self):
+        """The expression as a function of a tuple of floats (the variables in
+        order) returning a float; it raises one of ``ScalarDomain`` where the
+        numpy evaluation would give inf or NaN, and may return NaN or inf
+        (inf - inf, an overflowing product). It does not count against an
+        ``evaluation_budget`` (see ``charge_evaluations``)."""
+        if self._scalar is None:
+            self._scalar = _scalar_closure(self._root, {v: i for i, v in enumerate(self.variables)})
+        return self._scalar
 
     @property
     def operations(self) -> int:

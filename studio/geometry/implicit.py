@@ -116,6 +116,23 @@ class ImplicitSurface(GraphSurface):
         ]
         return np.stack(np.broadcast_arrays(*rows), axis=-2)
 
+    def scalar_derivatives(self):
+        """A function (x, y, z) mm -> (gradient (3,), Hessian (xx, xy, xz, yy,
+        yz, zz)) of F_mm in floats, for one point at a time; it raises one of
+        ``expr.ScalarDomain`` (or returns non-finite values) where the caller
+        must use the vectorized ``grad`` and ``hessian`` instead."""
+        s = self.scale
+        s2 = s**2  # divided, not multiplied by 1/s: the vectorized forms' rounding
+        g = [d.scalar for d in self._dF]
+        d2 = self._d2F
+        h = [d2[i][j].scalar for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))]
+
+        def derivatives(x: float, y: float, z: float):
+            p = (x / s, y / s, z / s)
+            return [f(p) / s for f in g], [f(p) / s2 for f in h]
+
+        return derivatives
+
     # -- domain --------------------------------------------------------------
 
     def _inside_eq(self, y, z):
