@@ -24,6 +24,10 @@ PUBLISHED = {
     "caged-23": 6.414,
     "caged-24": 6.947,
     "caged-24-full-frame": 2.160,  # the full-frame wedge reading (docs/results.md)
+    # width profiles (issue 12): the closed form, then a short local search
+    "hemisphere-profile": 0.103,
+    "paraboloid-profile": 0.073,
+    "sinusoid-profile": 0.146,
 }
 
 
