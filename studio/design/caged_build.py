@@ -86,20 +86,41 @@ class Layout:
         return out
 
 
-def _crossings(halves: list[np.ndarray], owners: list[tuple[int, int, int]]) -> str | None:
-    """Why two half cutting lines cross (naming ribbons and lines), or None."""
-    segs, who = [], []
+def _crossings(halves: list[np.ndarray], owners: list[tuple[int, int, int]],
+               center) -> str | None:
+    """Why two half cutting lines cross (naming ribbons and lines), or None.
+
+    Only segments of half lines whose angular ranges seen from O overlap are
+    tested: a crossing point lies in both ranges (a segment off O sweeps the
+    short arc between its ends), and neighbouring halves are the only ones
+    that overlap, so this tests ~1/10 of all pairs, in the same order."""
+    segs, who, arcs = [], [], []
+    c = np.asarray(center, dtype=float)
     for k, h in enumerate(halves):
         if len(h) >= 2:
             segs.append(np.stack([h[:-1], h[1:]], axis=1))
             who.append(np.full(len(h) - 1, k))
+            t = np.unwrap(np.arctan2(h[:, 1] - c[1], h[:, 0] - c[0]))
+            arcs.append((float(t.min()), float(t.max())))
     if len(segs) < 2:
         return None
     s = np.concatenate(segs)
     w = np.concatenate(who)
-    i, j = np.triu_indices(len(s), k=1)
-    keep = w[i] != w[j]
-    i, j = i[keep], j[keep]
+    lo, hi = np.array(arcs).T
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    near = np.abs(wrap_angle(mid[:, None] - mid[None, :])) <= half[:, None] + half[None, :] + 1e-9
+    start = np.concatenate([[0], np.cumsum([len(g) for g in segs])])
+    pi, pj = [], []
+    for k1, k2 in zip(*np.nonzero(np.triu(near, k=1)), strict=True):
+        a = np.arange(start[k1], start[k1 + 1])
+        b = np.arange(start[k2], start[k2 + 1])
+        pi.append(np.repeat(a, len(b)))
+        pj.append(np.tile(b, len(a)))
+    if not pi:
+        return None
+    i, j = np.concatenate(pi), np.concatenate(pj)
+    order = np.lexsort((j, i))  # the order of np.triu_indices: the same first crossing
+    i, j = i[order], j[order]
     a, b, c, d = s[i, 0], s[i, 1], s[j, 0], s[j, 1]
     scale = float(np.max(np.hypot(*(s[:, 1] - s[:, 0]).T))) ** 2
     hit = proper_crossings(a, b, c, d, 1e-9 * scale)
@@ -188,7 +209,7 @@ def check_layout(design: CagedDesign, surface) -> tuple[list[str], list[Layout]]
         for k, h in enumerate(lay.half_lines(radius)):
             halves.append(h)
             owners.append((lay.index, k // 2, k % 2))
-    cross = _crossings(halves, owners)
+    cross = _crossings(halves, owners, c)
     return ([cross] if cross else []), layouts
 
 

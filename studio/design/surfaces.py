@@ -11,6 +11,7 @@ import numpy as np
 from studio.design.errors import DesignError
 from studio.geometry import presets
 from studio.geometry.errors import shown
+from studio.geometry.graph import GraphSurface
 
 
 def resolve_surface(spec):
@@ -61,9 +62,28 @@ def _memo(surface) -> dict:
         return {}
 
 
+#: rim points memoised per graph surface (a few hundred bytes each)
+RIM_MEMO = 20_000
+
+
 def rim_points(surface, angles) -> np.ndarray:
-    """Rim points (m, 2) mm along rays at ``angles`` (rad) from D's centre."""
+    """Rim points (m, 2) mm along rays at ``angles`` (rad) from D's centre.
+
+    Memoised per angle on graph surfaces, whose rays are found each on its
+    own (the same point whichever angles it is asked with): every caged
+    build asks for its layout's ray angles, most of which a drag or the
+    optimizer's next design leaves where they were."""
     angles = np.atleast_1d(np.asarray(angles, dtype=float))
+    if isinstance(surface, GraphSurface) and len(angles) and np.all(np.isfinite(angles)):
+        memo = _memo(surface).setdefault("rim_points", {})
+        keys = angles.tolist()
+        todo = sorted({a for a in keys if a not in memo})
+        if todo:
+            if len(memo) + len(todo) > RIM_MEMO:
+                memo.clear()
+            found = np.asarray(surface.rim_points(np.array(todo)), dtype=float).reshape(-1, 2)
+            memo.update(zip(todo, found, strict=True))
+        return np.array([memo[a] for a in keys], dtype=float).reshape(len(keys), 2)
     many = getattr(surface, "rim_points", None)
     if callable(many):
         return np.asarray(many(angles), dtype=float).reshape(len(angles), 2)
