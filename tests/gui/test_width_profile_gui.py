@@ -232,3 +232,57 @@ def test_width_handles_and_thin_layer_on_the_x_screen(make_window, qtbot):
     w.thin_layer_action.setChecked(True)
     again = wait_for_screen(qtbot, w.view3d, lambda im: changed_share(on, im) < 0.002)
     assert changed_share(on, again) < 0.002
+
+
+def test_width_drag_on_the_live_process_at_60_hz(make_window, qtbot):
+    """A scripted 60 Hz drag of a width handle with the real live-solve process:
+    the shape follows during the drag, the released profile is the one solved
+    last, one undo step; prints the update rate (not asserted: shared cores)."""
+    import time
+
+    from gui_helpers import _send
+    from PySide6.QtCore import QPoint, QTimer
+    from PySide6.QtGui import QMouseEvent
+
+    w = make_window("hemisphere", synchronous=False)
+    # the child's first solve may compile or load the solver's kernels: minutes on
+    # a loaded 2-core machine
+    qtbot.waitUntil(lambda: w._last_result is not None and not w.live.busy, timeout=300_000)
+    ed, lv = w.width_editor, w.layout_view
+    start = ed.handle_view_pos(2)
+    along = lv.mapFromScene(to_scene(*(ed.handle_of(2).anchor))) - start  # towards w-bar 0
+    left = Qt.MouseButton.LeftButton
+    applied, solve_s, warm = [], [], []
+    w.liveApplied.connect(lambda r: (applied.append(time.perf_counter()),
+                                     solve_s.append(r.solve_seconds), warm.append(r.warm)))
+    _send(lv.viewport(), QMouseEvent.Type.MouseButtonPress, start, left, left)
+    steps, state = 60, {"k": 0}
+    timer = QTimer()
+    timer.setInterval(16)
+
+    def step():
+        state["k"] += 1
+        f = 0.6 * np.sin(np.pi * state["k"] / (2 * steps))  # to w-bar ~0.4, smoothly
+        pos = start + QPoint(round(f * along.x()), round(f * along.y()))
+        _send(lv.viewport(), QMouseEvent.Type.MouseMove, pos, Qt.MouseButton.NoButton, left)
+        if state["k"] >= steps:
+            timer.stop()
+            _send(lv.viewport(), QMouseEvent.Type.MouseButtonRelease, pos, left,
+                  Qt.MouseButton.NoButton)
+
+    t0 = time.perf_counter()
+    timer.timeout.connect(step)
+    timer.start()
+    qtbot.waitUntil(lambda: not timer.isActive(), timeout=60_000)
+    seconds = time.perf_counter() - t0
+    # (the result's document is the child's copy: the request's is the window's own)
+    qtbot.waitUntil(lambda: w.shown_document is w.state.document and not w.live.busy,
+                    timeout=60_000)
+    during = [t for t in applied if t <= t0 + seconds]
+    print(f"\nwidth-handle drag {seconds:.2f} s at 60 Hz: {len(during) / seconds:.1f} "
+          f"updates/s, {w.live.computed_count} computed, {w.live.stale_count} stale dropped, "
+          f"mean solve {1000 * np.mean(solve_s):.0f} ms, {sum(warm)} of {len(warm)} warm")
+    assert during, "no live update reached the window during the drag"
+    profile = w.state.document.design.width_profile
+    assert profile is not None and 0.3 < profile[2] < 0.5
+    assert w.undo_stack.count() == 1
