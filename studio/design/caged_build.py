@@ -31,13 +31,12 @@ from dataclasses import replace
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
-from scipy.spatial.transform import Rotation
 
 from studio.design.caged import CagedDesign, cuts_of, detect_mirrors
 from studio.design.central import slenderness_problem, thickness_of
 from studio.design.centroid import MappedLine, integrate_centroid, projection_path
 from studio.design.errors import DesignError
-from studio.design.loads import end_loads_at, framework_beta, wrap_angle
+from studio.design.loads import end_loads_at, framework_beta, rotate, wrap_angle
 from studio.design.precursor import OUTLINE_PER_ELEMENT, build_precursor, flat_state
 from studio.design.ribbons import Ribbon, below_platform, outline_fold
 from studio.design.strategy import Copy, FrameworkBuild, Joint
@@ -358,8 +357,13 @@ def _psi_at_joint(target, node: int) -> float:
     between ribbons: the tangent turned with the tangent plane onto X = 0."""
     n = target.e1[node]
     s = 1.0 if n[0] >= 0.0 else -1.0
-    rot, _ = Rotation.align_vectors([[s, 0.0, 0.0]], [n])
-    t = rot.apply(target.e3[node])
+    # the shortest rotation taking n to s X (as Rotation.align_vectors gives
+    # for one pair): about n x s X by the angle between them
+    v = np.array([0.0, s * n[2], -s * n[1]])
+    sv = float(np.linalg.norm(v))
+    t = target.e3[node]
+    if sv > 0.0:
+        t = rotate(v / sv, math.atan2(sv, s * float(n[0])), t)
     return math.atan2(float(t[2]), float(t[1]))
 
 

@@ -494,6 +494,55 @@ class _ScalarRhs:
         return np.array([du, tx, -kappa1, math.cos(psi), math.sin(psi)])
 
 
+class DenseSolution:
+    """A scipy DOP853 ``OdeSolution`` evaluated at many points in one
+    vectorised pass (scipy calls one interpolant per segment in Python,
+    ~20 us each, and every ribbon is sampled at ~250 points several times).
+
+    The arithmetic is scipy's own (Dop853DenseOutput: the same sums and
+    products in the same order), so the values are identical to the bit.
+    """
+
+    def __init__(self, sol):
+        self.n_segments = sol.n_segments
+        self.ts_sorted = np.asarray(sol.ts_sorted, dtype=float)
+        self.side = sol.side
+        self.ascending = sol.ascending
+        its = sol.interpolants
+        self.t_old = np.array([it.t_old for it in its], dtype=float)
+        self.h = np.array([it.h for it in its], dtype=float)
+        self.y_old = np.array([it.y_old for it in its], dtype=float)  # (n, 5)
+        # (k, n, 5): F reversed, as the evaluation takes it
+        self.F = np.stack([np.asarray(it.F)[::-1] for it in its], axis=1)
+
+    def __call__(self, t) -> np.ndarray:
+        """The state at times t (m,) -> (5, m)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        seg = np.searchsorted(self.ts_sorted, t, side=self.side) - 1
+        seg = np.clip(seg, 0, self.n_segments - 1)
+        if not self.ascending:
+            seg = self.n_segments - 1 - seg
+        x = ((t - self.t_old[seg]) / self.h[seg])[:, None]
+        y = np.zeros((len(t), self.y_old.shape[1]))
+        for i, f in enumerate(self.F):
+            y += f[seg]
+            if i % 2 == 0:
+                y *= x
+            else:
+                y *= 1 - x
+        y += self.y_old[seg]
+        return y.T
+
+
+def _dense(sol):
+    """``sol`` as a DenseSolution where it is a DOP853 solution, else itself."""
+    from scipy.integrate._ivp.rk import Dop853DenseOutput
+
+    if sol.n_segments and all(type(it) is Dop853DenseOutput for it in sol.interpolants):
+        return DenseSolution(sol)
+    return sol
+
+
 def _end_event(field: SurfaceField, path: ProjectionPath, u_end: float, x_end: float, sign: float):
     """Terminal event of one direction: X reaches the rim height, or, for a
     horizontal rim (where X touches it tangentially), u reaches its end."""
@@ -624,7 +673,7 @@ def _integrate_centroid(
             ) from None
         if res.status != 1 or not len(res.t_events[0]):
             raise DesignError("the centroid line does not reach the rim of D")
-        sols[sign] = (res.sol, abs(float(res.t_events[0][0])))
+        sols[sign] = (_dense(res.sol), abs(float(res.t_events[0][0])))
     fwd, s_fwd = sols[1.0]
     back, s_back = sols.get(-1.0, (None, s_fwd))
     return CentroidLine(

@@ -70,9 +70,20 @@ def _incline(E1: np.ndarray, e1: np.ndarray) -> tuple[np.ndarray, float]:
     return v / sv, alpha
 
 
+def rotate(axis: np.ndarray, angle: float, v: np.ndarray) -> np.ndarray:
+    """``v`` (3,) turned by ``angle`` (rad) about the unit ``axis`` (Rodrigues'
+    formula: scipy's Rotation costs ~50 us a call for the same 3-vector)."""
+    c, s = math.cos(angle), math.sin(angle)
+    k = np.asarray(axis, dtype=float)
+    v = np.asarray(v, dtype=float)
+    kxv = np.array([k[1] * v[2] - k[2] * v[1], k[2] * v[0] - k[0] * v[2],
+                    k[0] * v[1] - k[1] * v[0]])
+    return v * c + kxv * s + k * (float(k @ v) * (1.0 - c))
+
+
 def _twist(axis, alpha, E3, e1, e3) -> float:
     """Signed angle about e1 from the inclined flat tangent to e3 (rad)."""
-    t = Rotation.from_rotvec(axis * alpha).apply(E3)
+    t = rotate(axis, alpha, E3)
     return math.atan2(float(np.dot(np.cross(t, e3), e1)), float(np.dot(t, e3)))
 
 
