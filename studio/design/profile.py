@@ -144,8 +144,11 @@ def moment_fit(design: CentralDesign, surface, min_width: float | None = None) -
         f[zero] = np.interp(u[zero], u[~zero], f[~zero])
         if not np.any(f > 0.0):
             continue
-        base = 1.0 / float(np.max(np.where(f > 0.0, f / full, 0.0)))
-        scores = [(_score(kappa, full, f, c, wmin, dS), c) for c in base * np.geomspace(1, 30, 40)]
+        # the scales at which one node reaches w-bar = 1: a spike of f (kappa
+        # near 0) must not set the scale for the whole ribbon
+        reach = np.sort(full[f > 0.0] / f[f > 0.0])
+        scales = np.unique(reach[np.linspace(0, len(reach) - 1, 48).astype(int)])
+        scores = [(_score(kappa, full, f, c, wmin, dS), c) for c in scales]
         s, c = min(scores)
         candidates.append((s, m0, p, c, f))
     if not candidates:
