@@ -949,6 +949,8 @@ def flag_summary(flags: list[str]) -> str:
             kind = "steep wedge"
         elif "twist" in f:
             kind = "twisted end"
+        elif f.startswith("bonded end "):
+            kind = "narrow bonded end"
         elif f.startswith("wedge "):
             kind = "wedge mesh problem"
         else:

@@ -37,9 +37,9 @@ from studio.gui.layout_view import LayoutView, polyline_path, to_scene
 HANDLE_PX = 11
 #: the offset of w-bar = 1 from the ribbon, as a fraction of the domain's half size
 SCALE = 0.22
-#: the smallest w-bar a handle can be dragged to (the design takes (0, 1]; the
-#: cut width never goes below min_width anyway)
-WBAR_LOW = 0.02
+#: the smallest w-bar a handle can be dragged to, the closed form's own floor
+#: (the design takes (0, 1]; the cut width never goes below min_width anyway)
+WBAR_LOW = 0.01
 #: samples of the drawn profile curve on each half
 CURVE_SAMPLES = 41
 COLOUR = QColor("#7a2aa8")

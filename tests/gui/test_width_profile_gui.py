@@ -286,3 +286,25 @@ def test_width_drag_on_the_live_process_at_60_hz(make_window, qtbot):
     profile = w.state.document.design.width_profile
     assert profile is not None and 0.3 < profile[2] < 0.5
     assert w.undo_stack.count() == 1
+
+
+def test_file_export_of_a_profiled_design_cuts_the_sandwich(make_window, qtbot, tmp_path):
+    import ezdxf
+
+    w = make_window("hemisphere")
+    _drag_control(w, 4, 0.03)  # the bonded end narrowed to the min_width clip
+    qtbot.waitUntil(lambda: w._last_result.document is w.state.document, timeout=30_000)
+    out = tmp_path / "fab"
+    with qtbot.waitSignal(w.exportFinished, timeout=240_000) as done:
+        w.export_to(out)
+    outcome = done.args[0]
+    assert outcome.ok, outcome.error
+    dxf = ezdxf.readfile(out / "precursor.dxf")
+    assert len(dxf.modelspace().query('LWPOLYLINE[layer=="CUT_THIN"]')) >= 1
+    assert (out / "precursor_thin.dxf").exists()
+    report = json.loads((out / "report.json").read_text())
+    m = report["manufacturing"]
+    assert m["width_profile"] == pytest.approx(list(w.state.document.design.width_profile))
+    assert m["min_width"] == pytest.approx(0.5)  # clipped at the default min_width
+    assert not any(e["wide_enough"] for e in m["ends"])
+    assert "narrow bonded end" in w.statusBar().currentMessage()
