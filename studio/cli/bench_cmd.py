@@ -42,6 +42,9 @@ def add_parser(subparsers) -> None:
 
     o = sub.add_parser("optimize", help="AGA throughput on the hemisphere")
     bench_optimize.add_arguments(o)
+    from studio.cli import bench_build
+
+    bench_build.add_arguments(sub.add_parser("build", help="design build CPU times"))
 
 
 def _cases():
@@ -163,6 +166,10 @@ def run(args: argparse.Namespace) -> int:
         from studio.cli import bench_optimize
 
         return bench_optimize.run_bench(args)
+    if args.bench == "build":
+        from studio.cli import bench_build
+
+        return bench_build.run(args)
     out = run_solve(args)
     if args.json is None:
         _print(out)
