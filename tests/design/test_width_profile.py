@@ -205,3 +205,15 @@ def test_cli_refusals_are_one_line(argv, message, capsys):
     assert main(["design", "hemisphere", "--elements", "20", *argv]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
+
+
+def test_an_inflection_fixes_the_ratio_of_end_moment_to_thrust(sinusoid):
+    # the raised cosine turns from concave to convex at half its height: EI > 0
+    # needs M = M0 - P X to vanish there, so M0 = P H / 2
+    fit = moment_fit(CentralDesign(surface="sinusoid"), sinusoid)
+    assert fit.m0 / fit.p == pytest.approx(0.5, abs=2e-3)
+    assert np.all(fit.width > 0.0) and fit.score < 1e-9
+    # and the curvature's sign is the moment's all along (EI > 0)
+    M = fit.m0 - fit.p * fit.X / fit.X.max()
+    bent = np.abs(fit.kappa) > 1e-3 * np.abs(fit.kappa).max()
+    assert np.all(np.sign(M[bent]) == np.sign(fit.kappa[bent]))
