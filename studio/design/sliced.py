@@ -57,6 +57,8 @@ KEYS = ("name", "n_slices", "direction", "cuts", "widths", "connector_width", "s
         "central_fraction", "thickness", "release", "wedge")
 #: an end counts as on the plane x = 0 below this fraction of D's extent
 PLANE_TOL = 1e-3
+#: a slice's middle must stand this fraction of D's extent above the plane
+RISE = 0.01
 #: candidate slice directions tried in order when none is given (rad from +Y):
 #: the axes first, then every 15 degrees
 DIRECTIONS = (math.pi / 2, 0.0) + tuple(k * math.pi / 12 for k in range(1, 12) if k != 6)
@@ -245,11 +247,11 @@ def band(surface, direction: float) -> tuple[float, float]:
     return float(b.min()), float(b.max())
 
 
-def chords(surface, direction: float, b) -> np.ndarray:
+def chords(surface, direction: float, b, iterations: int = 52) -> np.ndarray:
     """Where the chords of D at across coordinates b (m,) mm leave D: (m, 2)
     along coordinates (a0 < a1) mm, the longest inside run of each chord,
-    found to rounding by bisection on the surface's exact membership. NaN
-    where a chord misses D."""
+    found by ``iterations`` bisections on the surface's exact membership
+    (52: to rounding). NaN where a chord misses D."""
     b = np.atleast_1d(np.asarray(b, dtype=float))
     c = np.asarray(surface.domain.center, dtype=float)
     d, n = frame(direction)
@@ -280,7 +282,7 @@ def chords(surface, direction: float, b) -> np.ndarray:
     rows = np.array(rows)
     ends = []
     for a_in, a_out in ((np.array(lo_in), np.array(lo_out)), (np.array(hi_in), np.array(hi_out))):
-        for _ in range(60):
+        for _ in range(iterations):
             mid = 0.5 * (a_in + a_out)
             live = (mid != a_in) & (mid != a_out)
             if not live.any():
@@ -293,20 +295,72 @@ def chords(surface, direction: float, b) -> np.ndarray:
     return out
 
 
-def end_heights(surface, direction: float, b) -> tuple[np.ndarray, np.ndarray]:
+def end_heights(surface, direction: float, b, iterations: int = 52
+                ) -> tuple[np.ndarray, np.ndarray]:
     """The chord ends (m, 2, 2) (y, z) mm at across coordinates b and the
     surface's height x (m, 2) mm there."""
     c = np.asarray(surface.domain.center, dtype=float)
     d, n = frame(direction)
-    a = chords(surface, direction, b)
+    a = chords(surface, direction, b, iterations)
     p = c + np.asarray(b, float)[:, None, None] * n + a[:, :, None] * d
     x = lift_near(surface, p.reshape(-1, 2))
     return p, x.reshape(a.shape)
 
 
-def slice_offsets(surface, direction: float, n_slices: int) -> tuple[np.ndarray, float]:
-    """The across coordinates of the slices' middles (mm from C) and the strip width Delta."""
+#: chords sampled across D when looking for the band whose chords end on the plane
+_BAND_SAMPLES = 97
+
+
+def _on_plane(surface, direction: float, b) -> np.ndarray:
+    """Whether the chords at across coordinates b (m,) end on the plane x = 0
+    at both ends and rise above it between (a chord lying on the plane, as
+    along the seam where eq. 29's band touches it, is no slice)."""
+    b = np.asarray(b, float)
+    # 26 bisections put the ends within ~1e-9 of D's size: their height is
+    # then within PLANE_TOL even where the surface meets the plane vertically
+    p, x = end_heights(surface, direction, b, iterations=26)
+    tol = PLANE_TOL * _extent(surface)
+    mid = lift_near(surface, 0.5 * (p[:, 0] + p[:, 1]))
+    return (np.all(np.isfinite(x) & (np.abs(x) <= tol), axis=1)
+            & np.isfinite(mid) & (mid > RISE * _extent(surface)))
+
+
+def plane_band(surface, direction: float) -> tuple[float, float] | None:
+    """The widest interval [b_lo, b_hi] of across coordinates (mm from C)
+    whose chords of D end on the plane x = 0 at both ends (its edges found by
+    bisection), memoised per surface; None if no chord does."""
+    memo = _memo(surface)
+    key = ("sliced-band", float(direction))
+    if key in memo:
+        return memo[key]
     lo, hi = band(surface, direction)
+    b = lo + (np.arange(_BAND_SAMPLES) + 0.5) / _BAND_SAMPLES * (hi - lo)
+    ok = _on_plane(surface, direction, b)
+    out = None
+    if ok.any():
+        edges = np.diff(np.concatenate([[0], ok.astype(int), [0]]))
+        starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+        k = int(np.argmax(stops - starts))
+        i0, i1 = int(starts[k]), int(stops[k])
+        # bisect each edge between the last good and the first bad chord (or D's edge)
+        good = np.array([b[i0], b[i1]])
+        bad = np.array([b[i0 - 1] if i0 > 0 else lo, b[i1 + 1] if i1 < len(b) - 1 else hi])
+        for _ in range(14):
+            mid = 0.5 * (good + bad)
+            m = _on_plane(surface, direction, mid)
+            good, bad = np.where(m, mid, good), np.where(m, bad, mid)
+        out = (float(good[0]), float(good[1]))
+    memo[key] = out
+    return out
+
+
+def slice_offsets(surface, direction: float, n_slices: int) -> tuple[np.ndarray, float]:
+    """The across coordinates of the slices' middles (mm from C) and the strip
+    width Delta: the band whose chords end on the plane, cut into n equal strips."""
+    found = plane_band(surface, direction)
+    if found is None:
+        raise DesignError(plane_problem(surface, direction, n_slices))
+    lo, hi = found
     delta = (hi - lo) / n_slices
     return lo + (np.arange(n_slices) + 0.5) * delta, delta
 
@@ -321,46 +375,46 @@ def _direction_names(direction: float) -> str:
 
 
 def plane_problem(surface, direction: float, n_slices: int) -> str | None:
-    """Why slices along ``direction`` do not all end on the plane x = 0
-    (naming the slice and where), or None."""
-    b, _ = slice_offsets(surface, direction, n_slices)
-    p, x = end_heights(surface, direction, b)
-    tol = PLANE_TOL * _extent(surface)
-    for k in range(n_slices):
-        for e, name in ((0, "A"), (1, "D")):
-            if not np.isfinite(x[k, e]):
-                return (f"slice {k + 1} ({_direction_names(direction)}) has no end {name}: its "
-                        "chord misses D")
-            if abs(x[k, e]) > tol:
-                y, z = p[k, e]
-                return (f"slice {k + 1} ({_direction_names(direction)}) ends at (y, z) = "
-                        f"({y:.3g}, {z:.3g}) mm, where the surface stands x = {x[k, e]:.3g} mm "
-                        "above the assembly plane x = 0 (a ribbon end must bond to the platform)")
-    return None
+    """Why no slice along ``direction`` can end on the plane x = 0 at both
+    ends (naming where the middle chord ends), or None."""
+    if plane_band(surface, direction) is not None:
+        return None
+    lo, hi = band(surface, direction)
+    p, x = end_heights(surface, direction, np.array([0.5 * (lo + hi)]))
+    e = int(np.argmax(np.where(np.isfinite(x[0]), np.abs(x[0]), np.inf)))
+    y, z = p[0, e]
+    return (f"the slices {_direction_names(direction)} cannot end on the assembly plane x = 0 "
+            f"at both ends: no chord of D does (the middle one ends at (y, z) = ({y:.3g}, "
+            f"{z:.3g}) mm, where the surface stands x = {x[0, e]:.3g} mm above the plane)")
 
 
 def direction_of(design: SlicedDesign, surface) -> float:
-    """The design's slice direction (rad): as set, or the first candidate
-    (the axes, then every 15 deg) whose slices all end on the plane x = 0.
-    DesignError naming where the best candidate's slices fail."""
+    """The design's slice direction (rad): as set, or the candidate whose band
+    of chords ending on the plane x = 0 covers the largest share of D's
+    width across (the axes first; the other 15-degree steps only if neither
+    axis has such chords). DesignError saying where the chords end if none."""
     if design.direction is not None:
         return float(design.direction)
     memo = _memo(surface)
-    key = ("slice-direction", design.n_slices)
+    key = "slice-direction"
     if key not in memo:
-        first = None
-        found = None
-        for cand in DIRECTIONS:
-            problem = plane_problem(surface, cand, design.n_slices)
-            if problem is None:
-                found = cand
+        best, share, first = None, 0.0, None
+        for i, cand in enumerate(DIRECTIONS):
+            if i == 2 and best is not None:
                 break
-            first = first or problem
-        memo[key] = (found, first)
+            found = plane_band(surface, cand)
+            if found is None:
+                first = first or plane_problem(surface, cand, design.n_slices)
+                continue
+            lo, hi = band(surface, cand)
+            f = (found[1] - found[0]) / (hi - lo)
+            if f > share + 1e-9:
+                best, share = cand, f
+        memo[key] = (best, first)
     found, first = memo[key]
     if found is None:
-        raise DesignError(f"no slice direction puts both ends of every slice on the plane "
-                          f"x = 0: {first}")
+        raise DesignError(f"no slice direction puts both ends of a slice on the plane x = 0: "
+                          f"{first}")
     return found
 
 

@@ -343,21 +343,25 @@ def _placed(states: np.ndarray, at: int, target_point, gamma: float) -> np.ndarr
     return out
 
 
-def _flat_overlap(parts, n: int) -> str | None:
-    """Why two slices' flat outlines cross (the united outline is one cut
-    part), or None; the connector crosses them by design."""
+def flat_overlap(ribbons, n: int, outlines: bool = False) -> str | None:
+    """Why two slices of a built framework cross on the platform, or None:
+    their flat centroids (``outlines``: the thick layer's cut edges). The
+    connector crosses them by design and is not tested."""
     polys, who = [], []
-    for k, p in enumerate(parts[:n]):
-        pre = p["precursor"]
-        for edge in (pre.outline_left, pre.outline_right):
-            polys.append(edge[::OUTLINE_PER_ELEMENT, 1:])
+    for k, rib in enumerate(ribbons[:n]):
+        pre = rib.precursor
+        edges = (pre.outline_left[::OUTLINE_PER_ELEMENT], pre.outline_right[::OUTLINE_PER_ELEMENT]
+                 ) if outlines else (pre.points,)
+        for edge in edges:
+            polys.append(np.asarray(edge)[:, 1:])
             who.append(k)
     who = np.array(who)
     hit = _first_crossing(polys, skip=lambda a, b: who[a] == who[b])
     if not hit:
         return None
     a, b, where = hit
-    return (f"slice {who[a] + 1}: its flat outline overlaps slice {who[b] + 1}'s near "
+    what = "flat outline" if outlines else "flat centroid"
+    return (f"slice {who[a] + 1}: its {what} crosses slice {who[b] + 1}'s near "
             f"({where[0]:.3g}, {where[1]:.3g}) mm on the platform (the precursor is one cut "
             "part: use fewer slices or move their lines apart)")
 
@@ -440,12 +444,14 @@ def build_sliced(design: SlicedDesign, surface=None, rtol: float = SLICED_RTOL
         line = p["line"]
         w = p["w"] * _arm_width(p["S"], line.start_S, line.length, widths)
         precursor = build_precursor(p["S"], p["states"], center, every, w, thickness, beta)
-        p["precursor"] = precursor
         ends = () if k == n else end_loads_at(p["target"], p["psi_ref"], p["flat_ref"],
                                               center, beta, design.wedge)
         ribbons.append(Ribbon(index=k, angle=0.0, target=p["target"], precursor=precursor,
                               ends=ends))
-    overlap = _flat_overlap(parts, n)
+    # crossing centroids cannot be cut from one sheet at any width; outlines
+    # that merely touch can be narrowed apart by the width variables, so they
+    # are reported (flat_overlap(..., outlines=True)), not refused
+    overlap = flat_overlap(ribbons, n)
     if overlap:
         raise DesignError(overlap)
     joints = tuple(Joint(f"M{k + 1}", ((k, parts[k]["mid"]), (n, int(knot_nodes[k]))))
