@@ -61,11 +61,15 @@ def _mtm3(A, B, out):
 
 
 @njit(cache=True, inline="always")
-def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_k, wk):
+def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_k, wk,
+                   plt, use_plt):
     """Internal force fg (12) and tangent Kg (12x12, if want_k) of one element.
 
     pl (7) receives the local deformations [u, theta_1, theta_2] (mm, rad);
-    wk is the scratch tuple of make_work(). Written with explicit loops and no
+    wk is the scratch tuple of make_work(). use_plt: the stresses of the
+    tangent's geometric terms come from the local deformations plt (7)
+    instead of pl (the solver's mixed Newton; fg is always the element's
+    own); else the consistent tangent. Written with explicit loops and no
     allocation: at this size BLAS calls and heap arrays cost more than the flops.
     """
     rhat = _RHAT
@@ -186,6 +190,23 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
             fg[o + i] = Rr[i, 0] * floc[o] + Rr[i, 1] * floc[o + 1] + Rr[i, 2] * floc[o + 2]
     if not want_k:
         return
+    if use_plt:  # the mixed Newton's stresses: fl, floc, ma from plt
+        fl[0] = EA / l0 * plt[0]
+        tors = kx * (plt[4] - plt[1])
+        ma1[0] = -tors
+        ma2[0] = tors
+        ma1[1] = ky * (4.0 * plt[2] + 2.0 * plt[5])
+        ma2[1] = ky * (2.0 * plt[2] + 4.0 * plt[5])
+        ma1[2] = kz * (4.0 * plt[3] + 2.0 * plt[6])
+        ma2[2] = kz * (2.0 * plt[3] + 4.0 * plt[6])
+        for i in range(3):
+            fl[1 + i] = T1[0, i] * ma1[0] + T1[1, i] * ma1[1] + T1[2, i] * ma1[2]
+            fl[4 + i] = T2[0, i] * ma2[0] + T2[1, i] * ma2[1] + T2[2, i] * ma2[2]
+        for j in range(12):
+            s = 0.0
+            for i in range(7):
+                s += B[i, j] * fl[i]
+            floc[j] = s
 
     # K_l = B_a^T K_a B_a + K_h, with B_a = diag(1, T1, T2)
     Kl = S7[0]
@@ -367,7 +388,7 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
 
 @njit(cache=True)
 def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, want_k,
-             dp, kdp, use_dp, plocal, n0, Bb, Ctb, Db):
+             dp, kdp, use_dp, plocal, n0, Bb, Ctb, Db, plt, use_plt, Rre, Bl, store):
     """Internal forces fint (6N) and the bordered free-free tangent of all elements.
 
     The reduced tangent is K = [[A, B], [C, D]]: A holds the reduced DOFs
@@ -378,7 +399,12 @@ def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, wan
     (nb = 0) this is the plain band. If use_dp, kdp (nv, 6N) receives K dp
     for each row of dp (nv, 6N: full DOF vectors of prescribed increments;
     elements they do not touch are skipped). plocal (M, 7) receives the local
-    deformations of every element.
+    deformations of every element. use_plt: the tangent's stresses come
+    from the local deformations plt (M, 7) instead of the elements' own (the
+    solver's mixed Newton; fint is always the elements' own). store (with
+    the tangent): Rre (M, 3, 3) and Bl (M, 7, 12) receive each element's
+    frame and the derivative of its local deformations with respect to its
+    12 DOFs in that frame (linearized_local's input).
     """
     fint[:] = 0.0
     if want_k:
@@ -397,8 +423,19 @@ def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, wan
         na = elements[e, 0]
         nb = elements[e, 1]
         element_forces(x[na], x[nb], Rg[na], Rg[nb], R0e[e], l0[e], EA[e], GJ[e],
-                       EIy[e], EIz[e], fg, Kg, pl, want_k or use_dp, wk)
+                       EIy[e], EIz[e], fg, Kg, pl, want_k or use_dp, wk, plt[e], use_plt)
         plocal[e, :] = pl
+        if want_k and store:
+            M3 = wk[0]
+            Bw = wk[2][1]
+            Rre[e] = M3[2]
+            for j in range(12):
+                Bl[e, 0, j] = Bw[0, j]
+                for i in range(3):
+                    Bl[e, 1 + i, j] = (M3[5, i, 0] * Bw[1, j] + M3[5, i, 1] * Bw[2, j]
+                                       + M3[5, i, 2] * Bw[3, j])
+                    Bl[e, 4 + i, j] = (M3[6, i, 0] * Bw[4, j] + M3[6, i, 1] * Bw[5, j]
+                                       + M3[6, i, 2] * Bw[6, j])
         for k in range(6):
             dofs[k] = 6 * na + k
             dofs[6 + k] = 6 * nb + k
@@ -495,3 +532,27 @@ def relative_spins(Ra, Rb, out):
                            + Ra[n, i, 2] * Rb[n, j, 2])
         logm_into(M, th)
         out[6 * n + 3:6 * n + 6] = th
+
+
+@njit(cache=True)
+def linearized_local(elements, Rre, Bl, d, dpl):
+    """dpl (M, 7) <- the first-order change of every element's local
+    deformations [u, theta_1, theta_2] under the increment d (6N: global
+    translations and spins), from assemble's Rre and Bl at the current
+    state. The mixed Newton's tangent after the increment takes its stresses
+    from plocal + scale dpl instead of from the updated state, whose chords
+    a rotation lengthens by its square (why: see the solver)."""
+    dl = np.empty(12)
+    for e in range(elements.shape[0]):
+        na = elements[e, 0]
+        nb = elements[e, 1]
+        for b in range(4):
+            o = 6 * (na if b < 2 else nb) + 3 * (b % 2)
+            for i in range(3):
+                dl[3 * b + i] = (Rre[e, 0, i] * d[o] + Rre[e, 1, i] * d[o + 1]
+                                 + Rre[e, 2, i] * d[o + 2])
+        for r in range(7):
+            v = 0.0
+            for j in range(12):
+                v += Bl[e, r, j] * dl[j]
+            dpl[e, r] = v

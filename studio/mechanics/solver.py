@@ -39,7 +39,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import breadth_first_order
 
 from studio.mechanics.assembly import Prepared, prepare, support_step_limit
-from studio.mechanics.element import apply_increment, assemble, relative_spins
+from studio.mechanics.element import apply_increment, assemble, linearized_local, relative_spins
 from studio.mechanics.linalg import BorderedTangent
 from studio.mechanics.model import FrameModel
 from studio.mechanics.results import PathRecord, Snapshot, Solution, SolverError
@@ -69,6 +69,23 @@ def _residual_maxima(r, fe, pdofs, free):
         else:
             Mo = max(Mo, v)
     return a, b, F, Mo
+
+
+@njit(cache=True)
+def _stress_gap(plt, pl, EA, l0):
+    """Largest difference between the mixed tangent's stresses (from the
+    local deformations plt) and the state's own (pl), relative to the
+    largest of each kind: axial force, end moments (as rotations: the local
+    element is linear in them)."""
+    dn = n = dt = t = 0.0
+    for e in range(pl.shape[0]):
+        k = EA[e] / l0[e]
+        dn = max(dn, k * abs(plt[e, 0] - pl[e, 0]))
+        n = max(n, k * abs(pl[e, 0]))
+        for i in range(1, 7):
+            dt = max(dt, abs(plt[e, i] - pl[e, i]))
+            t = max(t, abs(pl[e, i]))
+    return max(dn / n if n > 0.0 else dn, dt / t if t > 0.0 else dt)
 
 
 @njit(cache=True)
@@ -200,6 +217,22 @@ class Options:
     cap_fraction: float = 0.5
     cap_growth: float = 1.2
     stall_iter: int = 8
+    #: mixed-integration-point Newton (Magisano, Leonetti, Garcea 2017): the
+    #: tangent after an increment uses each element's linearized axial force,
+    #: not the one of the updated state. Why: a thin ribbon is ~1e6 times
+    #: stiffer in stretching than in bending, so the chord of a rotated
+    #: element comes out too long by the square of its rotation; the
+    #: geometric stiffness of that spurious force slowed Newton to a linear
+    #: rate and amplified the round-off out-of-plane residual of a design
+    #: 10-1000x per step until a step diverged (the hemisphere design: 7
+    #: rejected steps of 21 iterations; the exactly planar analytic ribbon
+    #: none). The residual, the convergence test and the final state's
+    #: stability and eigenvalue are the displacement model's own: the
+    #: converged states are the same. None: on for chains, off for models
+    #: with rigid joints (the eq. 22 framework took 98 steps instead of 76);
+    #: on, the second-order predictor term is not used (it cost two
+    #: assemblies per step and saved nothing)
+    mixed_newton: bool = True
 
 
 def _upward_bias(p: Prepared, c: float, substrate: bool) -> np.ndarray | None:
@@ -271,6 +304,22 @@ class PathSolver:
         self._kstate = (np.empty(0), np.empty(0))  # state of the last tangent assembly
         self.dlam_step = self.dg_step = 0.0
         self.plocal = np.zeros((p.elements.shape[0], 7))
+        M = p.elements.shape[0]
+        # the mixed Newton: the tangent's local deformations plt = pl_base +
+        # scale dpl, pl_base and the linearization (Rre, Bl) from the state
+        # the increment started from; nt_on: plt belongs to the current state
+        self.plt = np.zeros((M, 7))
+        self.pl_base = np.zeros((M, 7))
+        self.dpl = np.zeros((M, 7))
+        self.Rre = np.zeros((M, 3, 3))
+        self.Bl = np.zeros((M, 7, 12))
+        self.nt_on = False
+        self.mixed = bool(self.opt.mixed_newton)
+        # from the flat reference the linearized axial force of the first
+        # step is grossly compressive (the chords' shortening by the bow is
+        # second order), and that tangent diverged: the mixed tangent starts
+        # after the first accepted step
+        self.mixed_on = False
         self.ftrans = (p.free % 6) < 3
         self.ptrans = ~p.protational
         # round-off floor of the internal forces: eps * EA * (model length / element)
@@ -290,7 +339,7 @@ class PathSolver:
         self.corr_h = 1.0
         self._pending = (None, 1.0)
         pm = self.opt.path_memory
-        self.memory = p.joints.size > 0 if pm is None else bool(pm)
+        self.memory = (p.joints.size > 0 and not self.mixed) if pm is None else bool(pm)
 
     # ------------------------------------------------------------------ basics
     def load(self, lam: float) -> np.ndarray:
@@ -321,14 +370,30 @@ class PathSolver:
         if use_dp:
             assemble(self.x, self.Rg, p.elements, p.R0e, p.l0, p.EA, p.GJ, p.EIy, p.EIz,
                      p.rmap, p.bw, t.ab, self.fint, want_k, self.dp[None, :], self.kdp1,
-                     True, self.plocal, p.n0, t.B, t.Ct, t.D)
+                     True, self.plocal, p.n0, t.B, t.Ct, t.D, self.plt, self.nt_on,
+                     self.Rre, self.Bl, self.mixed)
             self._kstate = (np.empty(0), np.empty(0))
             return
         assemble(self.x, self.Rg, p.elements, p.R0e, p.l0, p.EA, p.GJ, p.EIy, p.EIz, p.rmap,
                  p.bw, t.ab, self.fint, want_k, self.dp2, self.kdp2, want_k, self.plocal,
-                 p.n0, t.B, t.Ct, t.D)
+                 p.n0, t.B, t.Ct, t.D, self.plt, self.nt_on and want_k, self.Rre, self.Bl,
+                 self.mixed)
         # fint and ab now belong to this state (forces alone: ab is stale)
         self._kstate = (self.x.copy(), self.Rg.copy()) if want_k else (np.empty(0), np.empty(0))
+
+    def _advance(self, d: np.ndarray, scale: float, again: bool = False) -> None:
+        """Apply the increment scale d (6N) to the state of the last tangent
+        assembly; for the mixed Newton first linearize the local deformations
+        along it (the next tangent's stresses). again: the same increment,
+        rescaled, from the same state (a line-search back-off)."""
+        if self.mixed_on:
+            if not again:
+                self.pl_base[:] = self.plocal
+                linearized_local(self.p.elements, self.Rre, self.Bl, d, self.dpl)
+            np.multiply(self.dpl, scale, out=self.plt)
+            self.plt += self.pl_base
+            self.nt_on = True
+        apply_increment(self.x, self.Rg, d, scale)
 
     def residual_norm(self, r: np.ndarray, fe: np.ndarray) -> float:
         """Free residual over its tolerance: rtol times the reaction and load
@@ -384,7 +449,7 @@ class PathSolver:
 
     # ----------------------------------------------------------------- Newton
     def newton(self, lam: float, max_iter: int, shifted: bool = False,
-               loose: bool = False) -> tuple[bool, int]:
+               loose: bool = False, stall: bool = False) -> tuple[bool, int]:
         """Newton-Raphson at fixed lam from the current state.
 
         loose: intermediate path state, residual to path_rtol only (the next
@@ -417,7 +482,7 @@ class PathSolver:
                 self.Rg[:] = Rs
                 s *= 0.25
                 back += 1
-                apply_increment(self.x, self.Rg, d, s)
+                self._advance(d, s, again=True)
                 continue
             if not math.isfinite(res):
                 return False, it
@@ -425,7 +490,7 @@ class PathSolver:
                 res0 = res
             elif res > 1e10 * max(res0, 1.0):
                 return False, it
-            elif self.memory and not shifted and it >= opt.stall_iter and res > res0:
+            elif stall and not shifted and it >= opt.stall_iter and res > res0:
                 return False, it  # diverging: a smaller step is cheaper
             shift = 0.0
             if shifted and not self.is_stable():
@@ -443,6 +508,13 @@ class PathSolver:
                     or (res <= 1e3 and last <= 1e-3 * opt.utol)):  # stalled on round-off
                 if shifted and shift != 0.0:
                     return False, it  # back on the saddle
+                if self.nt_on and _stress_gap(self.plt, self.plocal, p.EA, p.l0) > opt.path_rtol:
+                    # the stability test needs this state's own tangent where
+                    # the mixed tangent's stresses differ from it by more than
+                    # path_rtol (the accuracy of a loose path state); below,
+                    # the two agree as closely as the state does
+                    self.nt_on = False
+                    self.assemble(want_k=True)
                 return True, it
             if it == max_iter:
                 break
@@ -454,7 +526,7 @@ class PathSolver:
                 Rs = self.Rg.copy()
             res_prev = res
             back = 0
-            apply_increment(self.x, self.Rg, d, s)
+            self._advance(d, s)
             du, dw = _increment_maxima(d_f, p.free)
             last = s * max(du / p.length, dw)
         return False, max_iter
@@ -483,7 +555,7 @@ class PathSolver:
         d_f = self._solve(-(r[p.free] + kdp[p.free]))
         d = self.dp.copy()
         d[p.free] = d_f * self._limit(d_f, 0.5)
-        apply_increment(self.x, self.Rg, d, 1.0)
+        self._advance(d, 1.0)
 
     def step(self, lam_new: float, loose: bool = False) -> tuple[bool, int]:
         """Predictor and Newton from the current state to lam_new."""
@@ -494,7 +566,7 @@ class PathSolver:
         xp = self.x.copy()
         Rp = self.Rg.copy()
         applied = None
-        if self.opt.second_order and self.corr is not None:
+        if self.opt.second_order and self.corr is not None and not self.mixed:
             # the last step's Newton correction, scaled as h^2: the predictor's
             # second-order error if the path's curvature varies slowly. Kept
             # only where it lowers the residual (two force-only assemblies).
@@ -513,7 +585,10 @@ class PathSolver:
                 self.x[:] = xp
                 self.Rg[:] = Rp
         self.lam, self.g = lam_new, g_new
-        ok, it = self.newton(lam_new, self.opt.max_iter, loose=loose)
+        # a path step that diverges is cut back; give up early when the
+        # steps can be (path memory) or Newton is quadratic when it works
+        ok, it = self.newton(lam_new, self.opt.max_iter, loose=loose,
+                             stall=self.memory or self.mixed_on)
         if ok:
             corr = np.zeros(self.x.size * 2)
             relative_spins(self.Rg, Rp, corr)
@@ -528,6 +603,7 @@ class PathSolver:
 
     def restore(self, s) -> None:
         self.x[:], self.Rg[:], self.lam, self.g = s[0], s[1], s[2], s[3]
+        self.nt_on = False
 
     # ------------------------------------------------------------ acceptance
     def recover(self) -> bool:
@@ -553,6 +629,7 @@ class PathSolver:
             if m == 0.0:
                 m = np.abs(phi).max() * p.length
             apply_increment(self.x, self.Rg, phi, amp * p.length / m)
+            self.nt_on = False
             ok, _ = self.newton(self.lam, 4 * self.opt.max_iter, shifted=True)
             if ok and self.is_stable() and self.above_substrate():
                 return True
@@ -643,6 +720,7 @@ class PathSolver:
                     raise SolverError(reason, self.lam, self.res)
                 continue
             prev_inc = self.x - before[0]
+            self.mixed_on = self.mixed
             self.corr, self.corr_h = (None, 1.0) if switched else self._pending
             self.record.load_factors.append(self.lam)
             self.record.iterations.append(it)
@@ -665,6 +743,8 @@ class PathSolver:
             return False
         self.x[:] = p.X + start.displacements
         self.Rg[:] = start.rotations
+        self.nt_on = False
+        self.mixed_on = self.mixed  # a deformed start: the linearized forces are good
         moved = np.abs(start.positions - start.displacements - p.X).max() > 1e-9 * p.length
         if moved and start.triads.shape == self.Rg.shape:
             # a start on another reference (not carried over by the caller)
@@ -694,6 +774,7 @@ class PathSolver:
         return False
 
     def reset(self) -> None:
+        self.nt_on = False
         self.x[:] = self.p.X
         self.Rg[:] = np.eye(3)
         self.lam = self.g = 0.0
@@ -715,6 +796,7 @@ class PathSolver:
         return axial + kw / p.l0 * p.half_t + ks / p.l0 * p.half_w
 
     def solution(self) -> Solution:
+        self.nt_on = False  # the final state's own tangent: its stability and eigenvalue
         self.assemble(want_k=True)
         lmin = self.lowest_eigenvalue()
         return Solution(

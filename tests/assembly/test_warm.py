@@ -49,10 +49,11 @@ def _same_equilibrium(a, b):
 def test_a_failed_warm_start_continues_in_substeps_to_the_cold_answer():
     design = CentralDesign(surface="hemisphere", points=((10.0, -5.0),))
     base = simulate(design, surface=HEMI)
-    moved = dataclasses.replace(design, points=((10.0 + 0.02 * R_HEMI, -5.0),))
+    moved = dataclasses.replace(design, points=((10.0 + 0.04 * R_HEMI, -5.0),))
     sim = simulate(moved, surface=HEMI, start=base)
-    # the direct warm start from the last shape does not converge (the solver
-    # of 87b1244 fell back to the full path here): the continuation is what works
+    # the direct warm start from the last shape does not converge at 4 % (at
+    # 2 % it does since the solver's mixed Newton; the solver of 87b1244 fell
+    # back to the full path there): the continuation is what works
     assert _warm_only(sim.model, None, base.solution) is None, \
         "the direct warm start converges now: pick a larger move to test the continuation"
     assert sim.substeps >= 1 and not sim.fallback

@@ -18,7 +18,7 @@ def _forces(x1, x2, R1, R2, R0, l0, sec, want_k=False):
     f = np.zeros(12)
     K = np.zeros((12, 12))
     pl = np.zeros(7)
-    element_forces(x1, x2, R1, R2, R0, l0, *sec, f, K, pl, want_k, make_work())
+    element_forces(x1, x2, R1, R2, R0, l0, *sec, f, K, pl, want_k, make_work(), np.zeros(7), False)
     return f, K, pl
 
 

@@ -184,17 +184,19 @@ def test_an_unstable_framework_is_detected_as_with_the_plain_band():
 
 
 def test_path_memory_spares_a_framework_the_repeated_failed_steps():
-    # doubling after easy steps ran the star back into the step size that had
-    # just failed, every few steps; the cap after a failure avoids that
+    # with the displacement-based Newton, doubling after easy steps ran the
+    # star back into the step size that had just failed, every few steps; the
+    # cap after a failure avoids that (the mixed Newton needs neither)
     m = star_frame(8, 30)
-    on = solve(m)  # the default for a framework
-    off = solve(m, Options(path_memory=False))
+    on = solve(m, Options(mixed_newton=False))  # then the default for a framework
+    off = solve(m, Options(mixed_newton=False, path_memory=False))
     assert on.stable and off.stable
     assert on.path.rejected_steps < off.path.rejected_steps
     assert np.abs(on.positions - off.positions).max() < 1e-9 * 25.0
-    # chains keep their recorded paths: off unless asked for
+    # chains keep their paths: off unless asked for
     chain = hemisphere_ribbon(30)
-    a, b = solve(chain), solve(chain, Options(path_memory=False))
+    a = solve(chain, Options(mixed_newton=False))
+    b = solve(chain, Options(mixed_newton=False, path_memory=False))
     assert a.path.iterations == b.path.iterations and np.array_equal(a.positions, b.positions)
 
 
