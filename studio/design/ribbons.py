@@ -220,33 +220,42 @@ def _rotation_x(angle: float) -> np.ndarray:
 
 def rotate_ribbon(ribbon: Ribbon, index: int, angle: float, center) -> Ribbon:
     """``ribbon`` turned by ``angle`` (rad) about the X axis through O = (0, *center)."""
-    R = _rotation_x(angle)
+    return rotated_ribbons(ribbon, [index], [angle], center)[0]
+
+
+def rotated_ribbons(ribbon: Ribbon, indices, angles, center) -> list[Ribbon]:
+    """``ribbon`` turned by each of ``angles`` (rad) about the X axis through
+    O = (0, *center), numbered ``indices``: every array is turned by all the
+    rotations in one stacked product (a ribbon has ~20 arrays to turn)."""
+    R = np.stack([_rotation_x(a) for a in angles]).transpose(0, 2, 1)  # (K, 3, 3), R^T
     o = np.array([0.0, *np.asarray(center, dtype=float)])
+    K = len(R)
 
     def pt(a):
-        return (np.asarray(a) - o) @ R.T + o
+        return (np.asarray(a) - o) @ R + o
 
     def vec(a):
-        return np.asarray(a) @ R.T
+        return np.asarray(a) @ R
 
     t = ribbon.target
-    target = replace(
-        t, points=pt(t.points), e1=vec(t.e1), e2=vec(t.e2), e3=vec(t.e3), e1_star=vec(t.e1_star)
-    )
+    tf = {k: f(getattr(t, k)) for k, f in (("points", pt), ("e1", vec), ("e2", vec),
+                                           ("e3", vec), ("e1_star", vec))}
     p = ribbon.precursor
-    precursor = replace(
-        p, points=pt(p.points), E1=vec(p.E1), E2=vec(p.E2), E3=vec(p.E3),
-        outline_left=pt(p.outline_left), outline_right=pt(p.outline_right),
-    )
-    ends = tuple(
-        replace(
-            e, target_point=pt(e.target_point), precursor_point=pt(e.precursor_point),
-            displacement=vec(e.displacement), rotation=vec(e.rotation), axis=vec(e.axis),
-        )
-        for e in ribbon.ends
-    )
-    return Ribbon(index=index, angle=ribbon.angle + angle, target=target, precursor=precursor,
-                  ends=ends)
+    pf = {k: f(getattr(p, k)) for k, f in (("points", pt), ("E1", vec), ("E2", vec),
+                                           ("E3", vec), ("outline_left", pt),
+                                           ("outline_right", pt))}
+    ef = [{k: f(getattr(e, k)) for k, f in (("target_point", pt), ("precursor_point", pt),
+                                            ("displacement", vec), ("rotation", vec),
+                                            ("axis", vec))} for e in ribbon.ends]
+    out = []
+    for k in range(K):
+        target = replace(t, **{name: v[k] for name, v in tf.items()})
+        precursor = replace(p, **{name: v[k] for name, v in pf.items()})
+        ends = tuple(replace(e, **{name: v[k] for name, v in f.items()})
+                     for e, f in zip(ribbon.ends, ef, strict=True))
+        out.append(Ribbon(index=int(indices[k]), angle=ribbon.angle + float(angles[k]),
+                          target=target, precursor=precursor, ends=ends))
+    return out
 
 
 def build_central(
@@ -258,7 +267,8 @@ def build_central(
     r0 = build_ribbon0(design, surface, rtol=rtol, method=method)
     center = np.asarray(surface.domain.center, dtype=float)
     n = design.n_ribbons
-    ribbons = (r0,) + tuple(rotate_ribbon(r0, k, k * math.pi / n, center) for k in range(1, n))
+    ks = range(1, n)
+    ribbons = (r0, *rotated_ribbons(r0, ks, [k * math.pi / n for k in ks], center))
     # ribbon 0 alone is the frame model: the n-fold star loads the joint at O
     # with zero net force and moment, so the other ribbons are its rotations
     return FrameworkBuild(

@@ -17,6 +17,7 @@ convergence, Chebyshev tail not negligible): the caller then integrates.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -40,15 +41,20 @@ DEGREES = (40,)
 MAX_NEWTON = 25
 
 
+@functools.lru_cache(maxsize=8)
 def _lobatto(M: int) -> tuple[np.ndarray, np.ndarray]:
-    """sigma in [0, 1] (sigma_0 = 0) and d/dsigma on the M + 1 Lobatto points."""
+    """sigma in [0, 1] (sigma_0 = 0) and d/dsigma on the M + 1 Lobatto points
+    (cached: every build asks for the same degrees; the arrays are read only)."""
     j = np.arange(M + 1)
     x = np.cos(np.pi * j / M)  # x_0 = 1 -> sigma_0 = 0
     c = np.where((j == 0) | (j == M), 2.0, 1.0) * (-1.0) ** j
     dx = x[:, None] - x[None, :]
     D = np.outer(c, 1.0 / c) / (dx + np.eye(M + 1))
     D -= np.diag(D.sum(axis=1))
-    return 0.5 * (1.0 - x), -2.0 * D
+    sigma, D = 0.5 * (1.0 - x), -2.0 * D
+    sigma.flags.writeable = False
+    D.flags.writeable = False
+    return sigma, D
 
 
 def _block_solve(P, q, rr, T, B1, B2):
@@ -116,8 +122,7 @@ class ChebSolution:
 
 def _tangent_rates(field: SurfaceField, path: ProjectionPath, u, X):
     """du/dS and dX/dS at states (m,), from the surface normal alone."""
-    _, dp, _ = path.evaluate(u)
-    p = path.evaluate(u)[0]
+    p, dp, _ = path.evaluate(u)
     n = field.normal(np.column_stack([X, p]))
     c_hat = _unit(np.column_stack([np.zeros_like(u), -dp[:, 1], dp[:, 0]]))
     t = _unit(_cross(n, c_hat))

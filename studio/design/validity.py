@@ -40,9 +40,23 @@ def proper_crossings(a, b, c, d, tol: float) -> np.ndarray:
 
 
 def _segments_cross(p: np.ndarray) -> bool:
-    """Whether a polyline (M, 2) crosses itself (non-adjacent segments intersect)."""
+    """Whether a polyline (M, 2) crosses itself (non-adjacent segments intersect).
+
+    Only pairs from different monotone runs are tested: along a run the
+    coordinate on the end-to-end chord strictly increases (or decreases), so
+    two non-adjacent segments of one run have disjoint ranges of it and
+    cannot cross; a smooth ribbon's projection is usually one run."""
     a, b = p[:-1], p[1:]
+    chord = p[-1] - p[0]
+    if not np.any(chord):
+        chord = np.array([1.0, 0.0])
+    step = np.sign((b - a) @ chord)
+    run = np.concatenate([[0], np.cumsum((step[1:] != step[:-1]) | (step[1:] == 0))])
+    if run[-1] == 0 and step[0] != 0:
+        return False
     i, j = np.triu_indices(len(a), k=2)
+    other = (run[i] != run[j]) | (step[i] == 0)
+    i, j = i[other], j[other]
     scale = float(np.max(np.hypot(*(b - a).T))) ** 2
     return bool(np.any(proper_crossings(a[i], b[i], a[j], b[j], 1e-12 * scale)))
 

@@ -720,13 +720,14 @@ class Expression:
         return not self._root.free
 
     def __call__(self, **values) -> np.ndarray:
-        unknown = set(values) - set(self.variables)
-        if unknown:
+        keys = values.keys()
+        if not keys <= set(self.variables):
+            unknown = set(values) - set(self.variables)
             raise TypeError(
                 f"unknown variable(s) {sorted(unknown)}; expected {list(self.variables)}"
             )
-        missing = self._root.free - set(values)
-        if missing:
+        if not self._root.free <= keys:
+            missing = self._root.free - set(values)
             raise TypeError(f"missing value(s) for {sorted(missing)}")
         left = getattr(_EVALS, "left", None)
         if left is not None:
@@ -734,7 +735,9 @@ class Expression:
                 raise EvaluationLimit
             _EVALS.left = left - 1
         env = {k: np.asarray(v, dtype=float) for k, v in values.items()}
-        shape = np.broadcast_shapes(*(a.shape for a in env.values())) if env else ()
+        shapes = {a.shape for a in env.values()}
+        # one shape (the common case) needs no broadcasting rules
+        shape = (shapes.pop() if len(shapes) == 1 else np.broadcast_shapes(*shapes)) if env else ()
         with np.errstate(all="ignore"):
             out = np.asarray(self._root.ev(env), dtype=float)
         if out.shape != shape:

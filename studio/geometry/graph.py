@@ -37,6 +37,11 @@ def unit_normals(g: np.ndarray) -> np.ndarray:
     """-g / |g| row-wise; infinite components dominate (a vertical tangent
     written with an infinite derivative); NaN where g vanishes."""
     g = np.asarray(g, dtype=float)
+    if np.isfinite(g).all():  # the common case, in fewer passes (the same values)
+        with np.errstate(all="ignore"):
+            n = np.linalg.norm(g, axis=-1, keepdims=True)
+            if np.isfinite(n).all() and (n > 0).all():
+                return -g / n
     inf = np.isinf(g)
     rows = np.any(inf, axis=-1, keepdims=True)
     g = np.where(rows, np.where(inf, np.sign(g), 0.0), g)
@@ -455,6 +460,15 @@ def as_point(value, what: str) -> tuple[float, float]:
     return constant_value(a, f"{what}[0]"), constant_value(b, f"{what}[1]")
 
 
+def stack_last(parts, shape) -> np.ndarray:
+    """Arrays (or scalars) broadcast to ``shape`` and stacked on a new last
+    axis: np.stack(np.broadcast_arrays(*parts), axis=-1) in one assignment each."""
+    out = np.empty(tuple(shape) + (len(parts),))
+    for i, v in enumerate(parts):
+        out[..., i] = v
+    return out
+
+
 def split_points(points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     p = np.asarray(points, dtype=float)
     if p.shape[-1] != 3:
@@ -471,9 +485,14 @@ def nan_safe(fn, x, y, z, rel: float = 1e-6):
     neighbours p +- h e_i (those pairs that are finite). Symbolic derivatives
     of smooth F such as cos(pi sqrt(y^2 + z^2)) are 0/0 on the axis; the
     symmetric mean is their limit to O(h^2)."""
-    x, y, z = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, z)))
+    x, y, z = (np.asarray(v, dtype=float) for v in (x, y, z))
+    if not x.shape == y.shape == z.shape:
+        x, y, z = np.broadcast_arrays(x, y, z)
     out = np.array(fn(x, y, z), dtype=float)
-    bad = np.isnan(out).reshape(out.shape[: x.ndim] + (-1,)).any(axis=-1)
+    nan = np.isnan(out)
+    if not nan.any():
+        return out
+    bad = nan.reshape(out.shape[: x.ndim] + (-1,)).any(axis=-1)
     bad &= np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
     if not bad.any():
         return out

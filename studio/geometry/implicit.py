@@ -35,6 +35,7 @@ from studio.geometry.graph import (
     parse_side,
     positive,
     split_points,
+    stack_last,
 )
 from studio.geometry.surface import SurfaceError
 
@@ -93,7 +94,7 @@ class ImplicitSurface(GraphSurface):
 
     def _grad_eq(self, x, y, z):
         g = [d(x=x, y=y, z=z) for d in self._dF]
-        return np.stack(np.broadcast_arrays(*g), axis=-1)
+        return stack_last(g, np.broadcast_shapes(*(np.shape(v) for v in g)))
 
     @functools.cached_property
     def _d2F(self):
