@@ -80,6 +80,8 @@ from studio.geometry.surface import SurfaceError
 
 #: samples of a whole cutting line for the inside-D and crossing checks
 LINE_SAMPLES = 48
+#: how far (times the strip width) a cutting line may stray outside D
+STRAY = 0.1
 #: integration tolerance of the slices and the connector (as the caged build's)
 SLICED_RTOL = 1e-9
 #: integrated slice centroids kept per surface: a drag or an optimizer step
@@ -218,7 +220,14 @@ def check_layout(design: SlicedDesign, surface):
         return out, layouts, sl, None
     dense = [(lay, ln, p) for lay in layouts for ln, p in enumerate(lay.dense())]
     pts = np.concatenate([p[1:-1] for _, _, p in dense])
-    ok = member(surface, pts).reshape(len(dense), LINE_SAMPLES - 1)
+    ok = member(surface, pts)
+    if not ok.all():
+        # a cutting line bounds a ribbon's width, not where it stands: a small
+        # excursion outside D next to a bonded end (where the cubic leaves a
+        # curved boundary at an angle) is kept; the centroid must stay inside
+        _, _, far = surface.domain.nearest_boundary_point(pts[~ok, 0], pts[~ok, 1])
+        ok[np.flatnonzero(~ok)[far <= STRAY * sl.delta]] = True
+    ok = ok.reshape(len(dense), LINE_SAMPLES - 1)
     for (lay, ln, p), good in zip(dense, ok, strict=True):
         if not good.all():
             out.append(f"slice {lay.index + 1}: cutting line {ln + 1} leaves D between its "

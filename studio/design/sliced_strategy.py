@@ -39,10 +39,10 @@ from studio.geometry.errors import shown
 from studio.geometry.surface import SurfaceError
 
 #: range of a sample point's strip coordinate s (the default layout: 0.9)
-S_RANGE = (0.3, 0.95)
+S_RANGE = (0.7, 0.95)
 #: range of an inner point's chord coordinate r, per slot (B, M, C): each
 #: keeps to its own part of the chord, so the points stay in order
-R_RANGES = {1: (0.08, 0.42), 2: (0.35, 0.65), 3: (0.58, 0.92)}
+R_RANGES = {1: (0.18, 0.34), 2: (0.46, 0.54), 3: (0.66, 0.82)}
 
 
 def _nested(value, path: str, depth: int):
