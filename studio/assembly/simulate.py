@@ -18,6 +18,7 @@ import numpy as np
 
 from studio.assembly.errors import PAPER_WEIGHTS, ShapeErrors, mean_errors, shape_errors
 from studio.assembly.framework import framework_model
+from studio.assembly.warm import orthonormal_start
 from studio.design.document import DesignDocument
 from studio.design.strategy import FrameworkBuild, strategy_of
 from studio.design.surfaces import resolve_surface
@@ -172,7 +173,7 @@ def _warm_only(model: FrameModel, options: Options | None, guess: Solution) -> S
     studio.assembly.warm)."""
     t0 = time.perf_counter()
     ps = PathSolver(model, options)
-    if not ps.warm_start(guess):
+    if not ps.warm_start(orthonormal_start(guess)):
         return None
     sol = ps.solution()
     sol.path.wall_time = time.perf_counter() - t0

@@ -32,6 +32,28 @@ from studio.mechanics.results import Solution
 from studio.mechanics.solver import carried_start
 
 
+def _polar(R: np.ndarray) -> np.ndarray:
+    """The nearest rotations (N, 3, 3) to nearly orthonormal matrices R."""
+    u, _, vt = np.linalg.svd(R)
+    return u @ vt
+
+
+def orthonormal_start(sol: Solution) -> Solution:
+    """``sol`` with its nodal rotations and section frames projected back onto
+    rotations (the nearest, by SVD; positions unchanged).
+
+    Why: the carry re-chains each element's relative rotation along the frame,
+    a product of N matrices, and takes the old reference frames as the old
+    rotations' transposes times the old frames. A start that is orthonormal
+    only to 1e-14 gives a carried guess off by ~N times that, and the next
+    drag update starts from that guess's solution: measured on the
+    hemisphere, the far support's rotation was off by 4e-14, 5e-12, 5e-10 ...
+    5e-3 rad after seven warm starts in a row, until the warm start failed
+    and the drag fell back to a cold solve. Projected, it stays at 1e-15.
+    """
+    return dataclasses.replace(sol, rotations=_polar(sol.rotations), triads=_polar(sol.triads))
+
+
 def transfer(prev: Solution, prev_model: FrameModel, model: FrameModel) -> Solution | None:
     """A start for solving ``model`` from ``prev`` (the solution of
     ``prev_model``, a nearby design with the same nodes and elements): the
@@ -41,7 +63,7 @@ def transfer(prev: Solution, prev_model: FrameModel, model: FrameModel) -> Solut
     if prev_model.n_nodes != model.n_nodes or prev.positions.shape[0] != model.n_nodes:
         return None
     p = prepare(model)
-    carried = carried_start(prev, model, p)
+    carried = carried_start(orthonormal_start(prev), model, p)
     if carried is None:
         return None
     x, R = carried

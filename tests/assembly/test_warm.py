@@ -83,3 +83,20 @@ def test_a_start_on_an_unrelated_design_is_still_solved():
     sim = simulate(far, surface=HEMI, start=base)
     _same_equilibrium(sim, simulate(far, surface=HEMI))
     assert sim.fallback or sim.substeps  # far beyond one warm start either way
+
+
+def test_a_long_drag_of_warm_starts_keeps_the_supports_where_they_are_prescribed():
+    """Each update starts from the last update's solution: what drifts in one
+    carry must not compound (it did, x100 per update, until a cold fallback)."""
+    from studio.mechanics.rotations import expm_so3
+
+    design = CentralDesign(surface="hemisphere")
+    sim = None
+    for k in range(10):
+        moved = dataclasses.replace(design, points=((0.1 * k, -12.5 - 0.15 * k),))
+        sim = simulate(moved, surface=HEMI, start=sim)
+        assert k == 0 or (sim.solution.path.warm_start and not sim.fallback), k
+        for s in sim.model.supports:
+            R = sim.solution.rotations[s.node]
+            assert np.abs(R - expm_so3(np.asarray(s.rotation, dtype=float))).max() < 1e-12, k
+            assert np.abs(R.T @ R - np.eye(3)).max() < 1e-12, k
