@@ -7,9 +7,12 @@ drum presets, and a typed expression surface, a Gaussian bump), each built
 by ``build_central``; and the 8-ribbon caged framework of eq. 22
 (``studio.design.document.load_source("ellipsoid")``), built by its
 strategy. Before every build the memos a new design cannot reuse are
-dropped (integrated centroid lines, rim points at the design's angles),
-while the surface's own design-independent verdicts (symmetry, mirrors)
-stay, as they do for a drag or the optimizer; the surface is resolved once.
+dropped (integrated centroid lines, checked ribbon layouts and their targets, rim points at
+the design's angles), while the surface's own design-independent verdicts
+(symmetry, mirrors) stay, as they do for the optimizer; the surface is
+resolved once. The drag case moves one handle of the framework a little
+further at every update and keeps the memos, as the studio's live drag does
+(the moves themselves, the strategy's ``move_handle``, are made before).
 
 ``--baseline DIR`` also builds the central cases with the checkout in DIR
 (e.g. a git archive of 87b1244) in a worker process (DIR first on
@@ -49,6 +52,7 @@ CENTRAL = {
     "typed_bump": (BUMP, None, "typed expression surface x = 12 exp(-(y^2+z^2)/200) - 3"),
 }
 FRAMEWORK = "ellipsoid_framework"
+DRAG = "ellipsoid_framework_drag"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -65,11 +69,11 @@ def _forget(surface) -> None:
     from studio.design.surfaces import _memo
 
     memo = _memo(surface)
-    for key in ("caged_lines", "rim_points"):
+    for key in ("caged_lines", "caged_layouts", "caged_parts", "rim_points"):
         memo.pop(key, None)
 
 
-def _cases() -> dict:
+def _cases(repeat: int) -> dict:
     from studio.design.central import CentralDesign
     from studio.design.document import load_source
     from studio.design.ribbons import build_central
@@ -96,6 +100,19 @@ def _cases() -> dict:
 
     cases[FRAMEWORK] = ("caged framework of eq. 22 (studio solve ellipsoid): 8 ribbons of "
                         "60 elements through one rigid joint", build_framework)
+    # a drag: R2.B1 (and its mirror partners) moved by 0.1 % of the Y semi-axis
+    # per update, the memos kept from the update before, as the studio does
+    b1 = {h.name: h for h in strategy.handles(framework, fsurface)}["R2.B1"].position
+    semi = float(abs(fsurface.rim_point(0.0)[0] - fsurface.domain.center[0]))
+    moves = iter([strategy.move_handle(framework, fsurface, "R2.B1",
+                                       (b1[0] + 1e-3 * semi * k, b1[1]))
+                  for k in range(1, repeat + 2)])
+
+    def drag_update():
+        return strategy.build(next(moves), fsurface)
+
+    cases[DRAG] = ("the framework rebuilt in a drag of R2.B1 (0.1 % of the Y semi-axis per "
+                   "update; the unmoved ribbons' lines and checks reused)", drag_update)
     return cases
 
 
@@ -173,7 +190,7 @@ def run_build(args: argparse.Namespace) -> dict:
         raise UserError(f"--repeat must be in [1, 1000], got {args.repeat}")
     if args.baseline and not (Path(args.baseline) / "studio" / "design" / "ribbons.py").is_file():
         raise UserError(f"--baseline: {args.baseline} holds no studio/design/ribbons.py")
-    cases = _cases()
+    cases = _cases(args.repeat)
     for _, fn in cases.values():  # warm-up: imports, compiled expressions, surface verdicts
         fn()
     base = _Baseline(args.baseline) if args.baseline else None
@@ -201,7 +218,7 @@ def run_build(args: argparse.Namespace) -> dict:
             "median_cpu_ms": 1000 * statistics.median(cpu[key]),
             "min_cpu_ms": 1000 * min(cpu[key]),
         }
-        if key == FRAMEWORK:
+        if key in (FRAMEWORK, DRAG):
             c["target_ms"] = FRAMEWORK_TARGET_MS
         if bcpu.get(key):
             bm = 1000 * statistics.median(bcpu[key])

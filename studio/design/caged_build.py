@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from dataclasses import replace
+from dataclasses import fields, replace
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
@@ -156,6 +156,67 @@ def _order_problem(cuts: np.ndarray, center) -> str | None:
             "their end points apart)")
 
 
+#: checked ribbon layouts kept per surface (a drag changes one or two ribbons)
+LAYOUT_CACHE = 64
+
+
+def _layout_entries(surface, cuts: np.ndarray, c: np.ndarray, ends: np.ndarray) -> list[dict]:
+    """Per ribbon: its Layout (None if it has none) and its own problems
+    ("outside": sample points outside D or no path, "lines": its cutting
+    lines leaving D or crossing themselves, "path": its centroid's), each
+    ribbon checked once per surface for its cutting lines and ends (the
+    checks depend on nothing else); the new ones in one query of D."""
+    cache = _memo(surface).setdefault("caged_layouts", OrderedDict())
+    keys = [(i, cuts[i].tobytes(), ends[i].tobytes()) for i in range(len(cuts))]
+    entries = [cache.get(k) for k in keys]
+    todo = [i for i, e in enumerate(entries) if e is None]
+    if todo:
+        inside_all = _inside(surface, cuts[todo][:, :, 1:3].reshape(-1, 2)).reshape(len(todo), 4)
+        names = ["B1", "C1", "B2", "C2"]
+        new = []
+        for row, i in enumerate(todo):
+            inner = cuts[i, :, 1:3].reshape(-1, 2)
+            e = {"outside": [f"ribbon {i + 1}: sample point {names[k]} ({inner[k, 0]:.4g}, "
+                             f"{inner[k, 1]:.4g}) lies outside D"
+                             for k in range(4) if not inside_all[row, k]],
+                 "layout": None, "lines": [], "path": []}
+            if not e["outside"]:
+                try:
+                    e["layout"] = Layout(i, cuts[i], c, ends[i])
+                except DesignError as exc:
+                    e["outside"].append(f"ribbon {i + 1}: {exc}")
+            entries[i] = e
+            new.append(e)
+        # every new cutting line sampled once, tested inside D in one query
+        dense = [(e, k, spl(np.linspace(e["layout"].knots[0], e["layout"].knots[-1],
+                                        LINE_SAMPLES + 1)))
+                 for e in new if e["layout"] is not None
+                 for k, spl in enumerate(e["layout"].splines)]
+        if dense:
+            pts = np.concatenate([p[1:-1] for _, _, p in dense])
+            ok = _inside(surface, pts).reshape(len(dense), LINE_SAMPLES - 1)
+            for (e, k, p), good in zip(dense, ok, strict=True):
+                i = e["layout"].index
+                if not good.all():
+                    e["lines"].append(f"ribbon {i + 1}: cutting line {k + 1} leaves D between "
+                                      "its sample points")
+                elif _segments_cross(p):
+                    e["lines"].append(f"ribbon {i + 1}: cutting line {k + 1} crosses itself")
+        for e in new:
+            lay = e["layout"]
+            if lay is not None:
+                e["path"] = [f"ribbon {lay.index + 1}: {p}"
+                             for p in path_problems(surface, lay.path)]
+        for i in todo:
+            cache[keys[i]] = entries[i]
+        while len(cache) > LAYOUT_CACHE:
+            cache.popitem(last=False)
+    for i in range(len(cuts)):
+        if i not in todo:
+            cache.move_to_end(keys[i])
+    return entries
+
+
 def check_layout(design: CagedDesign, surface) -> tuple[list[str], list[Layout]]:
     """Every reason the cutting lines make no framework, and the layouts."""
     problems = below_platform(surface)
@@ -169,34 +230,15 @@ def check_layout(design: CagedDesign, surface) -> tuple[list[str], list[Layout]]
     ang = np.arctan2(*(cuts[:, :, [0, 3]] - c).transpose(3, 0, 1, 2)[::-1])
     mean = np.arctan2(np.sin(ang[:, 0]) + np.sin(ang[:, 1]), np.cos(ang[:, 0]) + np.cos(ang[:, 1]))
     ends = rim_points(surface, mean.ravel()).reshape(design.n_ribbons, 2, 2)
-    inner_all = cuts[:, :, 1:3].reshape(-1, 2)
-    inside_all = _inside(surface, inner_all).reshape(design.n_ribbons, 4)
-    names = ["B1", "C1", "B2", "C2"]
-    for i in range(design.n_ribbons):
-        inner = cuts[i, :, 1:3].reshape(-1, 2)
-        bad = [f"ribbon {i + 1}: sample point {names[k]} ({inner[k, 0]:.4g}, {inner[k, 1]:.4g}) "
-               "lies outside D" for k in range(4) if not inside_all[i, k]]
-        if bad:
-            out += bad
-            continue
-        try:
-            layouts.append(Layout(i, cuts[i], c, ends[i]))
-        except DesignError as exc:
-            out.append(f"ribbon {i + 1}: {exc}")
-    # every cutting line sampled once, tested inside D in one query
-    dense = [(lay, k, spl(np.linspace(lay.knots[0], lay.knots[-1], LINE_SAMPLES + 1)))
-             for lay in layouts for k, spl in enumerate(lay.splines)]
-    if dense:
-        pts = np.concatenate([p[1:-1] for _, _, p in dense])
-        ok = _inside(surface, pts).reshape(len(dense), LINE_SAMPLES - 1)
-        for (lay, k, p), good in zip(dense, ok, strict=True):
-            if not good.all():
-                out.append(f"ribbon {lay.index + 1}: cutting line {k + 1} leaves D between "
-                           "its sample points")
-            elif _segments_cross(p):
-                out.append(f"ribbon {lay.index + 1}: cutting line {k + 1} crosses itself")
-    for lay in layouts:
-        out += [f"ribbon {lay.index + 1}: {p}" for p in path_problems(surface, lay.path)]
+    entries = _layout_entries(surface, cuts, c, ends)
+    for e in entries:
+        out += e["outside"]
+        if e["layout"] is not None:
+            layouts.append(e["layout"])
+    for e in entries:
+        out += e["lines"]
+    for e in entries:
+        out += e["path"]
     if out:
         return out, layouts
     order = _order_problem(cuts, c)
@@ -373,6 +415,37 @@ def _psi_at_joint(target, node: int) -> float:
 CAGED_RTOL = 1e-9
 
 
+def _ribbon_part(lay: Layout, line, elements: int, n: int, a: float, c: np.ndarray) -> tuple:
+    """One ribbon's target, fine states and flat centroid in the framework's
+    reference orientation (raises DesignError if its outline folds)."""
+    every = OUTLINE_PER_ELEMENT
+    S_fine, n_back = _mesh(line, elements, every)
+    states = line.state(S_fine)
+    nodes = slice(None, None, every)
+    target = target_ribbon(line, S_fine[nodes], states[nodes], n, a)
+    Ls, S_O = line.length, line.start_S
+    u = states[:, 0]
+    w_fine = lay.width(u)
+    hold = float(lay.width(line.state([max(S_O - a * Ls, 0.0)])[:, 0])[0])
+    w_fine = np.where(np.abs(S_fine - S_O) < a * Ls, hold, w_fine)
+    target = _with_width(target, w_fine[nodes])
+    fold = outline_fold(S_fine, states[:, 2], w_fine)
+    if fold:
+        raise DesignError(f"ribbon {lay.index + 1}: {fold}")
+    dpsi = float(wrap_angle(_psi_at_joint(target, n_back) - states[n_back * every, 2]))
+    flat_ref, psi_ref = flat_state(states[[0, -1]], c, dpsi)
+    return (lay, line, S_fine, states, target, w_fine, n_back, dpsi, flat_ref, psi_ref)
+
+
+def _copied(part: tuple) -> tuple:
+    """A cached ribbon part with its arrays copied: each build owns what it returns."""
+    lay, line, S_fine, states, target, w_fine, n_back, dpsi, flat_ref, psi_ref = part
+    arrays = {f.name: getattr(target, f.name).copy() for f in fields(target)
+              if isinstance(getattr(target, f.name), np.ndarray)}
+    return (lay, line, S_fine.copy(), states.copy(), replace(target, **arrays), w_fine.copy(),
+            n_back, dpsi, flat_ref.copy(), np.array(psi_ref, copy=True))
+
+
 def build_caged(design: CagedDesign, surface=None, rtol: float = CAGED_RTOL) -> FrameworkBuild:
     """The framework of a caged design (surface resolved from the design if None).
 
@@ -395,25 +468,21 @@ def build_caged(design: CagedDesign, surface=None, rtol: float = CAGED_RTOL) -> 
     slender = slenderness_problem(thickness, min(ln.length for ln in lines))
     if slender:
         raise DesignError(slender)
+    cache = _memo(surface).setdefault("caged_parts", OrderedDict())
     parts = []
     for lay, line in zip(layouts, lines, strict=True):
-        S_fine, n_back = _mesh(line, design.elements, every)
-        states = line.state(S_fine)
-        nodes = slice(None, None, every)
-        target = target_ribbon(line, S_fine[nodes], states[nodes], n, a)
-        Ls, S_O = line.length, line.start_S
-        u = states[:, 0]
-        w_fine = lay.width(u)
-        hold = float(lay.width(line.state([max(S_O - a * Ls, 0.0)])[:, 0])[0])
-        w_fine = np.where(np.abs(S_fine - S_O) < a * Ls, hold, w_fine)
-        target = _with_width(target, w_fine[nodes])
-        fold = outline_fold(S_fine, states[:, 2], w_fine)
-        if fold:
-            raise DesignError(f"ribbon {lay.index + 1}: {fold}")
-        dpsi = float(wrap_angle(_psi_at_joint(target, n_back) - states[n_back * every, 2]))
-        flat_ref, psi_ref = flat_state(states[[0, -1]], c, dpsi)
-        parts.append((lay, line, S_fine, states, target, w_fine, n_back, dpsi, flat_ref,
-                      psi_ref))
+        # the ribbon's target and flat centroid depend on its layout (whose
+        # line is integrated to rtol), the mesh, n and a, not on the others
+        key = (lay, float(rtol), design.elements, n, float(a))
+        part = cache.get(key)
+        if part is None:
+            part = _ribbon_part(lay, line, design.elements, n, a, c)
+            cache[key] = part
+            while len(cache) > LINE_CACHE:
+                cache.popitem(last=False)
+        else:
+            cache.move_to_end(key)
+        parts.append(_copied(part))
     beta = framework_beta([(p[4], p[9], p[8]) for p in parts], c, design.release)
     ribbons = []
     for lay, line, S_fine, states, target, w_fine, _, dpsi, _, _ in parts:

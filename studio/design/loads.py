@@ -61,13 +61,20 @@ def wrap_angle(a):
     return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
+def _cross3(a, b) -> tuple[float, float, float]:
+    # in floats: np.cross costs ~20 us on two 3-vectors
+    a0, a1, a2 = (float(v) for v in a)
+    b0, b1, b2 = (float(v) for v in b)
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
 def _incline(E1: np.ndarray, e1: np.ndarray) -> tuple[np.ndarray, float]:
-    v = np.cross(E1, e1)
-    sv = float(np.linalg.norm(v))
-    alpha = math.atan2(sv, float(np.dot(E1, e1)))
+    v = _cross3(E1, e1)
+    sv = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    alpha = math.atan2(sv, sum(float(p) * float(q) for p, q in zip(E1, e1, strict=True)))
     if alpha < FLAT_END or sv == 0.0:
         return np.zeros(3), 0.0
-    return v / sv, alpha
+    return np.array(v) / sv, alpha
 
 
 def rotate(axis: np.ndarray, angle: float, v: np.ndarray) -> np.ndarray:
@@ -84,7 +91,10 @@ def rotate(axis: np.ndarray, angle: float, v: np.ndarray) -> np.ndarray:
 def _twist(axis, alpha, E3, e1, e3) -> float:
     """Signed angle about e1 from the inclined flat tangent to e3 (rad)."""
     t = rotate(axis, alpha, E3)
-    return math.atan2(float(np.dot(np.cross(t, e3), e1)), float(np.dot(t, e3)))
+    c = _cross3(t, e3)
+    e1 = [float(v) for v in e1]
+    return math.atan2(c[0] * e1[0] + c[1] * e1[1] + c[2] * e1[2],
+                      sum(float(p) * float(q) for p, q in zip(t, e3, strict=True)))
 
 
 def _chord_angle(a: np.ndarray, b: np.ndarray) -> float:
