@@ -342,6 +342,7 @@ class MainWindow(QMainWindow):
         self._apply_times: list[float] = []
         self._export_thread: TaskThread | None = None
         self._profile_thread: TaskThread | None = None
+        self._profile_progress: QProgressDialog | None = None
         self._closing = False
         #: the document the layout, 3D view and Errors panel describe (None: nothing yet)
         self.shown_document: Any = None
@@ -930,22 +931,23 @@ class MainWindow(QMainWindow):
         progress = QProgressDialog("Computing the moment width profile…", "Cancel", 0, 0, self)
         progress.setWindowModality(Qt.WindowModality.WindowModal)
         progress.setMinimumDuration(300)
-        cancelled = [False]
-        progress.canceled.connect(lambda: cancelled.__setitem__(0, True))
+        self._profile_progress = progress  # tests cancel it
         self._profile_thread = thread = TaskThread(
             lambda: core.moment_profile_document(doc, k), "moment-profile", self)
 
         def done(outcome: Outcome) -> None:
-            progress.canceled.disconnect()  # closing the dialog below is no cancel
+            # Cancel (the button, Esc) sets the flag; reset() below clears it
+            cancelled = progress.wasCanceled()
             progress.reset()
             progress.close()
             progress.deleteLater()
+            self._profile_progress = None
             thread.wait()
             thread.deleteLater()
             self._profile_thread = None
             if self._closing:
                 return
-            if cancelled[0]:
+            if cancelled:
                 self.state.status("moment profile cancelled: the design is unchanged", 5000)
             elif not outcome.ok:
                 self._refuse_profile(outcome.error)

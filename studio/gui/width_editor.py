@@ -70,7 +70,8 @@ class WidthHandle(QGraphicsEllipseItem):
         self.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIsMovable)
         self.setBrush(QBrush(QColor("#ffffff")))
         self.setPen(QPen(COLOUR, 2))
-        self.setZValue(11)
+        # under the sample points: where a width handle sits on one, the point wins
+        self.setZValue(9.5)
         self.setCursor(Qt.CursorShape.SizeVerCursor)
 
     def value_at(self, y: float, z: float) -> float:

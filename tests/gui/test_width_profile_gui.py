@@ -308,3 +308,15 @@ def test_file_export_of_a_profiled_design_cuts_the_sandwich(make_window, qtbot, 
     assert m["min_width"] == pytest.approx(0.5)  # clipped at the default min_width
     assert not any(e["wide_enough"] for e in m["ends"])
     assert "narrow bonded end" in w.statusBar().currentMessage()
+
+
+def test_cancelling_the_moment_profile_changes_nothing(make_window, qtbot):
+    w = make_window("hemisphere")
+    doc = w.state.document
+    with qtbot.waitSignal(w.profileComputed, timeout=60_000):
+        w.width_bar.moment_button.click()
+        assert w._profile_progress is not None
+        w._profile_progress.cancel()  # the dialog's Cancel button
+    assert w.state.document is doc and w.undo_stack.count() == 0
+    assert "cancelled" in w.statusBar().currentMessage()
+    assert w._profile_thread is None and w._profile_progress is None
