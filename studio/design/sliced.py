@@ -247,7 +247,8 @@ def band(surface, direction: float) -> tuple[float, float]:
     return float(b.min()), float(b.max())
 
 
-def chords(surface, direction: float, b, iterations: int = 52) -> np.ndarray:
+def chords(surface, direction: float, b, iterations: int = 52, march: int = _MARCH
+           ) -> np.ndarray:
     """Where the chords of D at across coordinates b (m,) mm leave D: (m, 2)
     along coordinates (a0 < a1) mm, the longest inside run of each chord,
     found by ``iterations`` bisections on the surface's exact membership
@@ -257,7 +258,7 @@ def chords(surface, direction: float, b, iterations: int = 52) -> np.ndarray:
     d, n = frame(direction)
     a_all = (surface.domain.boundary - c) @ d
     reach = 1.05 * float(np.max(np.abs(a_all))) + 1e-9
-    t = np.linspace(-reach, reach, _MARCH + 1)
+    t = np.linspace(-reach, reach, march + 1)
     base = c + b[:, None, None] * n
     pts = base + t[None, :, None] * d
     ins = member(surface, pts.reshape(-1, 2)).reshape(len(b), len(t))
@@ -295,20 +296,20 @@ def chords(surface, direction: float, b, iterations: int = 52) -> np.ndarray:
     return out
 
 
-def end_heights(surface, direction: float, b, iterations: int = 52
+def end_heights(surface, direction: float, b, iterations: int = 52, march: int = _MARCH
                 ) -> tuple[np.ndarray, np.ndarray]:
     """The chord ends (m, 2, 2) (y, z) mm at across coordinates b and the
     surface's height x (m, 2) mm there."""
     c = np.asarray(surface.domain.center, dtype=float)
     d, n = frame(direction)
-    a = chords(surface, direction, b, iterations)
+    a = chords(surface, direction, b, iterations, march)
     p = c + np.asarray(b, float)[:, None, None] * n + a[:, :, None] * d
     x = lift_near(surface, p.reshape(-1, 2))
     return p, x.reshape(a.shape)
 
 
 #: chords sampled across D when looking for the band whose chords end on the plane
-_BAND_SAMPLES = 97
+_BAND_SAMPLES = 65
 
 
 def _on_plane(surface, direction: float, b) -> np.ndarray:
@@ -318,7 +319,7 @@ def _on_plane(surface, direction: float, b) -> np.ndarray:
     b = np.asarray(b, float)
     # 26 bisections put the ends within ~1e-9 of D's size: their height is
     # then within PLANE_TOL even where the surface meets the plane vertically
-    p, x = end_heights(surface, direction, b, iterations=26)
+    p, x = end_heights(surface, direction, b, iterations=26, march=96)
     tol = PLANE_TOL * _extent(surface)
     mid = lift_near(surface, 0.5 * (p[:, 0] + p[:, 1]))
     return (np.all(np.isfinite(x) & (np.abs(x) <= tol), axis=1)
@@ -388,6 +389,31 @@ def plane_problem(surface, direction: float, n_slices: int) -> str | None:
             f"{z:.3g}) mm, where the surface stands x = {x[0, e]:.3g} mm above the plane)")
 
 
+def _ground_problem(surface) -> str | None:
+    """Why no slice can bond to the platform because D's boundary nowhere
+    stands on the plane x = 0 (eq. 27 as printed), or None."""
+    rim = np.asarray(surface.domain.boundary, dtype=float)
+    x = lift_near(surface, rim)
+    ground = np.isfinite(x) & (np.abs(x) <= PLANE_TOL * _extent(surface))
+    if ground.any():
+        g = rim[ground]
+        rel = g - g.mean(axis=0)
+        spread = np.linalg.svd(rel, compute_uv=False) / math.sqrt(len(g))
+        if len(g) < 3 or spread[-1] > RISE * _extent(surface):
+            return None
+        # every ground point on one line: a slice between two of them lies on
+        # that line, flat on the platform (eq. 29's band touches along its seam)
+        lo, hi = g[np.argmin(rel @ np.linalg.svd(rel)[2][0])], g[np.argmax(rel @ np.linalg.svd(
+            rel)[2][0])]
+        return (f"the surface meets the assembly plane x = 0 only along the line from "
+                f"({lo[0]:.3g}, {lo[1]:.3g}) to ({hi[0]:.3g}, {hi[1]:.3g}) mm, so no slice can "
+                "rise between two ends on the platform")
+    k = int(np.nanargmin(np.where(np.isfinite(x), x, np.nan)))
+    return (f"the surface never meets the assembly plane x = 0 on the boundary of D: its lowest "
+            f"boundary point ({rim[k, 0]:.3g}, {rim[k, 1]:.3g}) mm stands x = {x[k]:.3g} mm "
+            "above it, so no slice can end on the platform (lower the surface onto the plane)")
+
+
 def direction_of(design: SlicedDesign, surface) -> float:
     """The design's slice direction (rad): as set, or the candidate whose band
     of chords ending on the plane x = 0 covers the largest share of D's
@@ -398,6 +424,9 @@ def direction_of(design: SlicedDesign, surface) -> float:
     memo = _memo(surface)
     key = "slice-direction"
     if key not in memo:
+        ground = _ground_problem(surface)
+        if ground:
+            raise DesignError(ground)
         best, share, first = None, 0.0, None
         for i, cand in enumerate(DIRECTIONS):
             if i == 2 and best is not None:
