@@ -509,6 +509,19 @@ def with_profile_controls(doc: Any, k: int) -> Any:
     return with_width_profile(doc, _profile_start(design, int(k)))
 
 
+def cut_widths(ribbons: list[RibbonDraw]) -> tuple[float | None, list[float], float]:
+    """(narrowest cut width, each bonded end's width, the narrowest end a wedge
+    holds), mm, of assembled ribbons as drawn (None, [] without ribbons); the
+    wedge's limit is the design package's (studio.design.profile)."""
+    from studio.design.profile import WEDGE_MIN_WIDTH
+
+    widths = [np.asarray(r.width, dtype=float) for r in ribbons if len(r.width)]
+    if not widths:
+        return None, [], WEDGE_MIN_WIDTH
+    ends = [float(w[i]) for w in widths for i in (0, -1)]
+    return float(min(w.min() for w in widths)), ends, WEDGE_MIN_WIDTH
+
+
 def moment_profile_document(doc: Any, k: int) -> Any:
     """The document with the closed-form width profile of k controls
     (studio.design.profile.moment_profile: EI kappa = M0 - P X on its target

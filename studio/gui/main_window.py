@@ -739,6 +739,7 @@ class MainWindow(QMainWindow):
         cleared when it could not.
         """
         self.view3d.clear_ribbons()
+        self.width_bar.show_cut(None, [], 0.0)  # the failed design has no cut widths
         if result is not None:
             self.layout_view.set_centroid_lines(result.centroid_2d)
             self.layout_view.set_cutting_lines(result.cutting_2d)
@@ -802,6 +803,7 @@ class MainWindow(QMainWindow):
         self.layout_view.set_cutting_lines(result.cutting_2d)
         self.layout_view.set_precursor(result.precursor, result.thin_precursor)
         self._profile_ribbon(result)
+        self.width_bar.show_cut(*core.cut_widths(result.ribbons))
         # one render per applied result: in software GL (Xvfb) a render is the
         # most expensive part of an update
         self.view3d.set_target_lines(result.target_3d, render=False)

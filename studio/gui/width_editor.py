@@ -306,6 +306,12 @@ class WidthProfileBar(QWidget):
         self.info.setWordWrap(True)
         self.info.setToolTip("the document's width profile: w̄ from the joint to the end")
         outer.addWidget(self.info)
+        self.cut = QLabel("", objectName="width.cut")
+        self.cut.setWordWrap(True)
+        self.cut.setToolTip("of the design drawn: the narrowest width the laser cuts and "
+                            "each bonded end's width, against the narrowest a wedge's "
+                            "bonding face holds")
+        outer.addWidget(self.cut)
 
     def show_profile(self, values, min_width: float | None) -> None:
         """The profile in words (None: uniform)."""
@@ -315,3 +321,16 @@ class WidthProfileBar(QWidget):
             text = ", ".join(f"{v:.2f}" for v in values)
             floor = "" if min_width is None else f"; cut width ≥ {min_width:g} mm"
             self.info.setText(f"w̄ joint → end: {text}{floor}")
+
+    def show_cut(self, narrowest: float | None, ends: list[float], wedge_min: float) -> None:
+        """The drawn design's narrowest cut width and bonded-end widths (mm)."""
+        if narrowest is None:
+            self.cut.setText("")
+            return
+        short = [w for w in ends if w < wedge_min]
+        verdict = (f"{len(short)} end(s) narrower than the {wedge_min:g} mm a wedge holds"
+                   if short else f"ends wide enough for their wedges (≥ {wedge_min:g} mm)")
+        end_text = ", ".join(f"{w:.2f}" for w in sorted(set(round(w, 6) for w in ends)))
+        self.cut.setText(f"narrowest cut {narrowest:.2f} mm; bonded ends {end_text} mm: "
+                         f"{verdict}")
+        self.cut.setStyleSheet("color: #b00000" if short else "")

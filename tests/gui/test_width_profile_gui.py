@@ -292,8 +292,12 @@ def test_file_export_of_a_profiled_design_cuts_the_sandwich(make_window, qtbot, 
     import ezdxf
 
     w = make_window("hemisphere")
+    assert "ends wide enough for their wedges" in w.width_bar.cut.text()
     _drag_control(w, 4, 0.03)  # the bonded end narrowed to the min_width clip
     qtbot.waitUntil(lambda: w._last_result.document is w.state.document, timeout=30_000)
+    # the bar says so before the export does
+    cut = w.width_bar.cut.text()
+    assert cut.startswith("narrowest cut 0.50 mm; bonded ends 0.50 mm") and "16 end(s)" in cut
     out = tmp_path / "fab"
     with qtbot.waitSignal(w.exportFinished, timeout=240_000) as done:
         w.export_to(out)
