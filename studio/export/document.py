@@ -322,7 +322,9 @@ def _ribbon(rib: dict[str, Any], default_thickness: float | None) -> Ribbon:
     if isinstance(asm, dict) and asm.get("points") is not None:
         assembled = _xyz(asm["points"], f"{what} assembled points")
     ends = tuple(_end(e, rib, what) for e in rib.get("ends", []))
-    if not ends:
+    if not ends and "ends" not in rib:
+        # an empty list is a ribbon held only by its joints (the sliced
+        # strategy's connector); load_design checks it is in one
         raise DocumentError(f"{what}: no ends")
     errors = rib.get("errors") if isinstance(rib.get("errors"), dict) else {}
     return Ribbon(
@@ -499,6 +501,11 @@ def load_design(document: dict[str, Any]) -> Design:
     material = doc.get("material") if isinstance(doc.get("material"), dict) else {}
     errors = doc.get("errors") if isinstance(doc.get("errors"), dict) else {}
     centre_xyz = _xyz(centre, "centre")[0]
+    joints = _joints(doc, ribbons, strategy, centre_xyz)
+    held = {r for j in joints for r, _ in j.members}
+    for r in ribbons:
+        if not r.ends and r.index not in held:
+            raise DocumentError(f"ribbon {r.index}: no ends and in no joint")
     return Design(
         name=name,
         strategy=strategy,
@@ -509,7 +516,7 @@ def load_design(document: dict[str, Any]) -> Design:
         history=history,
         errors=errors,
         max_strain=_find_max_strain(doc),
-        joints=_joints(doc, ribbons, strategy, centre_xyz),
+        joints=joints,
         manufacturing=_manufacturing(doc),
         raw=doc,
     )
