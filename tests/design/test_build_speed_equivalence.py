@@ -166,3 +166,48 @@ def test_scalar_sign_keeps_nan_as_numpy():
     d = compile_expression("abs(y)", ("y",)).diff("y")
     assert d.scalar((-2.0,)) == -1.0 and d.scalar((0.0,)) == 0.0
     assert math.isnan(d.scalar((math.nan,))) and math.isnan(float(d(y=math.nan)))
+
+
+def _arrays(build):
+    out = []
+    for r in build.ribbons:
+        t, p = r.target, r.precursor
+        out += [t.points, t.e1, t.e3, t.kappa1, t.theta, t.width, p.points, p.E3,
+                p.outline_left, *(e.precursor_point for e in r.ends),
+                *(e.rotation for e in r.ends)]
+    return out
+
+
+def test_a_drag_build_equals_a_cold_build_of_the_same_design():
+    # the per-surface memos (lines, layouts, targets, rim points) of the
+    # designs before must not change the next design's build
+    design = load_source("ellipsoid").design
+    warm = resolve_surface(design.surface)
+    from studio.design.strategy import strategy_of
+
+    strategy = strategy_of(design)
+    b1 = {h.name: h for h in strategy.handles(design, warm)}["R2.B1"].position
+    strategy.build(design, warm)
+    moved = design
+    for k in (1, 2, 3):
+        moved = strategy.move_handle(design, warm, "R2.B1", (b1[0] + 0.05 * k, b1[1]))
+        drag = strategy.build(moved, warm)
+    cold = strategy.build(moved, resolve_surface(design.surface))
+    assert drag.beta == cold.beta
+    for a, b in zip(_arrays(drag), _arrays(cold), strict=True):
+        assert np.array_equal(a, b)
+    # each build owns its arrays: changing one leaves the memo and the next build alone
+    drag.ribbons[0].target.points[:] = 0.0
+    again = strategy.build(moved, warm)
+    assert np.array_equal(again.ribbons[0].target.points, cold.ribbons[0].target.points)
+
+
+def test_memoised_rim_points_equal_the_surface_s_own():
+    from studio.design.surfaces import rim_points
+
+    surface = resolve_surface("caged-24")
+    angles = np.linspace(-3.0, 3.0, 37)
+    first = rim_points(surface, angles[::2])
+    both = rim_points(surface, angles)  # half of them from the memo
+    assert np.array_equal(both[::2], first)
+    assert np.array_equal(both, surface.rim_points(angles))
