@@ -46,7 +46,7 @@ def add_design_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--central-fraction", type=float, metavar="a",
                    help="half length of the uniform centre, fraction of Ls (default 0.05)")
     p.add_argument("--thickness", metavar="t", help="thickness in mm, or a rule like Ls/900")
-    p.add_argument("--strategy", choices=("central", "caged"),
+    p.add_argument("--strategy", choices=("central", "caged", "sliced"),
                    help="discretization strategy on a preset (default: the preset's own)")
     p.add_argument("--symmetry", metavar="MIRRORS",
                    help="caged strategy: mirrors whose partners move together, 'y', 'z', "
@@ -88,8 +88,10 @@ def document_from_args(args):
 
         d = doc.design
         fresh = strategy_named(strategy).default_design(d.surface)
+        shared = {f.name for f in dataclasses.fields(fresh)}
         common = {k: getattr(d, k) for k in ("material", "elements", "thickness", "release",
-                                             "central_fraction", "n_ribbons", "phi0")}
+                                             "central_fraction", "n_ribbons", "phi0")
+                  if k in shared and hasattr(d, k)}
         doc = dataclasses.replace(doc, design=dataclasses.replace(fresh, **common))
     over = _overrides(args, doc.design)
     if over:
@@ -143,7 +145,7 @@ def _profile_values(text: str) -> tuple[float, ...]:
 
 def _overrides(args, design) -> dict:
     out = {}
-    caged = design.strategy == "caged"
+    caged = design.strategy != "central"  # a framework: caged or sliced
     if args.point:
         if caged:
             raise UserError("--point sets the central strategy's sample points A1, A2, ...; a "
@@ -151,7 +153,8 @@ def _overrides(args, design) -> dict:
                             "moved in the studio")
         out["points"] = tuple(_pair(p, "--point") for p in args.point)
     if args.ribbons is not None:
-        out["n_ribbons"] = args.ribbons
+        # a sliced design counts its slices; the connector is always one more
+        out["n_slices" if design.strategy == "sliced" else "n_ribbons"] = args.ribbons
     if args.elements is not None:
         out["elements"] = args.elements
     if args.widths is not None:
