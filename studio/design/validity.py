@@ -20,11 +20,18 @@ _SAMPLES = 96
 _MAX_TURN = math.radians(60.0)
 
 
+def _liftable(surface, y, z) -> np.ndarray:
+    """Where the surface lifts (y, z) (bool): its own cheaper test if it has one."""
+    test = getattr(surface, "liftable", None)
+    if callable(test):
+        return np.asarray(test(y, z), dtype=bool)
+    return np.isfinite(np.asarray(surface.lift(y, z), dtype=float))
+
+
 def _inside(surface, pts: np.ndarray) -> np.ndarray:
     """Inside D: the surface lifts the point and D's boundary polyline contains it."""
-    x = np.asarray(surface.lift(pts[:, 0], pts[:, 1]), dtype=float)
     contains = np.asarray(surface.domain.contains(pts[:, 0], pts[:, 1]), dtype=bool)
-    return np.isfinite(x) & contains
+    return _liftable(surface, pts[:, 0], pts[:, 1]) & contains
 
 
 def _orient(o, u, w):
@@ -67,9 +74,7 @@ def path_problems(surface, path: ProjectionPath) -> list[str]:
     u = np.linspace(0.0, path.length, _SAMPLES + 1)
     p, dp, _ = path.evaluate(u)
     inner = p[1:-1]
-    x = np.asarray(surface.lift(inner[:, 0], inner[:, 1]), dtype=float)
-    contains = np.asarray(surface.domain.contains(inner[:, 0], inner[:, 1]), dtype=bool)
-    if not np.all(np.isfinite(x) & contains):
+    if not np.all(_inside(surface, inner)):
         problems.append("centroid line leaves D between its sample points")
     speed = np.hypot(*dp.T)
     chords = np.diff(p, axis=0)

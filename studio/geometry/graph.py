@@ -376,6 +376,11 @@ class GraphSurface(Surface):
                 return f"region {shown(text)} {nonfinite_reason(v, f'(y, z) = ({y:g}, {z:g})')}"
         return None
 
+    def liftable(self, y, z) -> np.ndarray:
+        """Where ``lift`` is finite (bool); forms with a costly lift answer
+        it without computing the height."""
+        return np.isfinite(np.asarray(self.lift(y, z), dtype=float))
+
     def inside(self, y, z) -> np.ndarray:
         """Exact membership of (y, z) in D (mm), closed."""
         s = self.scale

@@ -223,6 +223,31 @@ class ImplicitSurface(GraphSurface):
             out[idx] = self._roots(ye[idx], ze[idx])
         return (out * s).reshape(shape)
 
+    def liftable(self, y, z) -> np.ndarray:
+        """Where ``lift`` is finite (bool, the shape of y and z): inside D and
+        F turning positive above the platform, found on the same grid of
+        cells as the lift's, without refining the root (a bracketed root
+        is always found, and finite)."""
+        y, z = np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(z, dtype=float))
+        shape = y.shape
+        s = self.scale
+        ye, ze = y.ravel() / s, z.ravel() / s
+        with np.errstate(invalid="ignore"):
+            ok = self._inside_eq(ye, ze)
+        out = np.zeros(ye.shape, dtype=bool)
+        idx = np.nonzero(ok)[0]
+        if len(idx):
+            yi, zi = ye[idx], ze[idx]
+            f0 = self._F(x=self._x0, y=yi, z=zi)
+            good = f0 == 0.0
+            todo = np.nonzero(f0 < 0.0)[0]
+            if len(todo):
+                xs = self._x0 + self._dir * self._height * np.linspace(0.0, 1.0, _CELLS + 1)
+                fg = self._F(x=xs[None, :], y=yi[todo][:, None], z=zi[todo][:, None])
+                good[todo] = (fg >= 0.0).any(axis=1)
+            out[idx] = good
+        return out.reshape(shape)
+
     def _roots(self, y, z) -> np.ndarray:
         F, Fx = self._F, self._dF[0]
         x0, sgn = self._x0, self._dir

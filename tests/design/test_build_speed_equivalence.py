@@ -211,3 +211,15 @@ def test_memoised_rim_points_equal_the_surface_s_own():
     both = rim_points(surface, angles)  # half of them from the memo
     assert np.array_equal(both[::2], first)
     assert np.array_equal(both, surface.rim_points(angles))
+
+
+@pytest.mark.parametrize("spec", PRESETS + ["ellipsoid-printed", "arch", "typed"])
+def test_liftable_is_where_the_lift_is_finite(spec):
+    surface = resolve_surface(TYPED if spec == "typed" else spec)
+    rng = np.random.default_rng(11)
+    b, c = surface.domain.boundary, surface.domain.center
+    k = rng.integers(0, len(b), 2000)
+    p = np.vstack([c + rng.uniform(0.0, 1.3, (2000, 1)) * (b[k] - c), b, c[None]])
+    lift = np.isfinite(surface.lift(p[:, 0], p[:, 1]))
+    assert 0 < lift.sum() < len(p)  # both kinds of points are tried
+    assert np.array_equal(surface.liftable(p[:, 0], p[:, 1]), lift)
