@@ -45,16 +45,19 @@ class Domain:
         Exact membership is the surface's ``lift`` being finite; this polygon
         test is for drawing and clamping handles.
         """
-        y = np.asarray(y, dtype=float)
-        z = np.asarray(z, dtype=float)
+        y, z = np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(z, dtype=float))
         by, bz = self.boundary[:, 0], self.boundary[:, 1]
         ny, nz = np.roll(by, -1), np.roll(bz, -1)
-        yy, zz = y[..., None], z[..., None]
-        straddle = (bz > zz) != (nz > zz)
+        zz = z.reshape(-1, 1)
+        # the crossing abscissa only for the few edges that straddle each
+        # point's z (the same arithmetic, element by element)
+        row, edge = np.nonzero((bz > zz) != (nz > zz))
+        yy, zr = y.reshape(-1)[row], zz[row, 0]
         # points of 1e308 mm overflow here: their inf still compares as 'outside'
         with np.errstate(all="ignore"):
-            y_cross = by + (zz - bz) * (ny - by) / (nz - bz)
-        return np.count_nonzero(straddle & (yy < y_cross), axis=-1) % 2 == 1
+            y_cross = by[edge] + (zr - bz[edge]) * (ny[edge] - by[edge]) / (nz[edge] - bz[edge])
+        hits = np.bincount(row[yy < y_cross], minlength=zz.shape[0])
+        return (hits % 2 == 1).reshape(y.shape)
 
     def nearest_boundary_point(self, y, z) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Nearest point of the boundary polyline to each (y, z): (py, pz, distance)."""
