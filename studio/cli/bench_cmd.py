@@ -69,6 +69,10 @@ def add_parser(subparsers) -> None:
     from studio.cli import bench_build
 
     bench_build.add_arguments(sub.add_parser("build", help="design build CPU times"))
+    from studio.cli import bench_live
+
+    bench_live.add_arguments(sub.add_parser(
+        "live", help="a scripted drag in the real studio: update rate, latency, fallbacks"))
 
 
 def _cases():
@@ -333,6 +337,10 @@ def run(args: argparse.Namespace) -> int:
         from studio.cli import bench_build
 
         return bench_build.run(args)
+    if args.bench == "live":
+        from studio.cli import bench_live
+
+        return bench_live.run(args)
     out = run_solve(args)
     if args.json is None:
         _print(out)
