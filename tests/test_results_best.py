@@ -28,6 +28,7 @@ PUBLISHED = {
     "hemisphere-profile": 0.103,
     "paraboloid-profile": 0.073,
     "sinusoid-profile": 0.146,
+    "drum-profile": 0.709,
 }
 
 
