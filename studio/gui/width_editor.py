@@ -295,6 +295,11 @@ class WidthProfileBar(QWidget):
         self.moment_button.setToolTip("the closed-form width profile of the moment balance "
                                       "EI κ = M0 − P X for this meridian (one undo step)")
         self.moment_button.clicked.connect(self.momentRequested)
+        # the buttons on a row of their own: the left docks stay as narrow as before
+        row.addStretch(1)
+        row = QHBoxLayout()
+        row.setContentsMargins(0, 0, 0, 0)
+        outer.addLayout(row)
         row.addWidget(self.moment_button)
         self.uniform_button = QPushButton("Uniform", objectName="width.uniform")
         self.uniform_button.setToolTip("remove the width profile: eq. 8's full width "
