@@ -29,6 +29,7 @@ PUBLISHED = {
     "paraboloid-profile": 0.073,
     "sinusoid-profile": 0.146,
     "drum-profile": 0.709,
+    "sinusoid-profile-1mm": 0.836,  # min width 1 mm: its bonded ends fit a wedge
 }
 
 
