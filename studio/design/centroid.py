@@ -22,7 +22,9 @@ signed curvature of p), which gives beta = kappa1 without a Frenet frame.
 from __future__ import annotations
 
 import math
+import threading
 from bisect import bisect_right
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,11 +89,38 @@ class ProjectionPath:
         return p, dp, ddp
 
 
+#: projection paths kept (a build checks its path, then integrates over it)
+PATH_CACHE = 32
+_PATHS: OrderedDict = OrderedDict()
+_PATHS_LOCK = threading.Lock()
+
+
 def projection_path(points) -> ProjectionPath:
-    """Interpolating cubic (not-a-knot) through (P >= 4, 2) points in mm, chord-length u."""
+    """Interpolating cubic (not-a-knot) through (P >= 4, 2) points in mm, chord-length u.
+
+    The last few paths are kept (read-only arrays): the validity checks and
+    the integration of one design ask for the same path."""
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 4:
         raise DesignError("the centroid line needs at least 4 projection points (y, z)")
+    key = (pts.shape, pts.tobytes())
+    with _PATHS_LOCK:
+        path = _PATHS.get(key)
+        if path is not None:
+            _PATHS.move_to_end(key)
+            return path
+    path = _projection_path(pts)
+    for a in (path.points, path.knots, path.breaks, path.coef):
+        a.flags.writeable = False
+    with _PATHS_LOCK:
+        _PATHS[key] = path
+        while len(_PATHS) > PATH_CACHE:
+            _PATHS.popitem(last=False)
+    return path
+
+
+def _projection_path(pts: np.ndarray) -> ProjectionPath:
+    pts = pts.copy()
     chord = np.hypot(*np.diff(pts, axis=0).T)
     scale = float(np.max(np.abs(pts))) or 1.0
     if np.any(chord <= 1e-9 * scale):

@@ -165,11 +165,15 @@ def _piece(field, path, start, u, X, L, sigma, D, tol, scale, end):
     previous = math.inf
     converged = False
     for it in range(MAX_NEWTON):
-        fu, fx = _tangent_rates(field, path, u, X)
+        # the state and its two perturbations in one evaluation (row by row the
+        # same arithmetic as three: numpy's per-call cost is most of it)
+        m = len(u)
+        ru, rx = _tangent_rates(field, path, np.concatenate([u, u + delta, u]),
+                                np.concatenate([X, X, X + delta]))
+        fu, fu_u, fu_x = ru[:m], ru[m:2 * m], ru[2 * m:]
+        fx, fx_u, fx_x = rx[:m], rx[m:2 * m], rx[2 * m:]
         if not (np.all(np.isfinite(fu)) and np.all(np.isfinite(fx))):
             return None
-        fu_u, fx_u = _tangent_rates(field, path, u + delta, X)
-        fu_x, fx_x = _tangent_rates(field, path, u, X + delta)
         r1 = (D @ u)[1:] - L * fu[1:]
         r2 = (D @ X)[1:] - L * fx[1:]
         r3 = 0.0 if end is None else ((u[-1] - end[1]) if end[0] else (X[-1] - end[2]))
