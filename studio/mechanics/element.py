@@ -388,7 +388,7 @@ def element_forces(x1, x2, Rg1, Rg2, R0, l0, EA, GJ, EIy, EIz, fg, Kg, pl, want_
 
 @njit(cache=True)
 def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, want_k,
-             dp, kdp, use_dp, plocal, n0, Bb, Ctb, Db, plt, use_plt, Rre, Bl, store):
+             dp, kdp, use_dp, plocal, n0, Bb, Ctb, Db, plt, use_plt, Rre, Lin, store):
     """Internal forces fint (6N) and the bordered free-free tangent of all elements.
 
     The reduced tangent is K = [[A, B], [C, D]]: A holds the reduced DOFs
@@ -402,9 +402,9 @@ def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, wan
     deformations of every element. use_plt: the tangent's stresses come
     from the local deformations plt (M, 7) instead of the elements' own (the
     solver's mixed Newton; fint is always the elements' own). store (with
-    the tangent): Rre (M, 3, 3) and Bl (M, 7, 12) receive each element's
-    frame and the derivative of its local deformations with respect to its
-    12 DOFs in that frame (linearized_local's input).
+    the tangent): Rre (M, 3, 3) and Lin (M, 24) receive each element's frame
+    and what the derivative of its local deformations needs (the nonzeros of
+    G^T, T_s^-1 of both ends): linearized_local's input.
     """
     fint[:] = 0.0
     if want_k:
@@ -418,6 +418,7 @@ def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, wan
     Kg = np.empty((12, 12))
     pl = np.empty(7)
     dofs = np.empty(12, dtype=np.int64)
+    ra = np.empty(12, dtype=np.int64)
     wk = make_work()
     for e in range(elements.shape[0]):
         na = elements[e, 0]
@@ -427,38 +428,53 @@ def assemble(x, Rg, elements, R0e, l0, EA, GJ, EIy, EIz, rmap, bw, ab, fint, wan
         plocal[e, :] = pl
         if want_k and store:
             M3 = wk[0]
-            Bw = wk[2][1]
+            GT = wk[2][0]
             Rre[e] = M3[2]
-            for j in range(12):
-                Bl[e, 0, j] = Bw[0, j]
-                for i in range(3):
-                    Bl[e, 1 + i, j] = (M3[5, i, 0] * Bw[1, j] + M3[5, i, 1] * Bw[2, j]
-                                       + M3[5, i, 2] * Bw[3, j])
-                    Bl[e, 4 + i, j] = (M3[6, i, 0] * Bw[4, j] + M3[6, i, 1] * Bw[5, j]
-                                       + M3[6, i, 2] * Bw[6, j])
+            Lin[e, 0] = GT[0, 2]
+            Lin[e, 1] = GT[0, 3]
+            Lin[e, 2] = GT[0, 4]
+            Lin[e, 3] = GT[0, 9]
+            Lin[e, 4] = GT[0, 10]
+            Lin[e, 5] = GT[1, 2]
+            for i in range(3):
+                for j in range(3):
+                    Lin[e, 6 + 3 * i + j] = M3[5, i, j]
+                    Lin[e, 15 + 3 * i + j] = M3[6, i, j]
         for k in range(6):
             dofs[k] = 6 * na + k
             dofs[6 + k] = 6 * nb + k
         for a in range(12):
             fint[dofs[a]] += fg[a]
         if want_k:
+            inband = True
             for a in range(12):
-                ia = rmap[dofs[a]]
-                if ia < 0:
-                    continue
+                ra[a] = rmap[dofs[a]]
+                if ra[a] < 0 or ra[a] >= n0:
+                    inband = False
+            if inband:  # most elements: no support, no joint; column by column
                 for b in range(12):
-                    ib = rmap[dofs[b]]
-                    if ib < 0:
+                    ib = ra[b]
+                    o = 2 * bw - ib
+                    for a in range(12):
+                        ab[o + ra[a], ib] += Kg[a, b]
+            else:
+                for a in range(12):
+                    ia = ra[a]
+                    if ia < 0:
                         continue
-                    if ia < n0:
-                        if ib < n0:
-                            ab[2 * bw + ia - ib, ib] += Kg[a, b]
+                    for b in range(12):
+                        ib = ra[b]
+                        if ib < 0:
+                            continue
+                        if ia < n0:
+                            if ib < n0:
+                                ab[2 * bw + ia - ib, ib] += Kg[a, b]
+                            else:
+                                Bb[ia, ib - n0] += Kg[a, b]
+                        elif ib < n0:
+                            Ctb[ib, ia - n0] += Kg[a, b]
                         else:
-                            Bb[ia, ib - n0] += Kg[a, b]
-                    elif ib < n0:
-                        Ctb[ib, ia - n0] += Kg[a, b]
-                    else:
-                        Db[ia - n0, ib - n0] += Kg[a, b]
+                            Db[ia - n0, ib - n0] += Kg[a, b]
         if use_dp:
             for v in range(dp.shape[0]):
                 touched = False
@@ -535,11 +551,12 @@ def relative_spins(Ra, Rb, out):
 
 
 @njit(cache=True)
-def linearized_local(elements, Rre, Bl, d, dpl):
+def linearized_local(elements, Rre, Lin, d, dpl):
     """dpl (M, 7) <- the first-order change of every element's local
     deformations [u, theta_1, theta_2] under the increment d (6N: global
-    translations and spins), from assemble's Rre and Bl at the current
-    state. The mixed Newton's tangent after the increment takes its stresses
+    translations and spins), from assemble's Rre and Lin at the current
+    state: du = r_hat . p, dtheta_i = T_s^-1(theta_i) (w_i - G^T p) in the
+    element frame. The mixed Newton's tangent after the increment takes its stresses
     from plocal + scale dpl instead of from the updated state, whose chords
     a rotation lengthens by its square (why: see the solver)."""
     dl = np.empty(12)
@@ -551,8 +568,18 @@ def linearized_local(elements, Rre, Bl, d, dpl):
             for i in range(3):
                 dl[3 * b + i] = (Rre[e, 0, i] * d[o] + Rre[e, 1, i] * d[o + 1]
                                  + Rre[e, 2, i] * d[o + 2])
-        for r in range(7):
-            v = 0.0
-            for j in range(12):
-                v += Bl[e, r, j] * dl[j]
-            dpl[e, r] = v
+        g = Lin[e]
+        # the element frame's spin: G^T dl (its nonzeros, see element_forces)
+        s0 = g[0] * (dl[2] - dl[8]) + g[1] * dl[3] + g[2] * dl[4] + g[3] * dl[9] + g[4] * dl[10]
+        s1 = g[5] * (dl[2] - dl[8])
+        s2 = g[5] * (dl[7] - dl[1])
+        dpl[e, 0] = dl[6] - dl[0]
+        a0 = dl[3] - s0
+        a1 = dl[4] - s1
+        a2 = dl[5] - s2
+        b0 = dl[9] - s0
+        b1 = dl[10] - s1
+        b2 = dl[11] - s2
+        for i in range(3):
+            dpl[e, 1 + i] = g[6 + 3 * i] * a0 + g[7 + 3 * i] * a1 + g[8 + 3 * i] * a2
+            dpl[e, 4 + i] = g[15 + 3 * i] * b0 + g[16 + 3 * i] * b1 + g[17 + 3 * i] * b2

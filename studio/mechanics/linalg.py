@@ -29,20 +29,31 @@ def band_arrays(n: int, bw: int) -> tuple[np.ndarray, np.ndarray]:
 
 @njit(cache=True)
 def _lu_factor_nopivot(ab, bw, lu):
-    """Banded LU without pivoting (Doolittle) of a copy of ab into lu.
+    """Banded LU without pivoting (Doolittle) of ab into lu (ab unchanged).
 
     The reduced tangent of a structure is close to symmetric and, away from
     critical points, definite: pivoting is not needed, as in skyline FE
-    solvers. Returns False on a tiny pivot (the caller then pivots)."""
+    solvers. Returns False on a tiny pivot (the caller then pivots).
+    Only the band's 2 bw + 1 rows are used (the top bw rows of the storage
+    are LAPACK's room for pivoting fill), and each column is copied in just
+    before its first update: one pass over the memory instead of a copy of
+    the whole storage and then the factorization (a framework's band is
+    ~0.8 MB, larger than the cache)."""
     n = ab.shape[1]
     d = 2 * bw
-    lu[:, :] = ab
     big = 0.0
     for k in range(n):
-        big = max(big, abs(lu[d, k]))
+        big = max(big, abs(ab[d, k]))
     tiny = 1e-13 * big
+    for j in range(min(n, bw + 1)):
+        for r in range(bw, 3 * bw + 1):
+            lu[r, j] = ab[r, j]
     col = np.empty(bw)  # multipliers of column k, apart from lu (no aliasing)
     for k in range(n):
+        jn = k + bw + 1  # the column that enters the active window
+        if jn < n:
+            for r in range(bw, 3 * bw + 1):
+                lu[r, jn] = ab[r, jn]
         piv = lu[d, k]
         if abs(piv) <= tiny:
             return False

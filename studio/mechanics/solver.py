@@ -180,7 +180,7 @@ class Options:
     utol: float = 1e-7  # last Newton increment / model length (and rad)
     line_search: float = 100.0  # back off an increment that raises the residual this much
     path_rtol: float = 1e-3  # looser residual test for intermediate steps of the path
-    max_iter: int = 20  # Newton iterations per step
+    max_iter: int = 12  # Newton iterations per step (the mixed Newton converges in 2-6)
     max_steps: int = 5000  # attempted steps, accepted or not
     dlam0: float = 3e-4  # first load-factor step
     dlam_max: float = 0.25
@@ -188,7 +188,7 @@ class Options:
     second_order: bool = True  # add the last step's h^2-scaled correction to the predictor
     cut_back: float = 0.25  # step factor after a failed or rejected step
     easy_iter: int = 7  # a step converging within this many iterations doubles the next
-    support_step: float = 0.9  # max support translation per step / adjacent element length
+    support_step: float = 2.5  # max support translation per step / adjacent element length
     rot_step: float = 0.5  # max prescribed rotation per step, rad
     rotation_lead: float = 0.5  # rotation factor g = lam**rotation_lead (1: no lead)
     substrate: bool | None = None  # None: enforce X >= -tol iff the reference lies on X = 0
@@ -208,30 +208,35 @@ class Options:
     bordered: bool = True
     #: after a failed step, cap the next ones (cap_fraction x the failed
     #: size, growing by cap_growth per accepted step) instead of doubling
-    #: back into the failure, and give up on a Newton iteration still above
-    #: its starting residual after stall_iter iterations. Why: the caged
-    #: framework's steps failed every third step, 21 iterations each (the
-    #: eq. 22 framework: 764 tangents -> 301). None: on for frameworks (rigid
-    #: joints), off for chains, whose recorded paths stay as they were
+    #: back into the failure. Why: with the displacement-based Newton the
+    #: caged framework's steps failed every third step, 21 iterations each
+    #: (the eq. 22 framework: 764 tangents -> 301). None: on for frameworks
+    #: (rigid joints) without the mixed Newton, else off (with it the cap
+    #: only slowed the path down: the framework took 56 steps instead of 22)
     path_memory: bool | None = None
     cap_fraction: float = 0.5
     cap_growth: float = 1.2
-    stall_iter: int = 8
-    #: mixed-integration-point Newton (Magisano, Leonetti, Garcea 2017): the
-    #: tangent after an increment uses each element's linearized axial force,
-    #: not the one of the updated state. Why: a thin ribbon is ~1e6 times
-    #: stiffer in stretching than in bending, so the chord of a rotated
-    #: element comes out too long by the square of its rotation; the
-    #: geometric stiffness of that spurious force slowed Newton to a linear
-    #: rate and amplified the round-off out-of-plane residual of a design
-    #: 10-1000x per step until a step diverged (the hemisphere design: 7
-    #: rejected steps of 21 iterations; the exactly planar analytic ribbon
-    #: none). The residual, the convergence test and the final state's
-    #: stability and eigenvalue are the displacement model's own: the
-    #: converged states are the same. None: on for chains, off for models
-    #: with rigid joints (the eq. 22 framework took 98 steps instead of 76);
-    #: on, the second-order predictor term is not used (it cost two
-    #: assemblies per step and saved nothing)
+    #: a path step whose residual is still above its start after this many
+    #: iterations is cut back (with path memory or the mixed Newton, which
+    #: converges in 2-6 when it converges at all)
+    stall_iter: int = 4
+    #: mixed-integration-point Newton (after Magisano, Leonetti, Garcea
+    #: 2017): after an increment the tangent's stresses (axial force, end
+    #: moments) come from the local deformations linearized along it, not
+    #: from the updated state. Why: a thin ribbon is ~1e6 times stiffer in
+    #: stretching than in bending, and a rotated chord comes out too long by
+    #: the square of its rotation; the geometric stiffness of that spurious
+    #: membrane force slowed Newton to a linear rate and amplified a design's
+    #: round-off out-of-plane residual 10-1000x per step until a step
+    #: diverged (the hemisphere design: 34 steps and 7 rejected where the
+    #: exactly planar analytic ribbon took 20). The residual, the convergence
+    #: test and the stability tests are the displacement model's own (the
+    #: state's own tangent is assembled for them whenever the mixed one's
+    #: stresses differ by more than path_rtol), so the converged states are
+    #: the same. The first step from the stress-free reference uses the
+    #: consistent tangent (there the linearized axial force is grossly
+    #: compressive and that tangent diverged), and the second-order
+    #: predictor term is not used (two assemblies per step, no gain).
     mixed_newton: bool = True
 
 
@@ -306,13 +311,13 @@ class PathSolver:
         self.plocal = np.zeros((p.elements.shape[0], 7))
         M = p.elements.shape[0]
         # the mixed Newton: the tangent's local deformations plt = pl_base +
-        # scale dpl, pl_base and the linearization (Rre, Bl) from the state
+        # scale dpl, pl_base and the linearization (Rre, Lin) from the state
         # the increment started from; nt_on: plt belongs to the current state
         self.plt = np.zeros((M, 7))
         self.pl_base = np.zeros((M, 7))
         self.dpl = np.zeros((M, 7))
         self.Rre = np.zeros((M, 3, 3))
-        self.Bl = np.zeros((M, 7, 12))
+        self.Lin = np.zeros((M, 24))
         self.nt_on = False
         self.mixed = bool(self.opt.mixed_newton)
         # from the flat reference the linearized axial force of the first
@@ -371,12 +376,12 @@ class PathSolver:
             assemble(self.x, self.Rg, p.elements, p.R0e, p.l0, p.EA, p.GJ, p.EIy, p.EIz,
                      p.rmap, p.bw, t.ab, self.fint, want_k, self.dp[None, :], self.kdp1,
                      True, self.plocal, p.n0, t.B, t.Ct, t.D, self.plt, self.nt_on,
-                     self.Rre, self.Bl, self.mixed)
+                     self.Rre, self.Lin, self.mixed)
             self._kstate = (np.empty(0), np.empty(0))
             return
         assemble(self.x, self.Rg, p.elements, p.R0e, p.l0, p.EA, p.GJ, p.EIy, p.EIz, p.rmap,
                  p.bw, t.ab, self.fint, want_k, self.dp2, self.kdp2, want_k, self.plocal,
-                 p.n0, t.B, t.Ct, t.D, self.plt, self.nt_on and want_k, self.Rre, self.Bl,
+                 p.n0, t.B, t.Ct, t.D, self.plt, self.nt_on and want_k, self.Rre, self.Lin,
                  self.mixed)
         # fint and ab now belong to this state (forces alone: ab is stale)
         self._kstate = (self.x.copy(), self.Rg.copy()) if want_k else (np.empty(0), np.empty(0))
@@ -389,7 +394,7 @@ class PathSolver:
         if self.mixed_on:
             if not again:
                 self.pl_base[:] = self.plocal
-                linearized_local(self.p.elements, self.Rre, self.Bl, d, self.dpl)
+                linearized_local(self.p.elements, self.Rre, self.Lin, d, self.dpl)
             np.multiply(self.dpl, scale, out=self.plt)
             self.plt += self.pl_base
             self.nt_on = True
@@ -585,10 +590,10 @@ class PathSolver:
                 self.x[:] = xp
                 self.Rg[:] = Rp
         self.lam, self.g = lam_new, g_new
-        # a path step that diverges is cut back; give up early when the
-        # steps can be (path memory) or Newton is quadratic when it works
+        # a path step that diverges is cut back: give up early when Newton is
+        # quadratic where it converges (mixed) or the steps are capped (memory)
         ok, it = self.newton(lam_new, self.opt.max_iter, loose=loose,
-                             stall=self.memory or self.mixed_on)
+                             stall=self.memory or self.mixed)
         if ok:
             corr = np.zeros(self.x.size * 2)
             relative_spins(self.Rg, Rp, corr)
