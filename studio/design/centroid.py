@@ -396,7 +396,11 @@ class MappedLine:
 def _start_psi(field: SurfaceField, path: ProjectionPath, u0: float, X0: float) -> float:
     """The default flat direction at the start: the target tangent's
     horizontal direction there (rad in the YZ plane from +Y)."""
-    e3 = local_geometry(field, path, [u0], [X0]).e3[0]
+    # local_geometry's e3 without its curvatures (the same arithmetic)
+    p, dp, _ = path.evaluate(np.array([float(u0)]))
+    n = field.normal(np.column_stack([[float(X0)], p]))
+    c_hat = _unit(np.column_stack([np.zeros(1), -dp[:, 1], dp[:, 0]]))
+    e3 = _unit(_cross(n, c_hat))[0]
     return float(np.arctan2(e3[2], e3[1]))
 
 

@@ -21,7 +21,7 @@ from studio.design.errors import DesignError
 from studio.design.loads import EndLoad, end_loads
 from studio.design.precursor import OUTLINE_PER_ELEMENT, Precursor, build_precursor, flat_state
 from studio.design.strategy import Copy, FrameworkBuild
-from studio.design.surfaces import resolve_surface, symmetry_problem
+from studio.design.surfaces import _memo, resolve_surface, symmetry_problem
 from studio.design.target import TargetRibbon, hold_radius, state_width, target_ribbon
 from studio.design.validity import check_points
 from studio.design.width import normalised_width, profiled_width
@@ -56,7 +56,15 @@ def _sequence_names(k: int) -> list:
 
 
 def below_platform(surface) -> str | None:
-    """Why the surface cannot be reached by ribbons buckling up from X = 0, or None."""
+    """Why the surface cannot be reached by ribbons buckling up from X = 0, or
+    None; memoised per surface (it depends on nothing else)."""
+    memo = _memo(surface)
+    if "below_platform" not in memo:
+        memo["below_platform"] = _below_platform(surface)
+    return memo["below_platform"]
+
+
+def _below_platform(surface) -> str | None:
     c = np.asarray(surface.domain.center, dtype=float)
     apex = float(np.asarray(surface.lift(c[:1], c[1:]), dtype=float)[0])
     if apex > 0.0:
