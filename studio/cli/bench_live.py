@@ -153,8 +153,12 @@ def _print(out: dict) -> None:
           f"{out['solve_errors']} failures, {out['stale']} stale requests dropped); largest "
           f"step between solved designs {out['largest_move_mm']:.3g} mm "
           f"({100 * out['largest_move_mm'] / size:.2g} % of the size)")
-    print(f"  live process  median {out['child_solve_ms_median']:.0f} ms per update; first "
-          f"shape {out['first_shape_s']:.1f} s after the window was shown")
+    print(f"  live process  median {out['child_solve_ms_median']:.0f} ms per update "
+          f"({out['child_cpu_ms_median']:.0f} ms CPU); the window's process "
+          f"{out['gui_cpu_ms_per_update']:.0f} ms CPU per shape drawn; first shape "
+          f"{out['first_shape_s']:.1f} s after the window was shown")
+    print(f"  machine       load average {out['load_average']:.1f} on {os.cpu_count()} cores "
+          "(other work slows both processes)")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -58,6 +58,9 @@ class LiveResult:
     #: the previous solution was offered, yet the design was solved cold (the
     #: full path from flat): what a drag must avoid
     fallback: bool = False
+    #: CPU time of the live process for this request (s): with other work on
+    #: the machine, what the update itself costs
+    solve_cpu_seconds: float = 0.0
 
 
 class LiveSolve:
@@ -83,7 +86,7 @@ class LiveSolve:
             return dataclasses.replace(memo, document=doc)
         key = core.warm_start_key(doc)
         start = self._last[1] if self._last is not None and self._last[0] == key else None
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             sim = core.simulate(doc, start)  # DesignProblem: the design itself is bad
         except core.DesignProblem:
@@ -101,6 +104,7 @@ class LiveSolve:
             max_strain=core.max_strain_of(sim), stable=core.stable_of(sim),
             warm=start is not None, solve_seconds=time.perf_counter() - t0,
             substeps=int(sim.substeps), fallback=bool(sim.fallback),
+            solve_cpu_seconds=time.process_time() - c0,
         )
         return self._memo
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import tempfile
 import time
@@ -65,8 +66,13 @@ class DragStats:
     stale: int = 0  # requests replaced before they were computed
     largest_move_mm: float = 0.0  # largest step between two solved designs of the drag
     surface_size_mm: float = 0.0  # the size the 2 % refer to (half D's largest extent)
-    child_solve_ms_median: float = 0.0  # one request in the live process
+    child_solve_ms_median: float = 0.0  # one request in the live process (wall time)
+    child_cpu_ms_median: float = 0.0  # its CPU time there
     first_shape_s: float = 0.0  # window shown to the first shape drawn
+    #: CPU time of the studio's own process (GUI thread, worker thread, the
+    #: renderer's threads) while the button was held, per shape drawn
+    gui_cpu_ms_per_update: float = 0.0
+    load_average: float = 0.0  # of the machine over the last minute, at the end of the drag
 
 
 def _spin(until, timeout_s: float, poll_ms: int = 10) -> bool:
@@ -198,10 +204,13 @@ def scripted_drag(window, handle: str | None = None, *, seconds: float = 3.0, hz
                 loop.quit()
 
         timer.timeout.connect(step)
+        cpu0 = time.process_time()
         t0 = state["t0"] = time.perf_counter()
         timer.start()
         loop.exec()  # safe: a Qt event loop, quit after the release
         held = state["end"] - t0
+        cpu = time.process_time() - cpu0
+        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
         computed_drag = w.live.computed_count - computed0
         stale_drag = w.live.stale_count - stale0
         during = [(t, d, r) for t, d, r in drawn if t <= state["end"]]
@@ -241,7 +250,10 @@ def scripted_drag(window, handle: str | None = None, *, seconds: float = 3.0, hz
         solve_errors=errors,
         computed=computed_drag, stale=stale_drag,
         largest_move_mm=max(steps, default=0.0), surface_size_mm=size,
+        gui_cpu_ms_per_update=1000.0 * cpu / max(len(during), 1), load_average=load,
         child_solve_ms_median=1000.0 * float(np.median([r.solve_seconds for _, r in solved]))
+        if solved else 0.0,
+        child_cpu_ms_median=1000.0 * float(np.median([r.solve_cpu_seconds for _, r in solved]))
         if solved else 0.0,
     )
 
