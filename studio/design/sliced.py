@@ -389,7 +389,7 @@ def plane_problem(surface, direction: float, n_slices: int) -> str | None:
             f"{z:.3g}) mm, where the surface stands x = {x[0, e]:.3g} mm above the plane)")
 
 
-def _ground_problem(surface) -> str | None:
+def ground_problem(surface) -> str | None:
     """Why no slice can bond to the platform because D's boundary nowhere
     stands on the plane x = 0 (eq. 27 as printed), or None."""
     rim = np.asarray(surface.domain.boundary, dtype=float)
@@ -424,7 +424,7 @@ def direction_of(design: SlicedDesign, surface) -> float:
     memo = _memo(surface)
     key = "slice-direction"
     if key not in memo:
-        ground = _ground_problem(surface)
+        ground = ground_problem(surface)
         if ground:
             raise DesignError(ground)
         best, share, first = None, 0.0, None

@@ -349,8 +349,10 @@ def with_surface(doc: Any, surface: Any) -> Any:
             new = dataclasses.replace(design, surface=spec, points=None, widths=None)
         else:
             fresh = strategy_named(name).default_design(spec)
+            # fields only: a sliced design's n_ribbons is a property (slices + 1)
+            fields = {f.name for f in dataclasses.fields(fresh)}
             new = dataclasses.replace(fresh, **{k: getattr(design, k) for k in _KEPT_SETTINGS
-                                                if hasattr(fresh, k) and hasattr(design, k)})
+                                                if k in fields and hasattr(design, k)})
     except _design_error() as exc:
         raise DesignProblem(str(exc)) from exc
     return _replace_design(doc, new)
@@ -632,9 +634,16 @@ def cutting_lines(design: Any, surface: Any = None) -> list[np.ndarray]:
     each, ribbon by ribbon (the caged strategy's splines through A, B, O, C, D);
     empty for a strategy whose ribbons have no cutting lines of their own."""
     design = _design(design)
-    if getattr(design, "strategy", "") != "caged":
+    strategy = getattr(design, "strategy", "")
+    if strategy not in ("caged", "sliced"):
         return []
-    from studio.design.caged_build import check_layout
+    if strategy == "sliced":
+        from studio.design.sliced_build import check_layout as sliced_layout
+
+        def check_layout(d, s):
+            return sliced_layout(d, s)[:2]
+    else:
+        from studio.design.caged_build import check_layout
 
     surface = surface_of(design) if surface is None else surface
     try:
@@ -899,10 +908,13 @@ STRATEGY_MISSING = {
 
 
 def preset_strategy(name: str) -> str:
-    """The strategy the paper designs preset ``name`` with: central, caged or general."""
+    """The strategy the paper designs preset ``name`` with: central, caged or sliced."""
+    from studio.design.strategy import ALIASES
     from studio.geometry.presets import preset_info
 
-    return str(preset_info(name).strategy)
+    # the paper's class "general" (Sec. 3) is designed by the sliced strategy
+    strategy = str(preset_info(name).strategy)
+    return ALIASES.get(strategy, strategy)
 
 
 def preset_problem(name: str) -> str | None:
@@ -910,6 +922,13 @@ def preset_problem(name: str) -> str | None:
     from studio.design.strategy import strategies
 
     strategy = preset_strategy(name)
+    if strategy == "sliced":
+        # the quick refusal of a surface no slice can bond to (eqs. 27, 29);
+        # the rest of the sliced layout is checked when it is designed
+        from studio.design.sliced import ground_problem
+
+        problem = ground_problem(resolve(name))
+        return None if problem is None else f"not designable: {problem}"
     if strategy in strategies():
         return None
     return "not designable yet: " + STRATEGY_MISSING.get(strategy, f"needs the {strategy} "

@@ -50,9 +50,13 @@ def test_gallery_offers_the_caged_presets_and_greys_only_the_sliced_ones(make_wi
     for name in ("ellipsoid", "ellipsoid-printed", "caged-23", "caged-24"):
         assert panel.designable(name), name
         assert "(not yet)" not in panel.preset_item(name).text()
-    for name in ("arch", "general-26", "general-27", "general-28", "general-29"):
+    # the sliced strategy (Sec. 3) designs the arch and eqs. 26, 28; eq. 27 never
+    # reaches the platform and eq. 29 touches it only along its seam
+    for name in ("arch", "general-26", "general-28"):
+        assert panel.designable(name), name
+    for name in ("general-27", "general-29"):
         assert not panel.designable(name), name
-        assert "Sec. 3" in panel.preset_item(name).toolTip()
+        assert "assembly plane x = 0" in panel.preset_item(name).toolTip()
 
 
 def test_ellipsoid_from_the_gallery_is_a_caged_framework_with_every_handle(make_window, qtbot):

@@ -139,19 +139,19 @@ def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
     panel = w.surface_panel
     qtbot.waitUntil(lambda: not panel.thumb_timer.isActive(), timeout=60_000)
     designable = {"hemisphere", "paraboloid", "sinusoid", "drum",  # central
-                  "ellipsoid", "ellipsoid-printed", "caged-23", "caged-24"}  # caged
+                  "ellipsoid", "ellipsoid-printed", "caged-23", "caged-24",  # caged
+                  "arch", "general-26", "general-28"}  # sliced
     for name in core.preset_names():
         item = panel.preset_item(name)
         if name in designable:
             assert panel.designable(name) and item.text() == name
-        else:  # greyed, marked, and the tooltip says why (which strategy, not built)
+        else:  # greyed, marked, and the tooltip says why (no slice reaches the plane)
             assert not panel.designable(name)
             assert "(not yet)" in item.text()
             assert item.foreground().color().name() == "#808080"
-            assert item.toolTip().startswith("not designable yet: needs the ")
-            assert "Sec. 3" in item.toolTip()
-    assert "Sec. 3" in panel.preset_item("general-27").toolTip()
-    assert "Sec. 3" in panel.preset_item("arch").toolTip()
+            assert item.toolTip().startswith("not designable: the surface ")
+            assert "assembly plane x = 0" in item.toolTip()
+    assert "never meets" in panel.preset_item("general-27").toolTip()
 
     # double-clicking one explains instead of half-loading it
     doc_before = w.state.document
@@ -159,9 +159,9 @@ def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
     w.statusBar().messageChanged.connect(messages.append)
     _double_click_preset(qtbot, panel, "general-27")
     assert w.state.document is doc_before and w.undo_stack.count() == 0
-    assert any("preset general-27 is not designable yet: needs the sliced strategy" in m
+    assert any("preset general-27 is not designable: the surface never meets" in m
                for m in messages)
-    assert "general-27 is not designable yet" in panel.gallery_message.text()
+    assert "general-27 is not designable" in panel.gallery_message.text()
     assert [e for e in w.messages.find("surface") if "general-27" in e.text]
     # loading a designable one afterwards clears the refusal
     w.set_surface("paraboloid", "preset paraboloid")
@@ -176,9 +176,9 @@ def test_a_refused_preset_does_not_stay_marked_as_loaded(make_window, qtbot, tmp
     panel = w.surface_panel
     gallery = panel.gallery
     w.save_to(tmp_path / "hemi.json")
-    _double_click_preset(qtbot, panel, "arch")
+    _double_click_preset(qtbot, panel, "general-29")  # refused: see docs/strategies.md
     assert core.surface_key(w.state.document) == "hemisphere"
-    assert "arch is not designable yet" in panel.gallery_message.text()
+    assert "general-29 is not designable" in panel.gallery_message.text()
     w.resize(1280, 720)
     qtbot.wait(100)
     label = panel.gallery_message  # two wrapped lines, both whole
