@@ -17,6 +17,15 @@ kappa1 needs the curve's acceleration r'' = alpha n + beta (n x t): alpha is
 the surface's normal curvature along t (from a 4th-order finite difference of
 the normal field), and the cylinder fixes r'' . c_hat = kp |t_YZ|^2 (kp the
 signed curvature of p), which gives beta = kappa1 without a Frenet frame.
+
+Speed (issue 14; studio bench build): the integrator's right-hand side is
+evaluated in Python floats from the surface's analytic gradient and Hessian
+(``_ScalarRhs``; the finite-difference stencil stays the reference and the
+fallback), the dense output is evaluated in one vectorised pass
+(``DenseSolution``, bit-identical to scipy's), and a projection that is the
+exact mirror image of another line's is that line's image (``MappedLine``)
+instead of a second integration. tests/design/test_build_speed_equivalence.py
+holds each fast path to its reference.
 """
 
 from __future__ import annotations
@@ -464,7 +473,7 @@ class _ScalarRhs:
     def _rhs_analytic(self, y):
         """The right-hand side from the analytic derivatives, or None where
         they are not finite (the caller then uses the stencil)."""
-        u, X, psi = float(y[0]), float(y[1]), float(y[2])
+        u, X, psi = y[:3].tolist()
         py, pz, dy, dz, ddy, ddz = self._projection(u)
         charge_evaluations(9)
         (g0, g1, g2), (hxx, hxy, hxz, hyy, hyz, hzz) = self.derivatives(X, py, pz)
@@ -492,8 +501,7 @@ class _ScalarRhs:
         if b == 0.0:
             return None
         kappa1 = (k_cyl - k_surf * a) / b
-        out = (du, tx, -kappa1)
-        if not all(math.isfinite(v) for v in out):
+        if not math.isfinite(du + tx + kappa1):  # finite sum: each one finite
             return None
         return np.array([du, tx, -kappa1, math.cos(psi), math.sin(psi)])
 
