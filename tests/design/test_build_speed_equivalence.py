@@ -223,3 +223,21 @@ def test_liftable_is_where_the_lift_is_finite(spec):
     lift = np.isfinite(surface.lift(p[:, 0], p[:, 1]))
     assert 0 < lift.sum() < len(p)  # both kinds of points are tried
     assert np.array_equal(surface.liftable(p[:, 0], p[:, 1]), lift)
+
+
+def test_bench_build_times_every_case_and_refuses_a_bad_baseline(tmp_path, capsys):
+    import argparse
+    import json
+
+    from studio.cli import UserError, bench_build
+
+    args = argparse.Namespace(repeat=1, json=str(tmp_path / "b.json"), baseline=None)
+    assert bench_build.run(args) == 0
+    out = json.loads((tmp_path / "b.json").read_text())
+    assert set(out["cases"]) == {*bench_build.CENTRAL, bench_build.FRAMEWORK, bench_build.DRAG}
+    assert all(c["median_cpu_ms"] > 0 for c in out["cases"].values())
+    assert "ellipsoid_framework" in capsys.readouterr().out
+    with pytest.raises(UserError, match="holds no studio/design/ribbons.py"):
+        bench_build.run_build(argparse.Namespace(repeat=1, json=None, baseline=str(tmp_path)))
+    with pytest.raises(UserError, match="--repeat"):
+        bench_build.run_build(argparse.Namespace(repeat=0, json=None, baseline=None))
