@@ -91,7 +91,7 @@ class ProjectionPath:
         u = np.asarray(u, dtype=float)
         i = np.clip(np.searchsorted(self.breaks, u, side="right") - 1, 0, len(self.breaks) - 2)
         d = (u - self.breaks[i])[:, None]
-        c0, c1, c2, c3 = (self.coef[j, i] for j in range(4))
+        c0, c1, c2, c3 = self.coef[:, i]  # one gather of the four coefficients
         p = ((c0 * d + c1) * d + c2) * d + c3
         dp = (3.0 * c0 * d + 2.0 * c1) * d + c2
         ddp = 6.0 * c0 * d + 2.0 * c1
