@@ -26,8 +26,10 @@ def _check(w, stats):
     assert stats.mouse_moves >= 5
     assert stats.updates_drawn >= 2, stats  # shapes drawn while the button was held
     assert stats.solve_errors == 0
-    # every solved design of the drag is a short step from the one before it
-    assert stats.largest_move_mm <= 0.02 * stats.surface_size_mm + 1e-9, stats
+    # every solved design of the drag is a short step (<= 2 %) from the one
+    # solved before it, two when a request went stale behind a slow solve
+    steps = 2 if stats.stale else 1
+    assert stats.largest_move_mm <= steps * 0.02 * stats.surface_size_mm + 1e-9, stats
     assert stats.fallbacks == 0, stats  # ... and none was solved cold
     assert stats.cold_solves == 0, stats
     assert set(stats.latency_ms) == {"p50", "p90", "p99", "max"}
