@@ -27,6 +27,7 @@ from PySide6.QtWidgets import (
     QHBoxLayout,
     QLabel,
     QPushButton,
+    QSizePolicy,
     QSpinBox,
     QVBoxLayout,
     QWidget,
@@ -307,35 +308,63 @@ class WidthProfileBar(QWidget):
         self.uniform_button.clicked.connect(self.uniformRequested)
         row.addWidget(self.uniform_button)
         row.addStretch(1)
-        self.info = QLabel("", objectName="width.info")
-        self.info.setWordWrap(True)
-        self.info.setToolTip("the document's width profile: w̄ from the joint to the end")
+        # one line each, elided to the dock's width with the whole text as tooltip: a
+        # wrapped label in the dock was squeezed below its height and overdrawn
+        self.info = ElidedLabel("the document's width profile: w̄ from the joint to the end",
+                                objectName="width.info")
         outer.addWidget(self.info)
-        self.cut = QLabel("", objectName="width.cut")
-        self.cut.setWordWrap(True)
-        self.cut.setToolTip("of the design drawn: the narrowest width the laser cuts and "
-                            "each bonded end's width, against the narrowest a wedge's "
-                            "bonding face holds")
+        self.cut = ElidedLabel("of the design drawn: the narrowest width the laser cuts and "
+                               "each bonded end's width, against the narrowest a wedge's "
+                               "bonding face holds", objectName="width.cut")
         outer.addWidget(self.cut)
 
     def show_profile(self, values, min_width: float | None) -> None:
         """The profile in words (None: uniform)."""
         if values is None:
-            self.info.setText("uniform width (eq. 8): drag a purple handle to profile it")
+            self.info.set_full_text("uniform width (eq. 8): drag a purple handle to profile it")
         else:
-            text = ", ".join(f"{v:.2f}" for v in values)
-            floor = "" if min_width is None else f"; cut width ≥ {min_width:g} mm"
-            self.info.setText(f"w̄ joint → end: {text}{floor}")
+            text = " ".join(f"{v:.2f}" for v in values)
+            floor = "" if min_width is None else f"; cut ≥ {min_width:g} mm"
+            self.info.set_full_text(f"w̄ joint → end: {text}{floor}")
 
     def show_cut(self, narrowest: float | None, ends: list[float], wedge_min: float) -> None:
         """The drawn design's narrowest cut width and bonded-end widths (mm)."""
         if narrowest is None:
-            self.cut.setText("")
+            self.cut.set_full_text("")
             return
         short = [w for w in ends if w < wedge_min]
-        verdict = (f"{len(short)} end(s) narrower than the {wedge_min:g} mm a wedge holds"
-                   if short else f"ends wide enough for their wedges (≥ {wedge_min:g} mm)")
+        verdict = (f"{len(short)} end(s) narrower than a wedge's {wedge_min:g} mm"
+                   if short else f"wide enough for wedges (≥ {wedge_min:g} mm)")
         end_text = ", ".join(f"{w:.2f}" for w in sorted(set(round(w, 6) for w in ends)))
-        self.cut.setText(f"narrowest cut {narrowest:.2f} mm; bonded ends {end_text} mm: "
-                         f"{verdict}")
+        self.cut.set_full_text(f"narrowest cut {narrowest:.2f} mm; ends {end_text} mm: "
+                               f"{verdict}")
         self.cut.setStyleSheet("color: #b00000" if short else "")
+
+
+class ElidedLabel(QLabel):
+    """A one-line label that elides its text to its width; the whole text is its
+    tooltip (and ``full_text``), its role the tooltip while it is empty."""
+
+    def __init__(self, role: str, objectName: str = "") -> None:  # noqa: N803 -- Qt's name
+        super().__init__("", objectName=objectName)
+        self._role = role
+        self.full_text = ""
+        self.setToolTip(role)
+        # any width: the dock, not this text, decides how wide the column is
+        self.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
+        self.setMinimumWidth(1)
+
+    def set_full_text(self, text: str) -> None:
+        self.full_text = text
+        self.setToolTip(f"{text}\n({self._role})" if text else self._role)
+        self._elide()
+
+    def resizeEvent(self, event) -> None:  # noqa: N802 -- Qt's name
+        super().resizeEvent(event)
+        self._elide()
+
+    def _elide(self) -> None:
+        shown = self.fontMetrics().elidedText(self.full_text, Qt.TextElideMode.ElideRight,
+                                              max(1, self.width()))
+        if shown != self.text():
+            self.setText(shown)

@@ -108,7 +108,7 @@ def test_moment_button_sets_the_closed_form_profile(make_window, qtbot):
           f"moment profile (k = 6) {100 * moment_delta:.3f} %")
     # the closed form is the stiffness profile the meridian needs: it must beat eq. 8
     assert moment_delta < uniform_delta
-    assert "w̄ joint → end" in w.width_bar.info.text()
+    assert w.width_bar.info.full_text.startswith("w̄ joint → end: ")
 
 
 def test_a_refused_moment_profile_is_one_line_not_a_traceback(make_window, qtbot):
@@ -292,12 +292,13 @@ def test_file_export_of_a_profiled_design_cuts_the_sandwich(make_window, qtbot, 
     import ezdxf
 
     w = make_window("hemisphere")
-    assert "ends wide enough for their wedges" in w.width_bar.cut.text()
+    assert "wide enough for wedges" in w.width_bar.cut.full_text
     _drag_control(w, 4, 0.03)  # the bonded end narrowed to the min_width clip
     qtbot.waitUntil(lambda: w._last_result.document is w.state.document, timeout=30_000)
     # the bar says so before the export does
-    cut = w.width_bar.cut.text()
-    assert cut.startswith("narrowest cut 0.50 mm; bonded ends 0.50 mm") and "16 end(s)" in cut
+    cut = w.width_bar.cut.full_text
+    assert cut.startswith("narrowest cut 0.50 mm; ends 0.50 mm") and "16 end(s)" in cut
+    assert cut in w.width_bar.cut.toolTip()
     out = tmp_path / "fab"
     with qtbot.waitSignal(w.exportFinished, timeout=240_000) as done:
         w.export_to(out)
