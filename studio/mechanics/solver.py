@@ -188,6 +188,8 @@ class Options:
     second_order: bool = True  # add the last step's h^2-scaled correction to the predictor
     cut_back: float = 0.25  # step factor after a failed or rejected step
     easy_iter: int = 7  # a step converging within this many iterations doubles the next
+    fast_iter: int = 3  # ... within this many: the next is fast_growth times as large
+    fast_growth: float = 4.0
     support_step: float = 2.5  # max support translation per step / adjacent element length
     rot_step: float = 0.5  # max prescribed rotation per step, rad
     rotation_lead: float = 0.5  # rotation factor g = lam**rotation_lead (1: no lead)
@@ -233,10 +235,12 @@ class Options:
     #: test and the stability tests are the displacement model's own (the
     #: state's own tangent is assembled for them whenever the mixed one's
     #: stresses differ by more than path_rtol), so the converged states are
-    #: the same. The first step from the stress-free reference uses the
-    #: consistent tangent (there the linearized axial force is grossly
-    #: compressive and that tangent diverged), and the second-order
-    #: predictor term is not used (two assemblies per step, no gain).
+    #: the same. The first step from the stress-free reference tries the
+    #: consistent tangent first (there the linearized axial force is grossly
+    #: compressive, and for a ribbon that tangent diverged; for the eq. 22
+    #: framework the consistent one did), then the mixed one at the same
+    #: size. The second-order predictor term is not used (two assemblies
+    #: per step, no gain).
     mixed_newton: bool = True
 
 
@@ -718,6 +722,12 @@ class PathSolver:
             if not ok:
                 self.restore(before)
                 self.record.rejected_steps += 1
+                if self.mixed and not self.mixed_on and reason == "Newton did not converge":
+                    # the first step from the reference: where the consistent
+                    # tangent diverges (the eq. 22 framework, twisted ends)
+                    # the mixed one converged at the same size
+                    self.mixed_on = True
+                    continue
                 dlam = opt.cut_back * (target - lam)
                 if self.memory:
                     cap = opt.cap_fraction * (target - lam)
@@ -735,7 +745,8 @@ class PathSolver:
             if self.memory:
                 cap *= opt.cap_growth
             if it <= opt.easy_iter:
-                dlam = 2.0 * step if not clipped else max(dlam, step)
+                grow = opt.fast_growth if it <= opt.fast_iter else 2.0
+                dlam = grow * step if not clipped else max(dlam, step)
             elif it > 10:
                 dlam = 0.5 * step
             else:
