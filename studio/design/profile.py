@@ -237,9 +237,15 @@ def manufacturing_lines(m: dict) -> list[str]:
     lines = [f"narrowest cut width {m['min_width']:.3f} mm{setting}"]
     if m["max_strain"] is not None:
         lines.append(f"largest strain {100 * m['max_strain']:.4f} %")
-    for e in m["ends"]:
-        verdict = "wide enough" if e["wide_enough"] else "TOO NARROW"
+    ends = m["ends"]
+    narrow = [e for e in ends if not e["wide_enough"]]
+    if not narrow and ends:
+        # a framework has 16 ends: one line when none needs attention
+        lines.append(f"bonded ends: all {len(ends)} wide enough for their wedges "
+                     f"(>= {m['wedge_min_width']:g} mm; narrowest "
+                     f"{min(e['width'] for e in ends):.3f} mm)")
+    for e in narrow:
         lines.append(f"bonded end {e['name']} (ribbon {e['ribbon'] + 1}): width "
-                     f"{e['width']:.3f} mm, {verdict} for its wedge "
+                     f"{e['width']:.3f} mm, TOO NARROW for its wedge "
                      f"(>= {m['wedge_min_width']:g} mm)")
     return lines

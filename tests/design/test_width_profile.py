@@ -187,7 +187,11 @@ def test_cli_width_profile_moment(tmp_path, capsys):
     assert doc["manufacturing"]["max_strain"] == pytest.approx(doc["strain"]["max"])
     assert main(["solve", "hemisphere", "--width-profile", "1,0.5", "--elements", "20"]) == 0
     text = capsys.readouterr().out
-    assert "narrowest cut width" in text and "wide enough for its wedge" in text
+    assert "narrowest cut width" in text and "bonded ends: all 2 wide enough" in text
+    assert main(["solve", "hemisphere", "--width-profile", "0.01,0.01", "--min-width", "0.6",
+                 "--elements", "20"]) == 0
+    text = capsys.readouterr().out
+    assert text.count("TOO NARROW for its wedge") == 2 and "bonded ends: all" not in text
 
 
 @pytest.mark.parametrize(
