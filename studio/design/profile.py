@@ -93,10 +93,12 @@ def _half(values: np.ndarray) -> np.ndarray:
     return 0.5 * (values[n:] + values[n::-1])
 
 
-def _score(kappa, full, f, scale, min_width, dS):
-    w = np.clip(scale * f, min_width, full)
+def _scores(kappa, full, f, scales, min_width, dS) -> np.ndarray:
+    """The turning-angle error (rad) the bounds leave, at each scale."""
+    ideal = np.asarray(scales)[:, None] * f[None, :]
+    w = np.clip(ideal, min_width, full[None, :])
     # the curvature the clipped width gives is kappa * (scale f / w)
-    return float(np.sum(np.abs(kappa) * np.abs(1.0 - scale * f / w) * dS))
+    return np.sum(np.abs(kappa) * np.abs(1.0 - ideal / w) * dS, axis=1)
 
 
 def moment_fit(design: CentralDesign, surface, min_width: float | None = None) -> MomentFit:
@@ -148,9 +150,9 @@ def moment_fit(design: CentralDesign, surface, min_width: float | None = None) -
         # near 0) must not set the scale for the whole ribbon
         reach = np.sort(full[f > 0.0] / f[f > 0.0])
         scales = np.unique(reach[np.linspace(0, len(reach) - 1, 48).astype(int)])
-        scores = [(_score(kappa, full, f, c, wmin, dS), c) for c in scales]
-        s, c = min(scores)
-        candidates.append((s, m0, p, c, f))
+        scores = _scores(kappa, full, f, scales, wmin, dS)
+        i = int(np.argmin(scores))
+        candidates.append((float(scores[i]), m0, p, float(scales[i]), f))
     if not candidates:
         raise DesignError("the moment width profile found no end moment and thrust that "
                           "bend this ribbon its way anywhere")
