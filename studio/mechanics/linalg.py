@@ -429,36 +429,51 @@ def cholesky(abu: np.ndarray) -> np.ndarray | None:
     return c if info == 0 else None
 
 
-def _inverse_iteration(n: int, solve, k: int, rtol: float, max_iter: int) -> float:
-    """Lowest eigenvalue of a positive definite matrix from solve(V) = K^-1 V:
-    block inverse iteration with Rayleigh-Ritz on a deterministic start block."""
+def _inverse_iteration(n: int, solve, k: int, rtol: float, max_iter: int,
+                       start: np.ndarray | None = None) -> tuple[float, np.ndarray]:
+    """(lowest eigenvalue, the last block (n, k)) of a positive definite
+    matrix from solve(V) = K^-1 V: block inverse iteration with Rayleigh-Ritz.
+
+    start (n, j): vectors to begin with, e.g. the block of a nearby matrix
+    (a warm start's previous solution), at most k - 1 of them; the block is
+    filled up with a deterministic random start, so every eigenvector keeps
+    a component in it whatever start holds."""
     rng = np.random.default_rng(12345)
-    V = np.linalg.qr(rng.standard_normal((n, k)))[0]
+    V = rng.standard_normal((n, k))
+    if start is not None and start.ndim == 2 and start.shape[0] == n and start.shape[1]:
+        j = min(start.shape[1], k - 1)
+        V[:, :j] = start[:, :j]
+    V = np.linalg.qr(V)[0]
     mu_old = 0.0
     for _ in range(max_iter):
         Z = solve(V)
         H = V.T @ Z  # Rayleigh quotient of K^-1 on span(V)
-        mu = np.linalg.eigvalsh(0.5 * (H + H.T))[-1]
-        V = np.linalg.qr(Z)[0]
+        w, Y = np.linalg.eigh(0.5 * (H + H.T))
+        mu = w[-1]
+        V = np.linalg.qr(Z @ Y[:, ::-1])[0]  # the Ritz vectors, lowest eigenvalue first
         if abs(mu - mu_old) <= rtol * abs(mu):
             break
         mu_old = mu
-    return float(1.0 / mu)
+    return float(1.0 / mu), V
 
 
 def lowest_eigenvalue(abu: np.ndarray, factor: np.ndarray | None, k: int = 4,
-                      rtol: float = 1e-10, max_iter: int = 200) -> float:
-    """Lowest eigenvalue of a symmetric band matrix.
+                      rtol: float = 1e-10, max_iter: int = 200,
+                      start: np.ndarray | None = None) -> tuple[float, np.ndarray | None]:
+    """(lowest eigenvalue of a symmetric band matrix, the inverse iteration's
+    block or None).
 
     Positive definite (factor given): block inverse iteration on the Cholesky
-    factor with Rayleigh-Ritz, a few banded solves instead of a full
-    eigen-decomposition. Otherwise LAPACK's banded eigensolver.
+    factor with Rayleigh-Ritz (from start if given, see _inverse_iteration),
+    a few banded solves instead of a full eigen-decomposition. Otherwise
+    LAPACK's banded eigensolver.
     """
     n = abu.shape[1]
     if factor is None or n <= 2 * k:
         return float(eig_banded(abu, lower=False, eigvals_only=True, select="i",
-                                select_range=(0, 0), check_finite=False)[0])
-    return _inverse_iteration(n, lambda V: lapack.dpbtrs(factor, V)[0], k, rtol, max_iter)
+                                select_range=(0, 0), check_finite=False)[0]), None
+    return _inverse_iteration(n, lambda V: lapack.dpbtrs(factor, V)[0], k, rtol, max_iter,
+                              start)
 
 
 def lowest_mode(abu: np.ndarray) -> tuple[float, np.ndarray]:
@@ -597,16 +612,18 @@ class BorderedTangent:
         G, L, ok = _bordered_cholesky(c, self.Bs, self.Ds, float(shift))
         return BorderedCholesky(c, G, L) if ok else None
 
-    def lowest_eigenvalue(self, factor, k: int = 4, rtol: float = 1e-10,
-                          max_iter: int = 200) -> float:
-        """Lowest eigenvalue of the symmetric part (symmetrize() first); factor:
-        cholesky()'s result. Positive definite: block inverse iteration on the
-        factor; otherwise the (rare) sparse eigensolver of lowest_mode."""
+    def lowest_eigenvalue(self, factor, k: int = 4, rtol: float = 1e-10, max_iter: int = 200,
+                          start: np.ndarray | None = None) -> tuple[float, np.ndarray | None]:
+        """(Lowest eigenvalue of the symmetric part (symmetrize() first), the
+        inverse iteration's block (n, k) or None); factor: cholesky()'s
+        result. Positive definite: block inverse iteration on the factor
+        (from start, see _inverse_iteration); otherwise the (rare) sparse
+        eigensolver of lowest_mode."""
         if self.nb == 0:
-            return lowest_eigenvalue(self.abu, factor, k, rtol, max_iter)
+            return lowest_eigenvalue(self.abu, factor, k, rtol, max_iter, start)
         if factor is not None and self.n > 2 * k:
-            return _inverse_iteration(self.n, factor.solve, k, rtol, max_iter)
-        return self.lowest_mode()[0]
+            return _inverse_iteration(self.n, factor.solve, k, rtol, max_iter, start)
+        return self.lowest_mode()[0], None
 
     def lowest_mode(self) -> tuple[float, np.ndarray]:
         """Lowest eigenpair of the symmetric part (symmetrize() first)."""

@@ -69,6 +69,11 @@ class Solution:
     rotations: np.ndarray  # (N, 3, 3) nodal rotation from the reference triad
     snapshots: list[Snapshot] = field(default_factory=list)
     n_elements: int = 0
+    #: (6N, k) the last block of the inverse iteration behind
+    #: lowest_eigenvalue (full DOF vectors, zero on prescribed DOFs), or None:
+    #: a warm start from this solution begins its own iteration there (the
+    #: eq. 22 framework: 10 block solves -> 3)
+    modes: np.ndarray | None = None
 
     @property
     def n_nodes(self) -> int:

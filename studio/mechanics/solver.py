@@ -323,6 +323,7 @@ class PathSolver:
         self.Rre = np.zeros((M, 3, 3))
         self.Lin = np.zeros((M, 24))
         self.nt_on = False
+        self.modes = None  # the inverse iteration's block of the lowest eigenvalue
         self.mixed = bool(self.opt.mixed_newton)
         # from the flat reference the linearized axial force of the first
         # step is grossly compressive (the chords' shortening by the bow is
@@ -429,11 +430,21 @@ class PathSolver:
         return self._factor() is not None
 
     def lowest_eigenvalue(self) -> float:
-        """Lowest eigenvalue of the symmetric part of the reduced tangent."""
+        """Lowest eigenvalue of the symmetric part of the reduced tangent; its
+        inverse iteration starts from self.modes when set (a warm start's) and
+        leaves its final block there (6N, k: full DOF vectors)."""
         if self.p.free.size == 0:
             return math.inf
         c = self._factor()
-        return self.tan.lowest_eigenvalue(c)
+        p = self.p
+        start = None
+        if self.modes is not None and self.modes.shape[0] == 6 * p.X.shape[0]:
+            start = self.modes[p.free]
+        lmin, V = self.tan.lowest_eigenvalue(c, start=start)
+        if V is not None:
+            self.modes = np.zeros((6 * p.X.shape[0], V.shape[1]))
+            self.modes[p.free] = V
+        return lmin
 
     def lowest_mode(self) -> tuple[float, np.ndarray]:
         """Lowest eigenpair of the symmetric part of the reduced tangent."""
@@ -759,6 +770,7 @@ class PathSolver:
             return False
         self.x[:] = p.X + start.displacements
         self.Rg[:] = start.rotations
+        self.modes = start.modes  # the final eigenvalue's iteration starts from them
         self.nt_on = False
         self.mixed_on = self.mixed  # a deformed start: the linearized forces are good
         moved = np.abs(start.positions - start.displacements - p.X).max() > 1e-9 * p.length
@@ -821,6 +833,7 @@ class PathSolver:
             stable=bool(lmin > 0.0), path=self.record,
             displacements=self.x - self.p.X, rotations=self.Rg.copy(),
             snapshots=self.snapshots, n_elements=int(self.p.elements.shape[0]),
+            modes=self.modes,
         )
 
 

@@ -100,7 +100,7 @@ def test_stability_and_the_lowest_eigenpair_of_the_symmetric_part(diag):
     t.symmetrize()
     factor = t.cholesky()
     assert (factor is not None) == (w[0] > 0)
-    assert t.lowest_eigenvalue(factor) == pytest.approx(w[0], rel=1e-8, abs=1e-10)
+    assert t.lowest_eigenvalue(factor)[0] == pytest.approx(w[0], rel=1e-8, abs=1e-10)
     lam, v = t.lowest_mode()
     assert lam == pytest.approx(w[0], rel=1e-8, abs=1e-10)
     assert np.linalg.norm(Ks @ v - lam * v) < 1e-8 * np.abs(w).max() * np.linalg.norm(v)

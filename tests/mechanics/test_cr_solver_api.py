@@ -172,3 +172,37 @@ def test_two_crossed_ribbons_joined_rigidly_at_the_centre():
     assert np.abs(s.positions[: n + 1] - ref.positions).max() < 1e-6 * 25.0
     assert np.abs(s.positions[idx2] - ref.positions[:, [0, 2, 1]]).max() < 1e-6 * 25.0
     assert np.allclose(s.reactions[:2], ref.reactions, atol=1e-9)
+
+
+def test_a_warm_start_reuses_the_lowest_modes_for_the_same_eigenvalue():
+    import studio.mechanics.linalg as linalg
+    from studio.mechanics.linalg import lapack
+    from studio.mechanics.solver import PathSolver
+
+    a = solve(hemisphere_ribbon(40))
+    m2 = hemisphere_ribbon(40, width_scale=1.01, end_scale=1.01)
+    b = solve(m2, start=a)
+    assert b.path.warm_start
+    n = 6 * b.n_nodes
+    assert b.modes.shape == (n, 4)
+    assert np.all(b.modes.reshape(-1, 6)[[0, -1]] == 0.0)  # the clamped ends
+    # the eigenvalue is the state's own, whatever block the iteration began with
+    ps = PathSolver(m2)
+    ps.x[:], ps.Rg[:] = b.positions, b.rotations
+    ps.assemble(want_k=True)
+    assert ps.lowest_eigenvalue() == pytest.approx(b.lowest_eigenvalue, rel=1e-9)
+    # and a block from a nearby matrix needs fewer solves than a random one
+    c = ps._factor()
+    calls = []
+
+    def counted(V):
+        calls.append(1)
+        return lapack.dpbtrs(c, V)[0]
+
+    start = a.modes[ps.p.free]
+    linalg._inverse_iteration(ps.p.free.size, counted, 4, 1e-10, 200)
+    cold = len(calls)
+    calls.clear()
+    lam, _ = linalg._inverse_iteration(ps.p.free.size, counted, 4, 1e-10, 200, start)
+    assert len(calls) < cold
+    assert lam == pytest.approx(b.lowest_eigenvalue, rel=1e-9)
