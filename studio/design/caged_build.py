@@ -26,6 +26,7 @@ Readings (docs/strategies.md says why):
 from __future__ import annotations
 
 import math
+import threading
 from collections import OrderedDict
 from dataclasses import fields, replace
 
@@ -158,6 +159,25 @@ def _order_problem(cuts: np.ndarray, center) -> str | None:
 
 #: checked ribbon layouts kept per surface (a drag changes one or two ribbons)
 LAYOUT_CACHE = 64
+# the studio builds on worker threads while the GUI thread may build too
+_CACHE_LOCK = threading.Lock()
+
+
+def _cached(cache: OrderedDict, key):
+    """The cached value of ``key`` (made most recent), or None."""
+    with _CACHE_LOCK:
+        value = cache.get(key)
+        if value is not None:
+            cache.move_to_end(key)
+        return value
+
+
+def _keep(cache: OrderedDict, key, value, limit: int) -> None:
+    """Cache ``value`` under ``key``, dropping the least recent beyond ``limit``."""
+    with _CACHE_LOCK:
+        cache[key] = value
+        while len(cache) > limit:
+            cache.popitem(last=False)
 
 
 def _layout_entries(surface, cuts: np.ndarray, c: np.ndarray, ends: np.ndarray) -> list[dict]:
@@ -168,7 +188,7 @@ def _layout_entries(surface, cuts: np.ndarray, c: np.ndarray, ends: np.ndarray) 
     checks depend on nothing else); the new ones in one query of D."""
     cache = _memo(surface).setdefault("caged_layouts", OrderedDict())
     keys = [(i, cuts[i].tobytes(), ends[i].tobytes()) for i in range(len(cuts))]
-    entries = [cache.get(k) for k in keys]
+    entries = [_cached(cache, k) for k in keys]
     todo = [i for i, e in enumerate(entries) if e is None]
     if todo:
         inside_all = _inside(surface, cuts[todo][:, :, 1:3].reshape(-1, 2)).reshape(len(todo), 4)
@@ -208,12 +228,7 @@ def _layout_entries(surface, cuts: np.ndarray, c: np.ndarray, ends: np.ndarray) 
                 e["path"] = [f"ribbon {lay.index + 1}: {p}"
                              for p in path_problems(surface, lay.path)]
         for i in todo:
-            cache[keys[i]] = entries[i]
-        while len(cache) > LAYOUT_CACHE:
-            cache.popitem(last=False)
-    for i in range(len(cuts)):
-        if i not in todo:
-            cache.move_to_end(keys[i])
+            _keep(cache, keys[i], entries[i], LAYOUT_CACHE)
     return entries
 
 
@@ -348,9 +363,8 @@ def _centroids(surface, layouts: list[Layout], rtol: float) -> list:
     lines: list = []
     for k, lay in enumerate(layouts):
         key = (lay.points.tobytes(), float(rtol))
-        line = cache.get(key)
+        line = _cached(cache, key)
         if line is not None:
-            cache.move_to_end(key)
             lines.append(line)
             continue
         for i in range(k):
@@ -367,9 +381,7 @@ def _centroids(surface, layouts: list[Layout], rtol: float) -> list:
                                           half_map=half if half is not None else (-1.0, -1.0))
             except DesignError as exc:
                 raise DesignError(f"ribbon {lay.index + 1}: {exc}") from None
-        cache[key] = line
-        while len(cache) > LINE_CACHE:
-            cache.popitem(last=False)
+        _keep(cache, key, line, LINE_CACHE)
         lines.append(line)
     return lines
 
@@ -474,14 +486,10 @@ def build_caged(design: CagedDesign, surface=None, rtol: float = CAGED_RTOL) -> 
         # the ribbon's target and flat centroid depend on its layout (whose
         # line is integrated to rtol), the mesh, n and a, not on the others
         key = (lay, float(rtol), design.elements, n, float(a))
-        part = cache.get(key)
+        part = _cached(cache, key)
         if part is None:
             part = _ribbon_part(lay, line, design.elements, n, a, c)
-            cache[key] = part
-            while len(cache) > LINE_CACHE:
-                cache.popitem(last=False)
-        else:
-            cache.move_to_end(key)
+            _keep(cache, key, part, LINE_CACHE)
         parts.append(_copied(part))
     beta = framework_beta([(p[4], p[9], p[8]) for p in parts], c, design.release)
     ribbons = []

@@ -77,13 +77,16 @@ def rim_points(surface, angles) -> np.ndarray:
     if isinstance(surface, GraphSurface) and len(angles) and np.all(np.isfinite(angles)):
         memo = _memo(surface).setdefault("rim_points", {})
         keys = angles.tolist()
-        todo = sorted({a for a in keys if a not in memo})
+        # a snapshot: another thread may clear the memo meanwhile
+        known = {a: memo.get(a) for a in set(keys)}
+        todo = sorted(a for a, v in known.items() if v is None)
         if todo:
+            found = np.asarray(surface.rim_points(np.array(todo)), dtype=float).reshape(-1, 2)
+            known.update(zip(todo, found, strict=True))
             if len(memo) + len(todo) > RIM_MEMO:
                 memo.clear()
-            found = np.asarray(surface.rim_points(np.array(todo)), dtype=float).reshape(-1, 2)
             memo.update(zip(todo, found, strict=True))
-        return np.array([memo[a] for a in keys], dtype=float).reshape(len(keys), 2)
+        return np.array([known[a] for a in keys], dtype=float).reshape(len(keys), 2)
     many = getattr(surface, "rim_points", None)
     if callable(many):
         return np.asarray(many(angles), dtype=float).reshape(len(angles), 2)
