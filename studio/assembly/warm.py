@@ -33,14 +33,20 @@ from studio.mechanics.solver import carried_start
 
 
 def _polar(R: np.ndarray) -> np.ndarray:
-    """The nearest rotations (N, 3, 3) to nearly orthonormal matrices R."""
-    u, _, vt = np.linalg.svd(R)
-    return u @ vt
+    """The nearest rotations (N, 3, 3) to nearly orthonormal matrices R: two
+    Newton-Schulz steps X <- X (3 I - X^T X) / 2 towards the polar factor
+    (an error e of X^T X - I becomes ~e^2 per step; a solver's rotations are
+    off by 1e-14, and an SVD per node cost ten times more)."""
+    X = np.asarray(R, dtype=float)
+    eye3 = np.eye(3)
+    for _ in range(2):
+        X = 0.5 * X @ (3.0 * eye3 - np.einsum("nji,njk->nik", X, X))
+    return X
 
 
 def orthonormal_start(sol: Solution) -> Solution:
     """``sol`` with its nodal rotations and section frames projected back onto
-    rotations (the nearest, by SVD; positions unchanged).
+    rotations (the nearest; positions unchanged).
 
     Why: the carry re-chains each element's relative rotation along the frame,
     a product of N matrices, and takes the old reference frames as the old
