@@ -49,7 +49,7 @@ def test_a_failed_design_is_refused_before_the_folder_is_asked(make_window):
     """The folder dialog opened for a design that does not exist, and the export
     then failed with 'studio.design….DesignProblem: …' in a message box."""
     w = make_window("hemisphere")
-    w.load_initial("arch")  # loaded by name, no strategy designs it: shown as failed
+    w.load_initial("general-27")  # loaded by name, no strategy designs it: shown as failed
     assert w.readout.failed and w.readout.failure_message.startswith("design failed")
     # conftest fails the test if a folder dialog opens
     w.export_action.trigger()
@@ -67,7 +67,7 @@ def test_an_export_failure_is_one_plain_line_and_no_progress_window_stays(
     from PySide6.QtWidgets import QMessageBox, QProgressDialog
 
     w = make_window("hemisphere")
-    w.load_initial("arch")  # its design fails at once: a quick failure
+    w.load_initial("general-27")  # its design fails at once: a quick failure
     seen = {}
 
     def critical(parent, title, text, *args, **kwargs):
