@@ -180,6 +180,10 @@ class Options:
     utol: float = 1e-7  # last Newton increment / model length (and rad)
     line_search: float = 100.0  # back off an increment that raises the residual this much
     path_rtol: float = 1e-3  # looser residual test for intermediate steps of the path
+    #: the stability test of a converged step assembles the state's own
+    #: tangent when the mixed tangent's stresses differ from its own by more
+    #: than this (relative to the largest of each kind)
+    stress_gap: float = 1e-3
     max_iter: int = 12  # Newton iterations per step (the mixed Newton converges in 2-6)
     max_steps: int = 5000  # attempted steps, accepted or not
     dlam0: float = 3e-4  # first load-factor step
@@ -528,7 +532,7 @@ class PathSolver:
                     or (res <= 1e3 and last <= 1e-3 * opt.utol)):  # stalled on round-off
                 if shifted and shift != 0.0:
                     return False, it  # back on the saddle
-                if self.nt_on and _stress_gap(self.plt, self.plocal, p.EA, p.l0) > opt.path_rtol:
+                if self.nt_on and _stress_gap(self.plt, self.plocal, p.EA, p.l0) > opt.stress_gap:
                     # the stability test needs this state's own tangent where
                     # the mixed tangent's stresses differ from it by more than
                     # path_rtol (the accuracy of a loose path state); below,
