@@ -565,14 +565,17 @@ def with_settings(doc: Any, s: DesignSettings) -> Any:
         # a caged layout holds every ribbon's cutting lines: another n starts
         # from the straight default layout (widths per ribbon go with it)
         layout = {"cuts": None, "widths": None}
+    # a sliced design's ribbons are its slices and the connector: the dialog's
+    # count sets the slices
+    count = ({"n_slices": int(s.n_ribbons) - 1} if design.strategy == "sliced"
+             else {"n_ribbons": int(s.n_ribbons)})
     try:
         new = dataclasses.replace(
             # replace, not rebuild: fields the dialog does not show (the elastic
             # strain limit) keep the document's values
             design, material=dataclasses.replace(design.material, E=s.E, nu=s.nu),
-            thickness=thickness,
-            n_ribbons=int(s.n_ribbons), central_fraction=float(s.central_fraction),
-            elements=int(s.elements), **layout,
+            thickness=thickness, central_fraction=float(s.central_fraction),
+            elements=int(s.elements), **count, **layout,
         )
         out = _replace_design(doc, new)
         if hasattr(out, "weights"):

@@ -65,3 +65,14 @@ def test_dragging_an_inner_handle_moves_its_mirror_partners(make_window, qtbot):
         assert math.isclose(abs(pz), abs(z), abs_tol=1e-6)
     w.undo_action.trigger()
     assert w.state.document == before
+
+
+def test_the_settings_count_the_connector_as_a_ribbon():
+    doc = core.preset_document("arch")
+    s = core.settings_of(doc)
+    assert s.n_ribbons == 8  # 7 slices and the connector
+    assert core.with_settings(doc, s).design == doc.design
+    from dataclasses import replace
+
+    fewer = core.with_settings(doc, replace(s, n_ribbons=6))
+    assert fewer.design.n_slices == 5 and fewer.design.cuts is None
