@@ -97,8 +97,9 @@ TIPS = {
                    "population only",
     "seed": "random seed: the same seed, settings and design repeat the same run",
     "workers": "worker processes evaluating designs in parallel (the machine's cores)",
-    "width": "also optimise the ribbon width profile (w̄1, w̄2, fractions of the widest "
-             "width) besides the sample points",
+    "width": "also optimise the ribbon widths besides the sample points: w̄1, w̄2 of "
+             "eq. 16 (fractions of the widest width; per ribbon on a caged framework), "
+             "or the k controls of the design's width profile when it has one",
     "refine": "after the last generation, refine the best design by a local search",
     "method": "the paper's adaptive genetic algorithm, or CMA-ES, which keeps improving "
               "where the GA's population collapses on a framework's 24-60 variables "
@@ -174,7 +175,7 @@ class OptimizePanel(QWidget):
         self.workers.valueChanged.connect(
             lambda n: self.workers.setSuffix(" process" if n == 1 else " processes"))
         self.workers.setSuffix(" process" if self.workers.value() == 1 else " processes")
-        self.width_variables = QCheckBox("width variables w̄1, w̄2")
+        self.width_variables = QCheckBox("width variables")
         self.refine = QCheckBox("refine the best locally")
         self.method = QComboBox()
         self.method.addItem("adaptive GA (paper)", "aga")
