@@ -107,23 +107,23 @@ def test_drag_to_failure_undo_redo_save_reopen_is_what_was_on_screen(
 
 
 def test_surface_the_strategy_cannot_design_is_shown_failed_not_as_the_old_one(make_window):
-    """Opened by name (command line, project file), a surface no built strategy
-    designs (the open arch) is not drawn with the previous surface's numbers,
-    target lines or arms."""
+    """Opened by name (command line, project file), a surface its strategy
+    cannot design (eq. 27 as printed never reaches the platform, so no slice
+    can bond to it) is not drawn with the previous surface's numbers, target
+    lines or arms."""
     w = make_window("hemisphere")
     assert w.readout.labels["delta"].text().endswith("%")
-    w.load_initial("arch")
-    assert core.surface_key(w.state.document) == "arch"
+    w.load_initial("general-27")
+    assert core.surface_key(w.state.document) == "general-27"
     assert w.readout.failed
-    assert "not a surface of revolution" in w.readout.status.text()
-    assert "use the general caged strategy" not in w.readout.status.text()  # no such control
+    assert "never meets the assembly plane x = 0" in w.readout.status.text()
     assert w.readout.labels["delta"].text() == "–"
     assert w.view3d._ribbon_actor is None and w.view3d._target_actor is None
     assert w.layout_view._line_items == []
-    # the Expression tab shows the loaded surface's own F, not the hemisphere's
-    f = w.surface_panel.expression.fields["implicit"]["F"].text()
-    assert f == core.preset_spec("arch")["F"]
-    assert "scaled by 16" in w.surface_panel.expression.message.text()
+    # the Expression tab shows the loaded surface's own x, not the hemisphere's F
+    x = w.surface_panel.expression.fields["parametric"]["x"].text()
+    assert x == core.preset_spec("general-27")["x"]
+    assert "scaled by 25" in w.surface_panel.expression.message.text()
 
 
 def test_stale_numbers_are_marked_until_the_new_design_is_solved(make_window, qtbot):
