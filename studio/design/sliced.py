@@ -414,6 +414,20 @@ def ground_problem(surface) -> str | None:
             "above it, so no slice can end on the platform (lower the surface onto the plane)")
 
 
+#: share of D's boundary that must stand in the air for a surface to count as open
+OPEN_SHARE = 0.05
+
+
+def is_open(surface) -> bool:
+    """Whether the surface stands on the plane x = 0 along part of D's
+    boundary and in the air along another (free edges, at least OPEN_SHARE of
+    the boundary's points): an open surface, designed by slices, not a caged
+    one, whose whole rim is bonded."""
+    x = lift_near(surface, surface.domain.boundary)
+    on = np.isfinite(x) & (np.abs(x) <= PLANE_TOL * _extent(surface))
+    return bool(on.any() and np.mean(~on) >= OPEN_SHARE)
+
+
 def direction_of(design: SlicedDesign, surface) -> float:
     """The design's slice direction (rad): as set, or the candidate whose band
     of chords ending on the plane x = 0 covers the largest share of D's

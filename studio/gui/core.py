@@ -280,7 +280,8 @@ def strategy_name(doc: Any) -> str:
 def _strategy_for(surface_spec_value: Any, n_ribbons: int = 8) -> str:
     """The strategy the studio designs a surface with: a preset's own (when it
     is built; else central, whose build then says why it cannot), a typed
-    surface of revolution central, any other typed surface caged."""
+    surface of revolution central, a typed open surface (part of its rim in
+    the air) sliced, any other typed surface caged."""
     from studio.design.strategy import strategies
 
     if isinstance(surface_spec_value, str):
@@ -292,7 +293,14 @@ def _strategy_for(surface_spec_value: Any, n_ribbons: int = 8) -> str:
         central = symmetry_problem(_as_surface(surface_spec_value), int(n_ribbons)) is None
     except Exception:  # a surface whose rim or lift cannot be evaluated: its build says so
         central = True
-    return "central" if central else "caged"
+    if central:
+        return "central"
+    from studio.design.sliced import is_open
+
+    try:
+        return "sliced" if is_open(_as_surface(surface_spec_value)) else "caged"
+    except Exception:  # as above: the caged build then says why
+        return "caged"
 
 
 def new_document(surface_spec_value: Any) -> Any:
@@ -941,8 +949,9 @@ def preset_problem(name: str) -> str | None:
 def design_problem(surface: Any, n_ribbons: int) -> str | None:
     """Why the studio cannot design ``surface`` (a preset name or a Surface)
     with ``n_ribbons`` ribbons; None when it can. A typed surface of
-    revolution gets the central strategy, any other the caged one: the
-    reason is then the caged layout's first problem on it."""
+    revolution gets the central strategy, an open one the sliced strategy,
+    any other the caged one: the reason is then that layout's first problem
+    on it."""
     if isinstance(surface, str):
         return preset_problem(surface)
     try:
@@ -956,7 +965,10 @@ def design_problem(surface: Any, n_ribbons: int) -> str | None:
         strategy = strategy_named(name)
         spec = surface_spec(surface)
         design = strategy.default_design(spec if spec is not None else surface)
-        design = dataclasses.replace(design, n_ribbons=int(n_ribbons))
+        # a sliced design's ribbons are its slices and the connector
+        count = ({"n_slices": int(n_ribbons) - 1} if name == "sliced"
+                 else {"n_ribbons": int(n_ribbons)})
+        design = dataclasses.replace(design, **count)
         problems = strategy.check(design, _as_surface(surface))
     except DesignProblem as exc:
         return str(exc)

@@ -76,3 +76,16 @@ def test_the_settings_count_the_connector_as_a_ribbon():
 
     fewer = core.with_settings(doc, replace(s, n_ribbons=6))
     assert fewer.design.n_slices == 5 and fewer.design.cuts is None
+
+
+def test_a_typed_open_surface_gets_a_sliced_design_and_a_caged_one_stays_caged():
+    saddle = {"kind": "explicit", "f": "0.6*(1 - z^2)*(1 + 0.3*y^2)",
+              "y_range": [-0.75, 0.75], "z_range": [-1, 1], "scale": 20.0}
+    egg = {"kind": "implicit", "F": "x^2/4 + y^2/9 + (z^2/25)*(1 + 0.3*z/5) - 1",
+           "side": "x > 0", "scale": 5.0}
+    doc = core.new_document(saddle)
+    assert core.strategy_name(doc) == "sliced" and doc.design.n_slices == 7
+    from studio.design.surfaces import resolve_surface
+
+    assert core.design_problem(resolve_surface(saddle), 8) is None
+    assert core.strategy_name(core.new_document(egg)) == "caged"
