@@ -66,3 +66,19 @@ def test_stability_is_judged_on_the_states_own_tangent():
     ps.accept = accept
     ps.run_path(1.0)
     assert checked and max(checked) <= ps.opt.path_rtol * 1.0001
+
+
+@pytest.mark.parametrize("point", [(4.0, -13.0), (12.0, -4.0), (8.5, -9.0)])
+def test_designs_reach_the_displacement_newtons_state(point):
+    # real central designs (their models carry the round-off and twisted ends
+    # the analytic ribbons lack): the same equilibrium and stability
+    from studio.assembly.simulate import simulate
+    from studio.design.central import CentralDesign
+
+    model = simulate(CentralDesign(surface="hemisphere", points=(point,))).model
+    mixed = solve(model)
+    plain = solve(model, Options(mixed_newton=False))
+    assert mixed.stable == plain.stable
+    assert np.abs(mixed.positions - plain.positions).max() < 1e-9 * 25.0
+    assert np.allclose(mixed.reactions, plain.reactions, rtol=1e-6, atol=1e-10)
+    assert mixed.path.total_iterations < plain.path.total_iterations
