@@ -176,3 +176,23 @@ def test_crossing_cutting_lines_are_refused_naming_the_slices():
     assert problems[0].startswith("slice 1: cutting line 1 crosses cutting line 2 of slice 2")
     with pytest.raises(DesignError, match="slice 1"):
         build_sliced(bad, surface)
+
+
+def test_a_point_outside_d_and_a_folding_connector_are_refused_naming_the_ribbon():
+    surface = resolve_surface(SADDLE)
+    design = SlicedDesign(surface=SADDLE, n_slices=5, elements=24, symmetry=())
+    st = strategy_of(design)
+    with pytest.raises(DesignError, match=r"S1.B1 at \(16, -10\) mm lies off every chord"):
+        st.move_handle(design, surface, "S1.B1", (16.0, -10.0))  # beyond the edge y = 15 mm
+    y = float(cuts_of(design, surface)[0, 0, 1, 0])
+    out = st.move_handle(design, surface, "S1.B1", (y, -25.0))  # beyond the rim z = -20 mm
+    problems = st.check(out, surface)
+    assert problems and problems[0].startswith(f"slice 1: sample point B1 ({y:.4g}, -25) lies "
+                                               "outside D")
+    # middles that zigzag along the slices fold the connector's flat outline
+    cuts = np.array(cuts_of(design, surface))
+    for k in range(5):
+        cuts[k, :, 2, 1] = 6.0 if k % 2 else -6.0
+    zigzag = SlicedDesign(**{**design.__dict__, "cuts": cuts})
+    with pytest.raises(DesignError, match=r"^connector: the flat ribbon's inner edge folds"):
+        build_sliced(zigzag, surface)
