@@ -100,3 +100,26 @@ def test_a_long_drag_of_warm_starts_keeps_the_supports_where_they_are_prescribed
             R = sim.solution.rotations[s.node]
             assert np.abs(R - expm_so3(np.asarray(s.rotation, dtype=float))).max() < 1e-12, k
             assert np.abs(R.T @ R - np.eye(3)).max() < 1e-12, k
+
+
+def test_a_framework_continues_in_substeps_to_the_cold_answer():
+    """The 8-ribbon ellipsoid: an inner handle (and its mirror partners) moved
+    by 12 % of the Y semi-axis. The solver's warm start converges for that
+    move in 5 iterations; allowed 3, it does not, and the move is continued
+    through intermediate frameworks instead (the mechanism a longer move or
+    a harder surface relies on), to the cold solve's equilibrium."""
+    from studio.design.document import load_source
+    from studio.design.strategy import strategy_of
+    from studio.mechanics.solver import Options
+
+    design = load_source("ellipsoid").design
+    surface = resolve_surface("ellipsoid")
+    strategy = strategy_of(design)
+    base = simulate(design, surface=surface)
+    at = {h.name: h.position for h in strategy.handles(design, surface)}
+    moved = strategy.move_handle(design, surface, "R2.C1", np.add(at["R2.C1"], (1.8, 0.0)))
+    few = Options(warm_start_max_iter=3)
+    sim = simulate(moved, surface=surface, start=base, options=few)
+    assert _warm_only(sim.model, few, base.solution) is None
+    assert sim.substeps >= 1 and not sim.fallback
+    _same_equilibrium(sim, simulate(moved, surface=surface))
