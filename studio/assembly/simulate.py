@@ -219,12 +219,14 @@ def _continued(start: Simulation, design, surface, model: FrameModel,
     sol = _warm_only(model, options, start.solution)
     if sol is not None:
         return sol, 0
+    if type(start.design) is not type(design):  # another strategy: no way between them
+        return None, 0
     strategy = strategy_of(design)
     try:
         moved = _moved_handles(strategy, start.design, design, surface)
     except StudioInputError:
         return None, 0
-    if not moved or type(start.design) is not type(design):
+    if not moved:
         return None, 0
     prev_sol, prev_model = start.solution, start.model
     done, step, solves, substeps = 0.0, 0.5, 1, 0
