@@ -841,6 +841,12 @@ class PathSolver:
         )
 
 
+def _bias_retry(ps: PathSolver, model: FrameModel, exc: SolverError, attempt: int) -> bool:
+    """Whether solve() restarts this failed path with a 3x stronger upward bias."""
+    return (ps.f_imp is not None and model.bias is None and attempt < IMPERFECTION_RETRIES
+            and ("substrate" in exc.reason or "unstable" in exc.reason))
+
+
 def solve(model: FrameModel, options: Options | None = None,
           start: Solution | None = None) -> Solution:
     """Equilibrium of the model at load factor 1 along a stable path.
@@ -862,15 +868,29 @@ def solve(model: FrameModel, options: Options | None = None,
         measures = list(ps.record.measures)
         for attempt in range(IMPERFECTION_RETRIES + 1):
             try:
-                ps.run_path(1.0, t0)
+                try:
+                    ps.run_path(1.0, t0)
+                except SolverError as exc:
+                    if (not ps.mixed or exc.reason in ("cancelled", "wall-time limit reached")
+                            or _bias_retry(ps, model, exc, attempt)):
+                        raise
+                    # what the displacement-based Newton solves stays solved:
+                    # near a critical point of the sliced general-28 the mixed
+                    # tangent cycled while the consistent one, with its path
+                    # memory and second-order predictor, got through
+                    opt = dataclasses.replace(ps.opt, mixed_newton=False)
+                    measures.append(f"mixed Newton failed ({exc.reason} at lam = "
+                                    f"{exc.load_fraction:.3g}): the displacement-based Newton")
+                    ps = PathSolver(model, opt)
+                    ps.record = PathRecord(measures=list(measures))
+                    ps.run_path(1.0, t0)
                 break
             except SolverError as exc:
                 # a curved flat ribbon with unrotated ends can dip below the
                 # substrate before a small upward bias has chosen its side: try
                 # again from the flat state with a stronger bias, which is gone
                 # by lam = imperfection_end either way
-                if (ps.f_imp is None or model.bias is not None or attempt == IMPERFECTION_RETRIES
-                        or ("substrate" not in exc.reason and "unstable" not in exc.reason)):
+                if not _bias_retry(ps, model, exc, attempt):
                     raise
                 opt = dataclasses.replace(ps.opt, imperfection=3.0 * ps.opt.imperfection)
                 ps = PathSolver(model, opt)

@@ -82,3 +82,21 @@ def test_designs_reach_the_displacement_newtons_state(point):
     assert np.abs(mixed.positions - plain.positions).max() < 1e-9 * 25.0
     assert np.allclose(mixed.reactions, plain.reactions, rtol=1e-6, atol=1e-10)
     assert mixed.path.total_iterations < plain.path.total_iterations
+
+
+def test_what_the_displacement_newton_solves_stays_solved():
+    # the sliced general-28: near lam = 0.0014 the mixed tangent cycles; the
+    # solve falls back to the displacement-based Newton and says so
+    from studio.assembly.framework import framework_model
+    from studio.design.document import load_source
+    from studio.design.strategy import strategy_of
+    from studio.design.surfaces import resolve_surface
+
+    design = load_source("general-28").design
+    built = strategy_of(design).build(design, resolve_surface(design.surface))
+    model, _ = framework_model(built, design.material)
+    sol = solve(model)
+    plain = solve(model, Options(mixed_newton=False))
+    assert any(m.startswith("mixed Newton failed") for m in sol.path.measures)
+    assert sol.stable == plain.stable
+    assert np.abs(sol.positions - plain.positions).max() < 1e-9 * float(np.ptp(model.nodes))
