@@ -147,14 +147,16 @@ def test_stale_numbers_are_marked_until_the_new_design_is_solved(make_window, qt
 
 def test_a_slow_solve_shows_the_busy_indicator(make_window, qtbot):
     """A change the live process cannot warm-start (more elements): a full
-    solve of about a second; the status bar shows it is still running, then not."""
+    solve of over a second; the status bar shows it is still running, then not.
+    (The 8-ribbon framework at 240 elements a ribbon: a hemisphere ribbon of
+    200 elements now solves in less than the indicator's delay.)"""
     from dataclasses import replace
 
-    w = make_window("hemisphere", synchronous=False)
+    w = make_window("ellipsoid", synchronous=False)
     qtbot.waitUntil(lambda: w.shown_document is w.state.document and not w.live.busy,
                     timeout=60_000)
     assert not w.busy_bar.isVisible()
-    w.apply_settings(replace(core.settings_of(w.state.document), elements=200))
+    w.apply_settings(replace(core.settings_of(w.state.document), elements=240))
     qtbot.waitUntil(w.busy_bar.isVisible, timeout=5000)
     assert w.live.busy and w.busy_bar.maximum() == 0  # indeterminate
     qtbot.waitUntil(lambda: not w.live.busy, timeout=60_000)
