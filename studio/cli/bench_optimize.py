@@ -58,7 +58,8 @@ def run_bench(args: argparse.Namespace) -> int:
     check_output(get("json", None), "--json")
     surface, generations, widths = CASES[get("case", "hemisphere")]
     surface = get("surface", None) or surface
-    generations = get("generations", None) or generations
+    if get("generations", None) is not None:  # 0: the initial population only
+        generations = get("generations", None)
     widths = widths if get("widths", None) is None else bool(get("widths", None))
     try:
         settings = AGASettings(

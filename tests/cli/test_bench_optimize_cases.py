@@ -33,3 +33,12 @@ def test_case_defaults_give_way_to_explicit_options(tmp_path):
     figures = json.loads(out.read_text())
     assert figures["surface"] == "hemisphere" and figures["widths"] is False
     assert figures["phases"] is None
+
+
+def test_zero_generations_is_the_initial_population_only(tmp_path):
+    out = tmp_path / "bench.json"
+    argv = ["bench", "optimize", "--case", "framework", "--generations", "0", "--population", "4",
+            "--workers", "1", "--elements", "12", "--quiet", "--json", str(out)]
+    assert main(argv) == 0
+    figures = json.loads(out.read_text())
+    assert figures["generations"] == 0 and figures["evaluations"] <= 4
