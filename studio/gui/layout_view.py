@@ -17,7 +17,7 @@ from collections.abc import Callable
 
 import numpy as np
 from PySide6.QtCore import QPointF, QRectF, Qt, Signal
-from PySide6.QtGui import QBrush, QColor, QPainter, QPainterPath, QPen
+from PySide6.QtGui import QBrush, QColor, QPainter, QPainterPath, QPen, QPolygonF
 from PySide6.QtWidgets import (
     QGraphicsEllipseItem,
     QGraphicsItem,
@@ -45,13 +45,14 @@ def to_scene(y: float, z: float) -> QPointF:
 
 
 def polyline_path(points: np.ndarray, closed: bool = False) -> QPainterPath:
+    """A polyline through (y, z) points (mm) in scene coordinates."""
     path = QPainterPath()
     pts = np.asarray(points, dtype=float)
     if len(pts) == 0:
         return path
-    path.moveTo(to_scene(*pts[0]))
-    for y, z in pts[1:]:
-        path.lineTo(to_scene(y, z))
+    # one polygon from a list: a lineTo per point cost ~5 ms an update on a
+    # framework's lines (a Python call and a QPointF conversion each)
+    path.addPolygon(QPolygonF([QPointF(y, -z) for y, z in pts.tolist()]))
     if closed:
         path.closeSubpath()
     return path
@@ -146,6 +147,8 @@ class LayoutView(QGraphicsView):
         self._boundary_item: QGraphicsPathItem | None = None
         self._line_items: list[QGraphicsPathItem] = []
         self._cut_items: list[QGraphicsPathItem] = []
+        self._line_data: list[np.ndarray] = []  # what each line item draws
+        self._cut_data: list[np.ndarray] = []
         self._precursor_items: list[QGraphicsItem] = []
         self._show_precursor = False
         self._boundary = np.zeros((0, 2))
@@ -171,23 +174,38 @@ class LayoutView(QGraphicsView):
 
     def set_centroid_lines(self, lines: list[np.ndarray]) -> None:
         """Every ribbon's projected centroid line, (N, 2) of (y, z) each."""
-        for item in self._line_items:
-            self.scene().removeItem(item)
-        pen = QPen(QColor("#303030"), 0)
-        self._line_items = [self.scene().addPath(polyline_path(p), pen) for p in lines]
-        for item in self._line_items:
-            item.setVisible(not self._show_precursor)
+        self._set_lines(self._line_items, self._line_data, lines, QPen(QColor("#303030"), 0))
 
     def set_cutting_lines(self, lines: list[np.ndarray]) -> None:
         """Every ribbon's two cutting lines, (N, 2) of (y, z) each (none for a
         strategy whose ribbons have no cutting lines of their own)."""
-        for item in self._cut_items:
-            self.scene().removeItem(item)
         pen = QPen(QColor("#3a8a3a"), 0)
         pen.setStyle(Qt.PenStyle.DashLine)
-        self._cut_items = [self.scene().addPath(polyline_path(p), pen) for p in lines]
-        for item in self._cut_items:
+        self._set_lines(self._cut_items, self._cut_data, lines, pen)
+
+    def _set_lines(self, items: list[QGraphicsPathItem], drawn: list[np.ndarray],
+                   lines: list[np.ndarray], pen: QPen) -> None:
+        """Make ``items`` (in place) draw ``lines``; ``drawn`` holds what each
+        item draws. A live update moves lines and rarely adds one, so existing
+        items get new paths where their line changed and items are added or
+        removed only for a change in the number of lines: a removed and
+        re-added item invalidates the scene's index and repaints its old and
+        new rectangles, an unchanged line repaints nothing."""
+        lines = [np.array(p, dtype=float) for p in lines]
+        scene = self.scene()
+        for item in items[len(lines):]:
+            scene.removeItem(item)
+        del items[len(lines):]
+        del drawn[len(lines):]
+        for k, (item, line) in enumerate(zip(items, lines, strict=False)):
+            if drawn[k].shape != line.shape or not np.array_equal(drawn[k], line):
+                item.setPath(polyline_path(line))
+                drawn[k] = line
+        for line in lines[len(items):]:
+            item = scene.addPath(polyline_path(line), pen)
             item.setVisible(not self._show_precursor)
+            items.append(item)
+            drawn.append(line)
 
     def set_points(self, points: np.ndarray, names: list[str], movable: list[bool],
                    kinds: list[str] | None = None,

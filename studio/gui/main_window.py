@@ -24,6 +24,7 @@ from PySide6.QtWidgets import (
     QDockWidget,
     QFileDialog,
     QFormLayout,
+    QHBoxLayout,
     QHeaderView,
     QLabel,
     QMainWindow,
@@ -393,6 +394,12 @@ class MainWindow(QMainWindow):
         self.setCorner(Qt.Corner.BottomLeftCorner, Qt.DockWidgetArea.LeftDockWidgetArea)
         self.setCorner(Qt.Corner.BottomRightCorner, Qt.DockWidgetArea.RightDockWidgetArea)
         self.resizeDocks([self.docks["Messages"]], [110], Qt.Orientation.Vertical)
+        # opaque: a status bar that paints on the window's background makes
+        # every message and each frame of the busy bar's animation repaint the
+        # top-level, which (it holds the 3D view's GL widget) Qt composites
+        # through OpenGL: 17 ms of software GL each (1 ms opaque, docs/gui.md).
+        # The docks and the 3D view's widget are opaque for the same reason.
+        self.statusBar().setAutoFillBackground(True)
         self.statusBar().showMessage("ready")
         self.busy_bar = QProgressBar(objectName="solve-busy")
         self.busy_bar.setRange(0, 0)  # indeterminate: a solve is running
@@ -400,7 +407,16 @@ class MainWindow(QMainWindow):
         self.busy_bar.setToolTip("the live solve is still running: the shape drawn is behind "
                                  "the mouse")
         self.busy_bar.setVisible(False)
-        self.statusBar().addPermanentWidget(self.busy_bar)
+        # in a holder of fixed size: shown and hidden at every update of a drag,
+        # the bar itself as the status bar's widget had the status bar rebuild
+        # its layout and the window relay out and repaint all of itself each
+        # time (~17 ms of GL compositing); a fixed-size parent stops that there
+        holder = QWidget(objectName="solve-busy-holder")
+        box = QHBoxLayout(holder)
+        box.setContentsMargins(0, 0, 0, 0)
+        box.addWidget(self.busy_bar)
+        holder.setFixedSize(self.busy_bar.maximumWidth(), self.busy_bar.sizeHint().height())
+        self.statusBar().addPermanentWidget(holder)
 
         self._build_menus()
         self._connect_state()
@@ -433,6 +449,9 @@ class MainWindow(QMainWindow):
     def _dock(self, title: str, widget: QWidget, area: Qt.DockWidgetArea) -> QDockWidget:
         dock = QDockWidget(title, self)
         dock.setObjectName(title)
+        # opaque, like the status bar: a repaint inside the dock then stops at
+        # the dock instead of repainting the window under it (see __init__)
+        dock.setAutoFillBackground(True)
         dock.setWidget(widget)
         self.addDockWidget(area, dock)
         self.docks[title] = dock

@@ -51,13 +51,10 @@ def wants_native_window() -> bool:
     return platform not in ("offscreen", "minimal")
 
 
-def strip_mesh(ribbons: list[RibbonDraw]) -> pv.PolyData:
-    """A quad strip per ribbon, its real width wide: points ± w/2·e2.
-
-    The point normals (e2 × tangent, on both edges of the strip) are computed
-    here, so the mesh is drawn smooth as it is: no normals filter copies it,
-    and coordinates copied into it later are what the view shows.
-    """
+def strip_arrays(ribbons: list[RibbonDraw]):
+    """The quad strips' points (2N, 3), faces (VTK cell array), U1 per point
+    and point normals, all ribbons together; None when no ribbon has 2 nodes.
+    Plain arrays: a live update copies them into the drawn mesh."""
     pts, faces, u1, normals = [], [], [], []
     offset = 0
     for r in ribbons:
@@ -79,13 +76,35 @@ def strip_mesh(ribbons: list[RibbonDraw]) -> pv.PolyData:
         faces.append(np.column_stack([np.full(n - 1, 4), i, i + 1, i + 3, i + 2]))
         offset += 2 * n
     if not pts:
+        return None
+    return np.vstack(pts), np.vstack(faces).ravel(), np.concatenate(u1), np.vstack(normals)
+
+
+def strip_mesh(ribbons: list[RibbonDraw]) -> pv.PolyData:
+    """A quad strip per ribbon, its real width wide: points ± w/2·e2.
+
+    The point normals (e2 × tangent, on both edges of the strip) are computed
+    here, so the mesh is drawn smooth as it is: no normals filter copies it,
+    and coordinates copied into it later are what the view shows.
+    """
+    arrays = strip_arrays(ribbons)
+    if arrays is None:
         return pv.PolyData()
-    mesh = pv.PolyData(np.vstack(pts), np.vstack(faces).ravel())
-    mesh.point_data["U1 (mm)"] = np.concatenate(u1)
-    mesh.point_data["Normals"] = np.vstack(normals)
+    points, faces, u1, normals = arrays
+    mesh = pv.PolyData(points, faces)
+    mesh.point_data["U1 (mm)"] = u1
+    mesh.point_data["Normals"] = normals
     mesh.point_data.active_normals_name = "Normals"
     mesh.point_data.active_scalars_name = "U1 (mm)"
     return mesh
+
+
+def _same_topology(mesh: pv.PolyData | None, points: np.ndarray, faces: np.ndarray) -> bool:
+    """Whether ``mesh`` has these many points and exactly these faces."""
+    if mesh is None or mesh.n_points != len(points):
+        return False
+    drawn = mesh.faces
+    return drawn.shape == faces.shape and np.array_equal(drawn, faces)
 
 
 #: the thin layer is drawn this fraction of the ribbon's length under the thick
@@ -99,6 +118,15 @@ def thin_layer_mesh(ribbons: list[RibbonDraw]) -> pv.PolyData:
     """The sandwich's thin layer (Sec. 2.5.1): a strip of the full width w(S) of
     eq. 8 along each assembled ribbon that has one (``width_full``), just under
     the thick strip, so the gaps the narrower thick ribbons leave show in it."""
+    mesh = strip_mesh(thin_layer_ribbons(ribbons))
+    if "U1 (mm)" in mesh.point_data:
+        mesh.point_data.remove("U1 (mm)")  # one colour: U1 belongs to the thick ribbons
+    return mesh
+
+
+def thin_layer_ribbons(ribbons: list[RibbonDraw]) -> list[RibbonDraw]:
+    """The thin layer's strips as ribbons: each ribbon that has one, moved
+    :data:`THIN_OFFSET` of its length along its underside, at ``width_full``."""
     layers = []
     for r in ribbons:
         if r.width_full is None:
@@ -112,24 +140,28 @@ def thin_layer_mesh(ribbons: list[RibbonDraw]) -> pv.PolyData:
         length = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
         layers.append(dataclasses.replace(r, points=p + THIN_OFFSET * length * nrm,
                                           width=np.asarray(r.width_full, dtype=float)))
-    mesh = strip_mesh(layers)
-    if "U1 (mm)" in mesh.point_data:
-        mesh.point_data.remove("U1 (mm)")  # one colour: U1 belongs to the thick ribbons
-    return mesh
+    return layers
 
 
-def lines_mesh(lines: list[np.ndarray]) -> pv.PolyData:
-    """Polylines (each (N, 3)) as one PolyData."""
+def lines_arrays(lines: list[np.ndarray]):
+    """Polylines (each (N, 3)) as points and a VTK line cell array; None if none."""
     lines = [np.asarray(p, dtype=float) for p in lines if len(p) >= 2]
     if not lines:
-        return pv.PolyData()
-    pts = np.vstack(lines)
+        return None
     cells, offset = [], 0
     for p in lines:
         cells.append(np.concatenate([[len(p)], offset + np.arange(len(p))]))
         offset += len(p)
+    return np.vstack(lines), np.concatenate(cells)
+
+
+def lines_mesh(lines: list[np.ndarray]) -> pv.PolyData:
+    """Polylines (each (N, 3)) as one PolyData."""
+    arrays = lines_arrays(lines)
+    if arrays is None:
+        return pv.PolyData()
     # lines only: PolyData(points) alone would add a vertex cell per point
-    return pv.PolyData(pts, lines=np.concatenate(cells))
+    return pv.PolyData(arrays[0], lines=arrays[1])
 
 
 #: corners of the unit box, x fastest; the six faces as quads of those corners
@@ -141,16 +173,21 @@ _BOX_FACES = np.array(
 )
 
 
+def wedge_points(wedges: list[WedgeDraw]) -> np.ndarray:
+    """The boxes' corners (8 per wedge, x fastest), mm."""
+    if not wedges:
+        return np.zeros((0, 3))
+    return np.vstack([np.asarray(w.center, dtype=float)
+                      + (_BOX_CORNERS * np.asarray(w.size, dtype=float))
+                      @ np.asarray(w.axes, dtype=float) for w in wedges])
+
+
 def wedges_mesh(wedges: list[WedgeDraw]) -> pv.PolyData:
     """Oriented boxes, one PolyData of 6 quads each (same topology for the same count)."""
     if not wedges:
         return pv.PolyData()
-    pts, faces = [], []
-    for k, w in enumerate(wedges):
-        local = _BOX_CORNERS * np.asarray(w.size, dtype=float)
-        pts.append(np.asarray(w.center, dtype=float) + local @ np.asarray(w.axes, dtype=float))
-        faces.append(np.column_stack([np.full(6, 4), 8 * k + _BOX_FACES]))
-    return pv.PolyData(np.vstack(pts), np.vstack(faces).ravel())
+    faces = [np.column_stack([np.full(6, 4), 8 * k + _BOX_FACES]) for k in range(len(wedges))]
+    return pv.PolyData(wedge_points(wedges), np.vstack(faces).ravel())
 
 
 def surface_mesh(X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> pv.PolyData:
@@ -199,6 +236,10 @@ class View3D(QWidget):
 
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
+        # opaque: each render repaints this widget, and a transparent one had
+        # the main window repaint its background under it first (the window
+        # is composited through OpenGL: the dearest repaint there is)
+        self.setAutoFillBackground(True)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         self.plotter = QtInteractor(self, auto_update=False, multi_samples=0)
@@ -264,12 +305,13 @@ class View3D(QWidget):
 
     def set_target_lines(self, lines: list[np.ndarray], render: bool = True) -> None:
         """Draw the target centroid lines (black, on the surface)."""
-        mesh = lines_mesh(lines)
+        arrays = lines_arrays(lines)
         old = self._target_mesh
-        if old is not None and mesh.n_points and old.n_points == mesh.n_points \
-                and old.n_cells == mesh.n_cells:
-            old.points[:] = mesh.points  # same topology: move the drawn lines in place
-            old.Modified()
+        if arrays is not None and old is not None and old.n_points == len(arrays[0]) \
+                and np.array_equal(old.lines, arrays[1]):
+            if not np.array_equal(old.points, arrays[0]):
+                old.points[:] = arrays[0]  # same topology: move the drawn lines in place
+                old.Modified()
             if render:
                 self.render()
             return
@@ -277,7 +319,8 @@ class View3D(QWidget):
             self.plotter.remove_actor(self._target_actor, render=False)
             self._target_actor = None
         self._target_mesh = None
-        if mesh.n_points:
+        if arrays is not None:
+            mesh = pv.PolyData(arrays[0], lines=arrays[1])
             self._target_mesh = mesh
             self._target_actor = self.plotter.add_mesh(
                 mesh, color="black", line_width=2, name="target", render=False
@@ -288,21 +331,18 @@ class View3D(QWidget):
     def set_ribbons(self, ribbons: list[RibbonDraw], wedges: list[WedgeDraw] = (),
                     render: bool = True) -> None:
         """Draw the assembled ribbons (strip meshes coloured by U1) and the wedges."""
-        new = strip_mesh(ribbons)
-        if (
-            self._ribbon_mesh is not None
-            and new.n_points
-            and self._ribbon_mesh.n_points == new.n_points
-            and self._ribbon_mesh.n_cells == new.n_cells
-        ):
-            # same topology: copy coordinates, normals and colours into the drawn mesh
+        arrays = strip_arrays(ribbons)
+        if arrays is not None and _same_topology(self._ribbon_mesh, arrays[0], arrays[1]):
+            # same topology: copy coordinates, normals and colours into the drawn
+            # mesh (no PolyData is built for a live update, no actor replaced)
             drawn = self._ribbon_mesh
-            drawn.points[:] = new.points
-            drawn.point_data["U1 (mm)"][:] = new.point_data["U1 (mm)"]
-            drawn.point_data["Normals"][:] = new.point_data["Normals"]
+            drawn.points[:] = arrays[0]
+            drawn.point_data["U1 (mm)"][:] = arrays[2]
+            drawn.point_data["Normals"][:] = arrays[3]
             drawn.Modified()
             self.in_place_count += 1
-        elif new.n_points:
+        elif arrays is not None:
+            new = strip_mesh(ribbons)
             if self._ribbon_actor is not None:
                 self.plotter.remove_actor(self._ribbon_actor, render=False)
             self._ribbon_mesh = new
@@ -314,8 +354,8 @@ class View3D(QWidget):
                                  "position_x": 0.86, "position_y": 0.2},
             )
             self._ribbon_actor.GetProperty().SetInterpolationToGouraud()
-        if self._ribbon_mesh is not None and new.n_points:
-            u = new.point_data["U1 (mm)"]
+        if self._ribbon_mesh is not None and arrays is not None:
+            u = arrays[2]
             lo, hi = float(np.min(u)), float(np.max(u))
             if -0.05 < lo < 0.0:
                 lo = 0.0  # a bonded end's round-off below the substrate reads "-0.0" at %.1f
@@ -334,19 +374,20 @@ class View3D(QWidget):
         return np.array(self._ribbon_actor.mapper.dataset.points)
 
     def _set_thin(self, ribbons: list[RibbonDraw]) -> None:
-        mesh = thin_layer_mesh(ribbons)
+        layers = thin_layer_ribbons(ribbons)
+        arrays = strip_arrays(layers)
         old = self._thin_mesh
-        if old is not None and mesh.n_points and old.n_points == mesh.n_points \
-                and old.n_cells == mesh.n_cells:
-            old.points[:] = mesh.points  # same strips: move them in place
-            old.point_data["Normals"][:] = mesh.point_data["Normals"]
+        if arrays is not None and _same_topology(old, arrays[0], arrays[1]):
+            old.points[:] = arrays[0]  # same strips: move them in place
+            old.point_data["Normals"][:] = arrays[3]
             old.Modified()
             return
         if self._thin_actor is not None:
             self.plotter.remove_actor(self._thin_actor, render=False)
             self._thin_actor = None
         self._thin_mesh = None
-        if mesh.n_points:
+        if arrays is not None:
+            mesh = thin_layer_mesh(ribbons)
             self._thin_mesh = mesh
             self._thin_actor = self.plotter.add_mesh(
                 mesh, color=THIN_COLOUR, scalars=None, name="thin-layer", render=False,
@@ -374,17 +415,17 @@ class View3D(QWidget):
         return np.array(self._thin_actor.mapper.dataset.points)
 
     def _set_wedges(self, wedges: list[WedgeDraw]) -> None:
-        mesh = wedges_mesh(wedges)
         old = self._wedge_mesh
-        if old is not None and mesh.n_points and old.n_points == mesh.n_points:
-            old.points[:] = mesh.points  # same boxes: move them in place
+        if wedges and old is not None and old.n_points == 8 * len(wedges):
+            old.points[:] = wedge_points(wedges)  # same boxes: move them in place
             old.Modified()
             return
         if self._wedge_actor is not None:
             self.plotter.remove_actor(self._wedge_actor, render=False)
             self._wedge_actor = None
         self._wedge_mesh = None
-        if mesh.n_points:
+        if wedges:
+            mesh = wedges_mesh(wedges)
             self._wedge_mesh = mesh
             self._wedge_actor = self.plotter.add_mesh(
                 mesh, color="#c8a060", name="wedges", render=False

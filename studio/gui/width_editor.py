@@ -136,13 +136,22 @@ class WidthProfileEditor(QObject):
     def set_ribbon(self, line: np.ndarray | None, domain_size: float) -> None:
         """Ribbon 0's projected centroid line (N + 1, 2) mm at its nodes (None:
         no ribbon to edit) and the domain's half size (mm, sets the scale)."""
-        self._line = np.zeros((0, 2)) if line is None else np.asarray(line, dtype=float)
-        self.height = max(SCALE * float(domain_size), 1e-6)
+        new = np.zeros((0, 2)) if line is None else np.array(line, dtype=float)
+        height = max(SCALE * float(domain_size), 1e-6)
+        # every live result and every mouse move of a drag pass here: redraw
+        # only what changed (the handles and curves cost ~18 ms an update)
+        if height == self.height and new.shape == self._line.shape \
+                and np.array_equal(new, self._line):
+            return
+        self._line = new
+        self.height = height
         self._redraw()
 
     def set_profile(self, values, k: int) -> None:
         """The control values (None: uniform, k handles at w-bar = 1)."""
-        vals = np.ones(int(k)) if values is None else np.asarray(values, dtype=float)
+        vals = np.ones(int(k)) if values is None else np.array(values, dtype=float)
+        if len(vals) == len(self.values) and np.array_equal(vals, self.values):
+            return
         if len(vals) != len(self.values):
             self._make_handles(len(vals))
         self.values = vals
@@ -150,6 +159,8 @@ class WidthProfileEditor(QObject):
 
     def set_enabled(self, on: bool) -> None:
         """Shown only for a design that takes a width profile (the central strategy)."""
+        if bool(on) == self._enabled:
+            return
         self._enabled = bool(on)
         self._redraw()
 
@@ -212,13 +223,16 @@ class WidthProfileEditor(QObject):
             return
         k = len(self.values)
         u = np.linspace(0.0, 1.0, k)
+        frames = {half: self._frame(u, half) for half in (-1, +1)}  # one per half, not per handle
         self.syncing = True
         try:
             for h in self.handles:
-                p, nrm = self._frame(u[[h.control]], h.half)
-                h.anchor, h.normal = p[0], nrm[0]
+                p, nrm = frames[h.half]
+                h.anchor, h.normal = p[h.control], nrm[h.control]
                 h.place(float(self.values[h.control]))
-                h.setToolTip(self._tip(h.control))
+                tip = self._tip(h.control)
+                if tip != h.toolTip():
+                    h.setToolTip(tip)
         finally:
             self.syncing = False
         self._draw_curves()
@@ -355,6 +369,8 @@ class ElidedLabel(QLabel):
         self.setMinimumWidth(1)
 
     def set_full_text(self, text: str) -> None:
+        if text == self.full_text:  # every mouse move of a drag passes here
+            return
         self.full_text = text
         self.setToolTip(f"{text}\n({self._role})" if text else self._role)
         self._elide()
