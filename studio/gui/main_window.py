@@ -58,6 +58,7 @@ from studio.gui.workers import LatestRequestWorker, Outcome, TaskThread
 
 APP_NAME = "Buckle Studio"
 THROTTLE_MS = 30  # at most ~33 snapshots/s go to the solver while dragging
+MOVE_COALESCE_MS = 25  # a dragged handle's moves are applied at most every this often
 #: while a handle is dragged, each solve request moves the point at most a
 #: step from the last requested design: the live process warm-starts from that
 #: design's solution, which succeeds (~30 ms) for a move of about 1-2 % of the
@@ -233,18 +234,26 @@ class ErrorReadout(QWidget):
         """Each ribbon's errors in %, one row per ribbon (hidden when there are none)."""
         table = self.ribbon_table
         table.setRowCount(len(rows))
-        for r, errors in enumerate(rows):
-            for c, (key, _) in enumerate(self.RIBBON_COLUMNS):
-                if key == "ribbon":
-                    text = f"R{r + 1}"
-                else:
-                    v = errors.get(key)
-                    text = f"{100 * v:.2f}" if v is not None and v == v else "–"
-                item = table.item(r, c)
-                if item is None:
-                    table.setItem(r, c, QTableWidgetItem(text))
-                elif item.text() != text:
-                    item.setText(text)
+        header = table.horizontalHeader()
+        # columns sized once for the whole table: sized to their contents while
+        # filled, the header measured every row of a column again at each cell
+        # set (23 ms a live update of an 8-ribbon framework)
+        header.setSectionResizeMode(QHeaderView.ResizeMode.Fixed)
+        try:
+            for r, errors in enumerate(rows):
+                for c, (key, _) in enumerate(self.RIBBON_COLUMNS):
+                    if key == "ribbon":
+                        text = f"R{r + 1}"
+                    else:
+                        v = errors.get(key)
+                        text = f"{100 * v:.2f}" if v is not None and v == v else "–"
+                    item = table.item(r, c)
+                    if item is None:
+                        table.setItem(r, c, QTableWidgetItem(text))
+                    elif item.text() != text:
+                        item.setText(text)
+        finally:
+            header.setSectionResizeMode(QHeaderView.ResizeMode.ResizeToContents)
         table.setVisible(bool(rows))
         if rows:
             # tall enough for every row: the dock scrolls, not a table inside it
@@ -357,6 +366,11 @@ class MainWindow(QMainWindow):
         self.throttle.setSingleShot(True)
         self.throttle.setInterval(THROTTLE_MS)
         self.throttle.timeout.connect(self._post_pending)
+        self._pending_move: tuple[int, float, float] | None = None
+        self._move_timer = QTimer(self, objectName="move-coalesce")
+        self._move_timer.setSingleShot(True)
+        self._move_timer.setInterval(MOVE_COALESCE_MS)
+        self._move_timer.timeout.connect(self._flush_move)
 
         self.view3d = View3D(self)
         self.setCentralWidget(self.view3d)
@@ -856,6 +870,29 @@ class MainWindow(QMainWindow):
         self.state.set_selection(index)
 
     def _point_moved(self, index: int, y: float, z: float) -> None:
+        """A handle moved under the mouse: the design follows it.
+
+        While a handle is dragged in the studio (not synchronous), the moves
+        are coalesced: the newest one is applied at most every
+        :data:`MOVE_COALESCE_MS` (the rest of the drag's machinery is
+        throttled the same way), because on a framework applying one costs
+        the GUI thread ~25 ms (the strategy moves the handle and its mirror
+        partners and places every handle again) and a 60 Hz mouse then kept
+        it busy with moves nobody saw solved. The release applies the last.
+        """
+        if self._dragging and not self.live.synchronous:
+            self._pending_move = (index, y, z)
+            if not self._move_timer.isActive():
+                self._move_timer.start()
+            return
+        self._apply_move(index, y, z)
+
+    def _flush_move(self) -> None:
+        move, self._pending_move = self._pending_move, None
+        if move is not None:
+            self._apply_move(*move)
+
+    def _apply_move(self, index: int, y: float, z: float) -> None:
         doc = self.state.document
         if doc is None:
             return
@@ -872,6 +909,8 @@ class MainWindow(QMainWindow):
             self._sync_points(new)
 
     def _drag_finished(self, index: int) -> None:
+        self._move_timer.stop()
+        self._flush_move()  # the released position is the design, not the last one applied
         self._dragging = False
         self._drag_index = None
         self.view3d.set_fast(False)
@@ -1266,6 +1305,7 @@ class MainWindow(QMainWindow):
         # window (the "Internal C++ object (MainWindow) already deleted" on quit)
         self.undo_stack.blockSignals(True)
         self.throttle.stop()
+        self._move_timer.stop()
         self.statusBar().clearMessage()  # stops the status bar's message timer
         self.autosave.stop()
         self.autosave.discard()  # a clean exit leaves no recovery file

@@ -18,7 +18,7 @@ moves as signals; the window turns them into documents and undo steps.
 from __future__ import annotations
 
 import numpy as np
-from PySide6.QtCore import QObject, QPointF, Qt, Signal
+from PySide6.QtCore import QObject, QPointF, QSize, Qt, Signal
 from PySide6.QtGui import QBrush, QColor, QPen
 from PySide6.QtWidgets import (
     QGraphicsEllipseItem,
@@ -352,21 +352,44 @@ class WidthProfileBar(QWidget):
         end_text = ", ".join(f"{w:.2f}" for w in sorted(set(round(w, 6) for w in ends)))
         self.cut.set_full_text(f"narrowest cut {narrowest:.2f} mm; ends {end_text} mm: "
                                f"{verdict}")
-        self.cut.setStyleSheet("color: #b00000" if short else "")
+        style = "color: #b00000" if short else ""
+        if style != self.cut.styleSheet():
+            # a style sheet set, even the same one, re-polishes the label and
+            # relays out the window around it: at every live update a full
+            # repaint of the main window (~17 ms of GL compositing)
+            self.cut.setStyleSheet(style)
 
 
-class ElidedLabel(QLabel):
+class ElidedLabel(QWidget):
     """A one-line label that elides its text to its width; the whole text is its
-    tooltip (and ``full_text``), its role the tooltip while it is empty."""
+    tooltip (and ``full_text``), its role the tooltip while it is empty.
+
+    The text is a QLabel placed by hand inside this widget, which has no
+    layout: a QLabel's new text asks its parent's layout for a new geometry,
+    and in a layout these labels, new at every live update, relaid out and
+    repainted the whole main window each time (~17 ms of GL compositing).
+    One line is always as tall, so nothing around needs to know.
+    """
 
     def __init__(self, role: str, objectName: str = "") -> None:  # noqa: N803 -- Qt's name
-        super().__init__("", objectName=objectName)
+        super().__init__(objectName=objectName)
         self._role = role
         self.full_text = ""
+        self._label = QLabel("", self)
         self.setToolTip(role)
         # any width: the dock, not this text, decides how wide the column is
         self.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
         self.setMinimumWidth(1)
+
+    def sizeHint(self) -> QSize:  # noqa: N802 -- Qt's name
+        return QSize(1, self._label.sizeHint().height())
+
+    def minimumSizeHint(self) -> QSize:  # noqa: N802 -- Qt's name
+        return self.sizeHint()
+
+    def text(self) -> str:
+        """The text shown (elided to the width)."""
+        return self._label.text()
 
     def set_full_text(self, text: str) -> None:
         if text == self.full_text:  # every mouse move of a drag passes here
@@ -377,10 +400,11 @@ class ElidedLabel(QLabel):
 
     def resizeEvent(self, event) -> None:  # noqa: N802 -- Qt's name
         super().resizeEvent(event)
+        self._label.setGeometry(self.rect())
         self._elide()
 
     def _elide(self) -> None:
-        shown = self.fontMetrics().elidedText(self.full_text, Qt.TextElideMode.ElideRight,
-                                              max(1, self.width()))
-        if shown != self.text():
-            self.setText(shown)
+        shown = self._label.fontMetrics().elidedText(
+            self.full_text, Qt.TextElideMode.ElideRight, max(1, self.width()))
+        if shown != self._label.text():
+            self._label.setText(shown)
