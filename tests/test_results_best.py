@@ -18,7 +18,7 @@ PUBLISHED = {
     "drum": 4.020,
     "drum-fixed-width": 10.827,
     # the general caged surfaces (8-ribbon frameworks)
-    "ellipsoid": 0.762,
+    "ellipsoid": 0.722,
     "ellipsoid-fixed-width": 0.762,
     "ellipsoid-printed": 1.233,
     "caged-23": 6.414,
