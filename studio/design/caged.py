@@ -324,8 +324,24 @@ class Orbit:
 def orbits(design: CagedDesign, surface) -> tuple[tuple[Orbit, ...], tuple[str, ...]]:
     """The orbits of the sample points under the design's mirrors, and the
     mirrors actually used: a mirror that maps the layout onto another layout
-    (the ribbons' axes not symmetric about it) is dropped."""
+    (the ribbons' axes not symmetric about it) is dropped.
+
+    Memoised per surface on what they depend on (the ribbon count, phi0 and
+    the mirrors; not the cutting lines): a drag asks for them at every move,
+    and matching the probe layout costs ~6 ms on 8 ribbons."""
     mirrors = mirrors_of(design, surface)
+    memo = _memo(surface).setdefault("caged_orbits", {})
+    key = (design.n_ribbons, float(design.phi0), tuple(mirrors))
+    found = memo.get(key)
+    if found is None:
+        found = _orbits(design, surface, mirrors)
+        if len(memo) >= 16:  # a few settings a session: keep it small
+            memo.clear()
+        memo[key] = found
+    return found
+
+
+def _orbits(design: CagedDesign, surface, mirrors) -> tuple[tuple[Orbit, ...], tuple[str, ...]]:
     c = np.asarray(surface.domain.center, dtype=float)
     # matched on a narrower probe layout, whose neighbouring cutting lines do
     # not coincide as the tiling default's do

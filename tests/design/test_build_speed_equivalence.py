@@ -241,3 +241,21 @@ def test_bench_build_times_every_case_and_refuses_a_bad_baseline(tmp_path, capsy
         bench_build.run_build(argparse.Namespace(repeat=1, json=None, baseline=str(tmp_path)))
     with pytest.raises(UserError, match="--repeat"):
         bench_build.run_build(argparse.Namespace(repeat=0, json=None, baseline=None))
+
+
+@pytest.mark.parametrize("name", ["ellipsoid", "caged-24"])
+def test_memoised_orbits_equal_a_fresh_match_and_follow_the_symmetry(name):
+    import dataclasses
+
+    from studio.design.caged import _orbits, mirrors_of, orbits
+    from studio.design.document import load_source
+    from studio.design.surfaces import resolve_surface
+
+    design = load_source(name).design
+    surface = resolve_surface(name)
+    first = orbits(design, surface)
+    assert orbits(design, surface) is first  # the memo answers the second time
+    assert first == _orbits(design, surface, mirrors_of(design, surface))
+    plain = dataclasses.replace(design, symmetry=())
+    assert orbits(plain, surface) == _orbits(plain, surface, ())
+    assert len(orbits(plain, surface)[0]) > len(first[0])  # no mirrors: more orbits
