@@ -233,12 +233,27 @@ def _layout_entries(surface, cuts: np.ndarray, c: np.ndarray, ends: np.ndarray) 
 
 
 def check_layout(design: CagedDesign, surface) -> tuple[list[str], list[Layout]]:
-    """Every reason the cutting lines make no framework, and the layouts."""
+    """Every reason the cutting lines make no framework, and the layouts.
+
+    The last answer is kept per surface (it depends only on the cutting lines
+    and central_fraction): a drag update asks twice, for the build and for
+    the drawing of the cutting lines (~15 ms each on 8 ribbons)."""
     problems = below_platform(surface)
     if problems:
         return [problems], []
-    c = np.asarray(surface.domain.center, dtype=float)
     cuts = cuts_of(design, surface)
+    key = (cuts.tobytes(), float(design.central_fraction))
+    memo = _memo(surface)
+    last = memo.get("caged_check")
+    if last is not None and last[0] == key:
+        return list(last[1]), list(last[2])
+    out, layouts = _check_layout(design, surface, cuts)
+    memo["caged_check"] = (key, tuple(out), tuple(layouts))
+    return list(out), list(layouts)
+
+
+def _check_layout(design: CagedDesign, surface, cuts: np.ndarray) -> tuple[list[str], list[Layout]]:
+    c = np.asarray(surface.domain.center, dtype=float)
     out: list[str] = []
     layouts: list[Layout] = []
     # the centroids end on the boundary at the mean ray of their lines' ends

@@ -259,3 +259,28 @@ def test_memoised_orbits_equal_a_fresh_match_and_follow_the_symmetry(name):
     plain = dataclasses.replace(design, symmetry=())
     assert orbits(plain, surface) == _orbits(plain, surface, ())
     assert len(orbits(plain, surface)[0]) > len(first[0])  # no mirrors: more orbits
+
+
+def test_the_kept_layout_check_answers_for_the_design_asked_not_the_last():
+    import dataclasses
+
+    from studio.design.caged import cuts_of
+    from studio.design.caged_build import _check_layout, check_layout
+    from studio.design.document import load_source
+    from studio.design.surfaces import resolve_surface
+
+    design = load_source("ellipsoid").design
+    surface = resolve_surface("ellipsoid")
+    cuts = cuts_of(design, surface)
+    crossed = cuts.copy()
+    crossed[1, 0, 1], crossed[0, 1, 1] = cuts[0, 1, 1], cuts[1, 0, 1]  # two B's swapped
+    bad = dataclasses.replace(design, cuts=crossed)
+    for d in (design, bad, design, bad, dataclasses.replace(design, central_fraction=0.08)):
+        got = check_layout(d, surface)
+        fresh = _check_layout(d, surface, cuts_of(d, surface))
+        assert got[0] == fresh[0]
+        assert [lay.index for lay in got[1]] == [lay.index for lay in fresh[1]]
+    assert check_layout(bad, surface)[0] and not check_layout(design, surface)[0]
+    problems = check_layout(bad, surface)[0]
+    problems.append("changed by the caller")
+    assert "changed by the caller" not in check_layout(bad, surface)[0]
