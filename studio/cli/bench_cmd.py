@@ -8,8 +8,10 @@ alone and the whole update a drag waits for (design build, transfer, solve,
 errors); the 50-element clamped-clamped elastica to eps = 0.5; the
 analytic tapered ribbon of the mechanics tests, which is exactly symmetric
 (round-off asymmetry of a real design costs the path a few cut-back steps);
-the 8-ribbon caged framework of eq. 22, cold and warm after a 1 % move,
-whose targets are ratios within the run (RATIOS); and curved designs (the
+the 8-ribbon caged framework of eq. 22 and the sliced arch of eq. 25 (7
+slices and a connector), each cold and warm after a 1 % move (the caged
+framework's targets are ratios within the run, RATIOS; the arch's figures
+are reported, issue 13); and curved designs (the
 published paraboloid and sinusoid optima, the hemisphere with its sample
 point at (5, -12.5)). ``--baseline DIR`` solves the same cold models with
 another checkout's solver (scripts/bench_solve_baseline.py, DIR first on
@@ -41,7 +43,9 @@ TARGETS = {"hemisphere_60": 50.0, "warm_start_1pct": 10.0, "drag_update_1pct": 1
            # wall times are what 6x and 1/10 of them give on a 50 ms hemisphere
            "ellipsoid_framework": 300.0, "ellipsoid_framework_warm_1pct": 30.0,
            # the curved designs have only baseline targets (BASELINE_RATIOS)
-           "paraboloid_best": None, "sinusoid_best": None, "hemisphere_point": None}
+           "paraboloid_best": None, "sinusoid_best": None, "hemisphere_point": None,
+           # issue 13 asks for the sliced arch's figures, with no target
+           "arch_framework": None, "arch_framework_warm_1pct": None}
 #: (case, reference case, largest ratio): targets that hold on any machine
 RATIOS = (("ellipsoid_framework", "hemisphere_60", 6.0),
           ("ellipsoid_framework_warm_1pct", "ellipsoid_framework", 0.1))
@@ -112,6 +116,17 @@ def _cases():
     semi = float(abs(csurface.rim_point(0.0)[0] - csurface.domain.center[0]))
     cmoved = cstrat.move_handle(cdesign, csurface, "R2.B1", (b1[0] + 0.01 * semi, b1[1]))
     cmodel, _ = framework_model(cstrat.build(cmoved, csurface), cmoved.material)
+    # the sliced arch of eq. 25 (7 slices and a connector, Sec. 3), cold, and
+    # warm after moving one slice's inner sample point by 1 % of the domain
+    adesign = load_source("arch").design
+    asurface = resolve_surface("arch")
+    astrat = strategy_of(adesign)
+    abase = simulate(adesign, surface=asurface)
+    b = {h.name: h for h in astrat.handles(adesign, asurface)}["S2.B1"].position
+    y0, y1, z0, z1 = asurface.domain.bounds
+    half = 0.5 * max(y1 - y0, z1 - z0)
+    amoved = astrat.move_handle(adesign, asurface, "S2.B1", (b[0], b[1] + 0.01 * half))
+    amodel, _ = framework_model(astrat.build(amoved, asurface), amoved.material)
     best = Path(__file__).resolve().parents[2] / "results" / "best"
     para = simulate(read_project(best / "paraboloid.project.json")).model
     sinus = simulate(read_project(best / "sinusoid.project.json")).model
@@ -140,6 +155,12 @@ def _cases():
         "ellipsoid_framework_warm_1pct": ("the framework re-solved after moving R2.B1 (and its "
                                           "mirror partners) by 1 % of the Y semi-axis",
                                           lambda: solve(cmodel, start=cbase.solution), None),
+        "arch_framework": ("sliced framework of eq. 25 (studio solve arch): 7 slices and a "
+                           "connector of 60 elements, joined rigidly, flat to assembled",
+                           lambda: solve(abase.model), abase.model),
+        "arch_framework_warm_1pct": ("the arch re-solved after moving S2.B1 (and its mirror "
+                                     "partners) by 1 % of the domain's half size",
+                                     lambda: solve(amodel, start=abase.solution), None),
     }
 
 

@@ -19,13 +19,18 @@ def test_bench_solve_json(tmp_path, capsys):
     assert set(data["cases"]) == {"hemisphere_60", "warm_start_1pct", "drag_update_1pct",
                                   "elastica_50", "hemisphere_60_analytic",
                                   "paraboloid_best", "sinusoid_best", "hemisphere_point",
-                                  "ellipsoid_framework", "ellipsoid_framework_warm_1pct"}
+                                  "ellipsoid_framework", "ellipsoid_framework_warm_1pct",
+                                  "arch_framework", "arch_framework_warm_1pct"}
     for case in data["cases"].values():
         assert case["median_ms"] > 0 and case["steps"] >= 1
         assert case["iterations_per_step"] == case["newton_iterations"] / case["steps"]
     # moving the real design's sample point by 1 % of r warm-starts (no fallback)
     assert data["cases"]["warm_start_1pct"]["warm_start"] is True
     assert data["cases"]["drag_update_1pct"]["warm_start"] is True
+    # the sliced arch (issue 13): 7 slices of 60 elements and a connector, warm
+    # after its 1 % move
+    assert data["cases"]["arch_framework"]["n_elements"] > 7 * 60
+    assert data["cases"]["arch_framework_warm_1pct"]["warm_start"] is True
     compared = {k for k, c in data["cases"].items() if "baseline" in c}
     assert compared == {"hemisphere_60", "elastica_50", "hemisphere_60_analytic",
                         "paraboloid_best", "sinusoid_best", "hemisphere_point"}
