@@ -28,6 +28,7 @@ import numpy as np
 
 from studio.design.central import WIDTH_MAX, WIDTH_MIN, check_layout_fields, check_release
 from studio.design.errors import DesignError
+from studio.design.fields import float_array, nested_tuples
 from studio.design.limits import (
     ELEMENTS,
     MAX_RIBBON_ELEMENTS,
@@ -106,15 +107,15 @@ class CagedDesign:
             )
         n = self.n_ribbons
         if self.cuts is not None:
-            arr = _array(self.cuts, (n, 2, 4, 2), "cuts", "(n_ribbons x 2 lines x 4 points "
+            arr = float_array(self.cuts, (n, 2, 4, 2), "cuts", "(n_ribbons x 2 lines x 4 points "
                          "of (y, z))")
-            object.__setattr__(self, "cuts", _tuples(arr))
+            object.__setattr__(self, "cuts", nested_tuples(arr))
         if self.widths is not None:
-            arr = _array(self.widths, (n, 2), "widths", "(n_ribbons x (w1, w2))")
+            arr = float_array(self.widths, (n, 2), "widths", "(n_ribbons x (w1, w2))")
             if not np.all((arr >= WIDTH_MIN) & (arr <= WIDTH_MAX)):
                 raise DesignError(f"widths must lie in [{WIDTH_MIN}, {WIDTH_MAX}], got "
                                   f"{shown(self.widths)}")
-            object.__setattr__(self, "widths", _tuples(arr))
+            object.__setattr__(self, "widths", nested_tuples(arr))
         if self.symmetry is not None:
             if isinstance(self.symmetry, str) or not all(m in MIRRORS for m in self.symmetry):
                 raise DesignError(f"symmetry must be a list of mirrors from {list(MIRRORS)}, "
@@ -148,24 +149,6 @@ class CagedDesign:
             "release": self.release,
             "wedge": self.wedge,
         }
-
-
-def _array(value, shape, what: str, form: str) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise DesignError(f"{what} must be {form} numbers, got {shown(value)}") from None
-    if arr.shape != shape:
-        raise DesignError(f"{what} must be {form}: shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise DesignError(f"{what} must be finite numbers, got {shown(value)}")
-    return arr
-
-
-def _tuples(arr: np.ndarray):
-    if arr.ndim == 1:
-        return tuple(float(v) for v in arr)
-    return tuple(_tuples(a) for a in arr)
 
 
 # ------------------------------------------------------------------ layout

@@ -4,6 +4,8 @@ document and by every strategy's own reader."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from studio.design.errors import DesignError
 from studio.design.limits import MAX_POINTS, finite_number
 from studio.geometry.errors import shown
@@ -107,3 +109,25 @@ def widths(value, path: str):
     return (number(value[0], f"{path}[0]"), number(value[1], f"{path}[1]"))
 
 
+
+
+def float_array(value, shape: tuple[int, ...], what: str, form: str) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (the design's cuts or widths:
+    mm or dimensionless); DesignError naming ``what`` and the expected
+    ``form`` for non-numbers, another shape or non-finite values."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DesignError(f"{what} must be {form} numbers, got {shown(value)}") from None
+    if arr.shape != shape:
+        raise DesignError(f"{what} must be {form}: shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise DesignError(f"{what} must be finite numbers, got {shown(value)}")
+    return arr
+
+
+def nested_tuples(arr: np.ndarray):
+    """An array as nested tuples of floats (hashable design fields)."""
+    if arr.ndim == 1:
+        return tuple(float(v) for v in arr)
+    return tuple(nested_tuples(a) for a in arr)

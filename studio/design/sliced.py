@@ -38,6 +38,7 @@ import numpy as np
 from studio.design.caged import detect_mirrors
 from studio.design.central import WIDTH_MAX, WIDTH_MIN, check_release, thickness_of
 from studio.design.errors import DesignError
+from studio.design.fields import float_array, nested_tuples
 from studio.design.limits import ELEMENTS, MAX_RIBBON_ELEMENTS, finite_number, in_range
 from studio.design.material import Material
 from studio.design.surfaces import _memo
@@ -122,15 +123,16 @@ class SlicedDesign:
             object.__setattr__(self, "direction", in_range(d, (-2 * math.pi, 2 * math.pi),
                                                            "direction", "rad"))
         if self.cuts is not None:
-            arr = _array(self.cuts, (n, 2, 5, 2), "cuts",
+            arr = float_array(self.cuts, (n, 2, 5, 2), "cuts",
                          "(n_slices x 2 lines x 5 points (A, B, M, C, D) of (y, z))")
-            object.__setattr__(self, "cuts", _tuples(arr))
+            object.__setattr__(self, "cuts", nested_tuples(arr))
         if self.widths is not None:
-            arr = _array(self.widths, (n + 1, 2), "widths", "(n_slices + 1 ribbons x (w1, w2))")
+            arr = float_array(self.widths, (n + 1, 2), "widths",
+                              "(n_slices + 1 ribbons x (w1, w2))")
             if not np.all((arr >= WIDTH_MIN) & (arr <= WIDTH_MAX)):
                 raise DesignError(f"widths must lie in [{WIDTH_MIN}, {WIDTH_MAX}], got "
                                   f"{shown(self.widths)}")
-            object.__setattr__(self, "widths", _tuples(arr))
+            object.__setattr__(self, "widths", nested_tuples(arr))
         if self.connector_width is not None:
             w = finite_number(self.connector_width, "connector_width")
             if not w > 0.0:
@@ -179,24 +181,6 @@ class SlicedDesign:
             "release": self.release,
             "wedge": self.wedge,
         }
-
-
-def _array(value, shape, what: str, form: str) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise DesignError(f"{what} must be {form} numbers, got {shown(value)}") from None
-    if arr.shape != shape:
-        raise DesignError(f"{what} must be {form}: shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise DesignError(f"{what} must be finite numbers, got {shown(value)}")
-    return arr
-
-
-def _tuples(arr: np.ndarray):
-    if arr.ndim == 1:
-        return tuple(float(v) for v in arr)
-    return tuple(_tuples(a) for a in arr)
 
 
 # ------------------------------------------------------------- the chords
