@@ -53,14 +53,15 @@ HALF_SAMPLES = 16
 LINE_SAMPLES = 48
 
 
-class Layout:
-    """The projection of one ribbon: its cutting lines and centroid (mm)."""
+class CutLines:
+    """The projection of one ribbon of a framework: its two cutting lines
+    through their sample points (mm) and its centroid, their mean (eq. 19)
+    with its ends at ``ends`` (on the boundary of D); the caged and the
+    sliced layouts both."""
 
-    def __init__(self, index: int, cuts: np.ndarray, center: np.ndarray, ends: np.ndarray):
+    def __init__(self, index: int, lines, ends: np.ndarray):
         self.index = index
-        c = np.asarray(center, dtype=float)
-        self.center = c
-        self.lines = [np.vstack([cuts[k, :2], c, cuts[k, 2:]]) for k in range(2)]
+        self.lines = [np.asarray(ln, dtype=float) for ln in lines]
         mid = 0.5 * (self.lines[0] + self.lines[1])
         mid[0], mid[-1] = ends[0], ends[1]
         self.points = mid
@@ -72,6 +73,17 @@ class Layout:
         """Distance (mm) between the two cutting lines at path parameters u (eq. 20)."""
         u = np.asarray(u, dtype=float)
         return np.hypot(*(self.splines[0](u) - self.splines[1](u)).T)
+
+
+class Layout(CutLines):
+    """The projection of one caged ribbon: its cutting lines through A, B, O,
+    C, D and its centroid (mm)."""
+
+    def __init__(self, index: int, cuts: np.ndarray, center: np.ndarray, ends: np.ndarray):
+        c = np.asarray(center, dtype=float)
+        self.center = c
+        super().__init__(index, [np.vstack([cuts[k, :2], c, cuts[k, 2:]]) for k in range(2)],
+                         ends)
 
     def half_lines(self, joint_radius: float) -> list[np.ndarray]:
         """The four half cutting lines (O to an end, in that order) sampled

@@ -36,10 +36,9 @@ from dataclasses import replace
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.interpolate import make_interp_spline
 from scipy.optimize import brentq
 
-from studio.design.caged_build import _arm_width, _psi_at_joint
+from studio.design.caged_build import CutLines, _arm_width, _psi_at_joint
 from studio.design.central import slenderness_problem, thickness_of
 from studio.design.centroid import (
     MAX_EVALUATIONS,
@@ -105,23 +104,12 @@ def _centroid(surface, lay, rtol: float):
     return line
 
 
-class SliceLayout:
-    """The projection of one slice: its two cutting lines and centroid (mm)."""
+class SliceLayout(CutLines):
+    """The projection of one slice: its two cutting lines through A, B, M, C,
+    D and its centroid (mm)."""
 
     def __init__(self, index: int, lines: np.ndarray, ends: np.ndarray):
-        self.index = index
-        self.lines = [np.asarray(lines[k], float) for k in range(2)]
-        mid = 0.5 * (self.lines[0] + self.lines[1])
-        mid[0], mid[-1] = ends[0], ends[1]
-        self.points = mid
-        self.path = projection_path(mid)
-        self.knots = self.path.knots
-        self.splines = [make_interp_spline(self.knots, ln, k=3) for ln in self.lines]
-
-    def width(self, u) -> np.ndarray:
-        """Distance (mm) between the two cutting lines at path parameters u (eq. 20)."""
-        u = np.asarray(u, dtype=float)
-        return np.hypot(*(self.splines[0](u) - self.splines[1](u)).T)
+        super().__init__(index, [lines[0], lines[1]], ends)
 
     def dense(self) -> list[np.ndarray]:
         """Both cutting lines sampled at LINE_SAMPLES + 1 parameters."""
