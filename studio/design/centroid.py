@@ -417,6 +417,29 @@ class _TooManySteps(Exception):
     """Internal: the integrator ran past MAX_RHS_CALLS."""
 
 
+
+def _line_rates(n0: float, n1: float, n2: float, dy: float, dz: float, ddy: float,
+                ddz: float):
+    """What the centroid ODE needs of the projected line and the surface's unit
+    normal n at a point, in floats: the unit tangent t (normal to n, over the
+    line's direction c = (0, dy, dz)), du/dS, the curvature of the line on the
+    cylinder over it (k_cyl, 1/mm) and the coefficients a = n . c_hat,
+    b = (n x t) . c_hat with which kappa1 = (k_cyl - k_surf a) / b. The
+    analytic right-hand side and the stencil's share it."""
+    sp2 = dy * dy + dz * dz
+    sp = math.sqrt(sp2)
+    cy, cz = -dz / sp, dy / sp  # c_hat = (0, cy, cz)
+    tx, ty, tz = n1 * cz - n2 * cy, -n0 * cz, n0 * cy
+    tn = math.sqrt(tx * tx + ty * ty + tz * tz)
+    tx, ty, tz = tx / tn, ty / tn, tz / tn
+    du = (ty * dy + tz * dz) / sp2
+    kp = (dy * ddz - dz * ddy) / (sp2 * sp)
+    k_cyl = kp * (ty * ty + tz * tz)
+    sy, sz = n2 * tx - n0 * tz, n0 * ty - n1 * tx  # s = n x t (c_hat has no x part)
+    a = n1 * cy + n2 * cz
+    b = sy * cy + sz * cz
+    return (tx, ty, tz), du, k_cyl, a, b
+
 class _ScalarRhs:
     """The centroid ODE's right-hand side for one state, in Python floats.
 
@@ -481,23 +504,12 @@ class _ScalarRhs:
         if not (0.0 < gn < math.inf):
             return None
         n0, n1, n2 = -g0 / gn, -g1 / gn, -g2 / gn
-        sp2 = dy * dy + dz * dz
-        sp = math.sqrt(sp2)
-        cy, cz = -dz / sp, dy / sp  # c_hat = (0, cy, cz)
-        tx, ty, tz = n1 * cz - n2 * cy, -n0 * cz, n0 * cy
-        tn = math.sqrt(tx * tx + ty * ty + tz * tz)
-        tx, ty, tz = tx / tn, ty / tn, tz / tn
-        du = (ty * dy + tz * dz) / sp2
-        kp = (dy * ddz - dz * ddy) / (sp2 * sp)
-        k_cyl = kp * (ty * ty + tz * tz)
+        (tx, ty, tz), du, k_cyl, a, b = _line_rates(n0, n1, n2, dy, dz, ddy, ddz)
         # -t . (dn/dx) t = t^T H t / |g|, t being normal to n
         Ht0 = hxx * tx + hxy * ty + hxz * tz
         Ht1 = hxy * tx + hyy * ty + hyz * tz
         Ht2 = hxz * tx + hyz * ty + hzz * tz
         k_surf = (tx * Ht0 + ty * Ht1 + tz * Ht2) / gn
-        sy, sz = n2 * tx - n0 * tz, n0 * ty - n1 * tx  # s = n x t (c_hat has no x part)
-        a = n1 * cy + n2 * cz
-        b = sy * cy + sz * cz
         if b == 0.0:
             return None
         kappa1 = (k_cyl - k_surf * a) / b
@@ -517,20 +529,9 @@ class _ScalarRhs:
             nn = np.asarray(f.surface.normal(P + f.offsets), dtype=float)
             (n0, n1, n2), = nn[:1].tolist()
             J = (f.diff @ nn).tolist()  # J[j][i] = d n_i / d x_j
-        sp2 = dy * dy + dz * dz
-        sp = math.sqrt(sp2)
-        cy, cz = -dz / sp, dy / sp  # c_hat = (0, cy, cz)
-        tx, ty, tz = n1 * cz - n2 * cy, -n0 * cz, n0 * cy
-        tn = math.sqrt(tx * tx + ty * ty + tz * tz)
-        tx, ty, tz = tx / tn, ty / tn, tz / tn
-        du = (ty * dy + tz * dz) / sp2
-        kp = (dy * ddz - dz * ddy) / (sp2 * sp)
-        k_cyl = kp * (ty * ty + tz * tz)
+        (tx, ty, tz), du, k_cyl, a, b = _line_rates(n0, n1, n2, dy, dz, ddy, ddz)
         Jt = [J[0][k] * tx + J[1][k] * ty + J[2][k] * tz for k in range(3)]
         k_surf = -(tx * Jt[0] + ty * Jt[1] + tz * Jt[2])
-        sy, sz = n2 * tx - n0 * tz, n0 * ty - n1 * tx  # s = n x t (c_hat has no x part)
-        a = n1 * cy + n2 * cz
-        b = sy * cy + sz * cz
         kappa1 = (k_cyl - k_surf * a) / b if b != 0.0 else math.nan
         return np.array([du, tx, -kappa1, math.cos(psi), math.sin(psi)])
 
