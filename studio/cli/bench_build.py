@@ -25,12 +25,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
-import subprocess
-import sys
 import time
 from pathlib import Path
+
+from studio.cli.baseline import BaselineWorker
 
 #: issue 14: a central design builds >= 5x faster than at 87b1244
 BASELINE_TARGET = 5.0
@@ -144,42 +143,11 @@ for line in sys.stdin:
 """
 
 
-class _Baseline:
+def _baseline(root: str) -> BaselineWorker:
     """The worker process building the central cases with another checkout."""
-
-    def __init__(self, root: str):
-        from studio.cli import UserError
-
-        base = Path(root).resolve()
-        cases = {k: (spec, points) for k, (spec, points, _) in CENTRAL.items()}
-        env = dict(os.environ, PYTHONPATH=str(base))
-        self.proc = subprocess.Popen(
-            [sys.executable, "-c", _WORKER, json.dumps(cases)], cwd=str(base), env=env,
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-        ready = self._read()
-        if "ready" not in ready:
-            raise UserError(f"--baseline: the worker in {root} did not start")
-
-    def _read(self) -> dict:
-        from studio.cli import UserError
-
-        line = self.proc.stdout.readline()
-        if not line:
-            self.proc.wait()
-            raise UserError(f"--baseline: the worker stopped (exit {self.proc.returncode}): "
-                            "its checkout cannot build the central cases")
-        return json.loads(line)
-
-    def build(self, case: str) -> dict:
-        self.proc.stdin.write(case + "\n")
-        self.proc.stdin.flush()
-        return self._read()
-
-    def close(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.stdin.write("\n")
-            self.proc.stdin.flush()
-            self.proc.wait(timeout=60)
+    cases = {k: (spec, points) for k, (spec, points, _) in CENTRAL.items()}
+    return BaselineWorker(root, ["-c", _WORKER, json.dumps(cases)],
+                          ": its checkout cannot build the central cases")
 
 
 def run_build(args: argparse.Namespace) -> dict:
@@ -193,7 +161,7 @@ def run_build(args: argparse.Namespace) -> dict:
     cases = _cases(args.repeat)
     for _, fn in cases.values():  # warm-up: imports, compiled expressions, surface verdicts
         fn()
-    base = _Baseline(args.baseline) if args.baseline else None
+    base = _baseline(args.baseline) if args.baseline else None
     cpu = {k: [] for k in cases}
     bcpu = {k: [] for k in CENTRAL}
     Ls, bLs = {}, {}
@@ -205,7 +173,7 @@ def run_build(args: argparse.Namespace) -> dict:
                 cpu[key].append(time.process_time() - c)
                 Ls[key] = float(b.ribbons[0].target.Ls)
                 if base is not None and key in CENTRAL:
-                    r = base.build(key)
+                    r = base.request(key)
                     bcpu[key].append(r["cpu_s"])
                     bLs[key] = r["Ls"]
     finally:

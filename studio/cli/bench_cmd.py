@@ -23,11 +23,7 @@ PYTHONPATH) interleaved with ours, and prints the speed-ups in CPU time
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -35,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from studio.cli import UserError, write_json
+from studio.cli.baseline import BaselineWorker
 
 #: target wall times (ms) from the solver's brief
 TARGETS = {"hemisphere_60": 50.0, "warm_start_1pct": 10.0, "drag_update_1pct": 100.0,
@@ -201,38 +198,13 @@ def _write_models(path: Path, models: dict) -> list[str]:
     return names
 
 
-class _Baseline:
+class _Baseline(BaselineWorker):
     """The baseline worker process: one solve per request, interleaved with ours."""
 
     def __init__(self, root: str, models: dict, tmp: Path):
-        base = Path(root).resolve()
         npz = tmp / "models.npz"
         self.cases = _write_models(npz, models)
-        env = dict(os.environ, PYTHONPATH=str(base))
-        self.proc = subprocess.Popen(
-            [sys.executable, str(WORKER), str(npz)], cwd=str(base), env=env,
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-        ready = self._read()
-        if "ready" not in ready:
-            raise UserError(f"--baseline: the worker in {root} did not start")
-
-    def _read(self) -> dict:
-        line = self.proc.stdout.readline()
-        if not line:
-            self.proc.wait()
-            raise UserError(f"--baseline: the worker stopped (exit {self.proc.returncode})")
-        return json.loads(line)
-
-    def solve(self, case: str) -> dict:
-        self.proc.stdin.write(case + "\n")
-        self.proc.stdin.flush()
-        return self._read()
-
-    def close(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.stdin.write("\n")
-            self.proc.stdin.flush()
-            self.proc.wait(timeout=60)
+        super().__init__(root, [str(WORKER), str(npz)])
 
 
 def run_solve(args: argparse.Namespace) -> dict:
@@ -277,7 +249,7 @@ def _time_cases(cases: dict, repeat: int, base: _Baseline | None) -> dict:
             times[key].append(time.perf_counter() - t)
             cpu[key].append(time.process_time() - c)
             if base is not None and key in base.cases:
-                bres[key] = base.solve(key)
+                bres[key] = base.request(key)
                 bcpu[key].append(bres[key]["cpu_s"])
     out = {"benchmark": "solve", "repeat": repeat, "cases": {}}
     for key, (label, _, _) in cases.items():
