@@ -26,6 +26,16 @@ def add_parser(subparsers) -> None:
     p.add_argument("--json", metavar="OUT", help="write the design document here (- for stdout)")
 
 
+def add_profile_arguments(p: argparse.ArgumentParser, width_profile_help: str) -> None:
+    """--width-profile (its help says what the command does with it),
+    --profile-controls and --min-width (mm)."""
+    p.add_argument("--width-profile", metavar="moment|v0,v1,...", help=width_profile_help)
+    p.add_argument("--profile-controls", type=int, metavar="k",
+                   help="control values of --width-profile moment (2..16, default 8)")
+    p.add_argument("--min-width", type=float, metavar="mm",
+                   help="minimum manufacturable width of a width profile (mm, default 0.5)")
+
+
 def add_design_arguments(p: argparse.ArgumentParser) -> None:
     """The source and design-variable options shared by design, solve and export."""
     p.add_argument("source", metavar="PRESET_OR_PROJECT",
@@ -35,14 +45,9 @@ def add_design_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ribbons", type=int, metavar="n", help="number of ribbons (default 8)")
     p.add_argument("--elements", type=int, metavar="N", help="elements per ribbon (default 60)")
     p.add_argument("--widths", metavar="w1,w2", help="normalised width variables in [0.05, 1]")
-    p.add_argument("--width-profile", metavar="moment|v0,v1,...",
-                   help="central strategy: w-bar through k control values from the joint to "
-                   "the bonded end, or 'moment' for the closed form EI kappa = M0 - P X of a "
-                   "planar ribbon (docs/width-profiles.md)")
-    p.add_argument("--profile-controls", type=int, metavar="k",
-                   help="control values of --width-profile moment (2..16, default 8)")
-    p.add_argument("--min-width", type=float, metavar="mm",
-                   help="minimum manufacturable width of a width profile (mm, default 0.5)")
+    add_profile_arguments(p, "central strategy: w-bar through k control values from the "
+                          "joint to the bonded end, or 'moment' for the closed form EI kappa = "
+                          "M0 - P X of a planar ribbon (docs/width-profiles.md)")
     p.add_argument("--central-fraction", type=float, metavar="a",
                    help="half length of the uniform centre, fraction of Ls (default 0.05)")
     p.add_argument("--thickness", metavar="t", help="thickness in mm, or a rule like Ls/900")

@@ -19,6 +19,7 @@ import sys
 from typing import TextIO
 
 from studio.cli import UserError, check_output, write_json
+from studio.cli.design_cmd import add_profile_arguments
 
 
 def add_parser(subparsers) -> None:
@@ -43,14 +44,9 @@ def add_parser(subparsers) -> None:
                    help="evaluations of the local search (default 60)")
     p.add_argument("--refine-method", choices=("Nelder-Mead", "Powell"), default=None,
                    help="the local search (default Nelder-Mead)")
-    p.add_argument("--width-profile", metavar="moment|v0,v1,...",
-                   help="central strategy: optimise the k controls of a width profile, "
-                   "starting from the closed form ('moment', docs/width-profiles.md) or these "
-                   "values; the start is one of the initial population")
-    p.add_argument("--profile-controls", type=int, metavar="k",
-                   help="control values of --width-profile moment (2..16, default 8)")
-    p.add_argument("--min-width", type=float, metavar="mm",
-                   help="minimum manufacturable width of a width profile (mm, default 0.5)")
+    add_profile_arguments(p, "central strategy: optimise the k controls of a width profile, "
+                          "starting from the closed form ('moment', docs/width-profiles.md) or "
+                          "these values; the start is one of the initial population")
     p.add_argument(
         "--method", choices=("aga", "cmaes"), default="aga",
         help="aga: the paper's adaptive GA (default); cmaes: CMA-ES, for many variables",
