@@ -5,7 +5,11 @@ and JIT compilation included) and evaluations per second. Two named cases
 (``--case``): ``hemisphere``, the paper's budget of 50 generations of 50 on
 2 workers on the central hemisphere (the default), and ``framework``, the
 8-ribbon caged framework of eq. 22 (semi-ellipsoid) with its per-ribbon
-widths, 100 generations of 50 (issue 11). ``--phases N`` first times N
+widths, 100 generations of 50 (issue 11), and ``arch``, the sliced arch of
+eq. 25 (7 slices and a connector, 28 point and 10 width variables), 100
+generations of 50 (issue 13 asks for it in 30 minutes on 2 workers).
+``--save-best FILE`` writes the best design as a project file, so a
+benchmark run is also a published result. ``--phases N`` first times N
 evaluations of the initial population in this process, split into design
 build, frame model, solve and errors, so the figures say what dominates an
 evaluation. ``bench_cmd`` wires it in: ``add_arguments(parser)`` then
@@ -22,14 +26,16 @@ import time
 from studio.cli import UserError, check_output, write_json
 
 #: the named cases: (surface, generations, width variables)
-CASES = {"hemisphere": ("hemisphere", 50, False), "framework": ("ellipsoid", 100, True)}
+CASES = {"hemisphere": ("hemisphere", 50, False), "framework": ("ellipsoid", 100, True),
+         "arch": ("arch", 100, True)}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``studio bench optimize``."""
     p.add_argument("--case", choices=sorted(CASES), default="hemisphere",
                    help="hemisphere: the central hemisphere, 50 x 50 (default); framework: "
-                        "the 8-ribbon eq. 22 framework with widths, 50 x 100")
+                        "the 8-ribbon eq. 22 framework with widths, 50 x 100; arch: the "
+                        "sliced arch of eq. 25 (7 slices + connector) with widths, 50 x 100")
     p.add_argument("--surface", default=None, help="preset or project file (default: the case's)")
     p.add_argument("--generations", type=int, default=None,
                    help="generations (default: the case's)")
@@ -44,6 +50,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="search method (default aga, the paper's)")
     p.add_argument("--elements", type=int, default=None, help="beam elements per ribbon")
     p.add_argument("--json", metavar="OUT", help="write the figures here (- for stdout)")
+    p.add_argument("--save-best", metavar="PROJECT",
+                   help="write the best design as a project file (studio solve PROJECT "
+                   "re-solves it)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
 
 
@@ -56,6 +65,7 @@ def run_bench(args: argparse.Namespace) -> int:
     central = _load_central()
     get = lambda name, default: getattr(args, name, default)  # noqa: E731 - bench_cmd may omit some
     check_output(get("json", None), "--json")
+    check_output(get("save_best", None), "--save-best")
     surface, generations, widths = CASES[get("case", "hemisphere")]
     surface = get("surface", None) or surface
     if get("generations", None) is not None:  # 0: the initial population only
@@ -116,6 +126,11 @@ def run_bench(args: argparse.Namespace) -> int:
         f"best delta {100 * result.best_fitness:.3f} %"
     )
     json_out = get("json", None)
+    save_best = get("save_best", None)
+    if save_best is not None and result.best_evaluation.ok:
+        doc = central.best_document(problem, result.best_x)
+        write_json(save_best, doc.to_dict(), "bench", indent=2)
+        figures["saved_best"] = save_best
     print(summary, file=sys.stderr if json_out == "-" else sys.stdout)
     if json_out is not None:
         write_json(json_out, figures, "bench")
