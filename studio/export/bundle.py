@@ -105,7 +105,7 @@ class ExportSummary:
 
 
 def _floats(d: dict[str, Any]) -> dict[str, Any]:
-    out = {}
+    out: dict[str, Any] = {}
     for k, v in d.items():
         if isinstance(v, float) and not np.isfinite(v):
             out[k] = None  # JSON has no NaN
@@ -218,14 +218,14 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
                 f"{np.degrees(opt.max_wedge_angle):.1f} deg limit"
                 + (" and overhangs (needs supports)" if "overhang" in w.flags else "")
             )
-        if "twist" in w.flags:
+        if "twist" in w.flags and w.twist is not None:
             flags.append(
                 f"wedge {w.name}: the end needs a twist of {np.degrees(w.twist):.2f} deg about "
                 "e1 that the wedge cannot build; the ribbon lands turned by it"
             )
     clashes = overlaps(ws.wedges)
-    for a, b, area in clashes:
-        flags.append(f"wedges {a} and {b} overlap by {area:.2f} mm^2 where they stand after "
+    for wa, wb, area in clashes:
+        flags.append(f"wedges {wa} and {wb} overlap by {area:.2f} mm^2 where they stand after "
                      "release: print them as one block or reduce the margin")
     files.update(write_wedges(ws, out_dir / "wedges", opt.bed_spacing))
 
@@ -237,8 +237,8 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
                                          design.centre[1:])
 
     thin_rings = contours(pre.thin_cut) if pre.thin_cut is not None else None
-    made = design.manufacturing
-    for e in (made or {}).get("ends", []):
+    made = design.manufacturing or {}
+    for e in made.get("ends", []):
         if not e["wide_enough"]:
             flags.append(f"bonded end {e['ribbon']}{e['name']} is {e['width']:.3f} mm wide: "
                          f"narrower than the {made['wedge_min_width']:g} mm a wedge's bonding "
@@ -249,7 +249,7 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
         if pre.thin_cut is not None:
             notes.append(f"sandwich: thin layer (CUT_THIN) {pre.thin_cut.area:.1f} mm^2 at "
                          f"eq. 8's width, thick layer {pre.thick_cut.area:.1f} mm^2")
-        if made is not None:
+        if made:
             notes.extend(manufacturing_lines(made))
         if fused:
             notes.append("fused outside the joint: " + ", ".join(
@@ -315,7 +315,7 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
         "history": len(design.history),
         # narrowest cut width, largest strain, each bonded end against its wedge
         # (studio.design.profile.manufacturing, from a solve document; null otherwise)
-        "manufacturing": made,
+        "manufacturing": design.manufacturing,
     }
     summary = ExportSummary(out_dir, files, flags, data)
     report_path = out_dir / "report.json"

@@ -111,7 +111,7 @@ def resample_edge(
     if len(pts) < 2:
         return pts
     cuts = [0, *corner_indices(pts), len(pts) - 1]
-    pieces = []
+    pieces: list[np.ndarray] = []
     for a, b in zip(cuts[:-1], cuts[1:], strict=True):
         piece = _resample_smooth(pts[a : b + 1], tol, max_segment, balance)
         pieces.append(piece if not pieces else piece[1:])

@@ -137,6 +137,12 @@ def _yz(value: Any, what: str) -> np.ndarray:
     return a[:, -2:].copy()
 
 
+def _object(doc: dict[str, Any], key: str) -> dict[str, Any]:
+    """doc[key] where it is an object, else an empty one (optional blocks)."""
+    value = doc.get(key)
+    return value if isinstance(value, dict) else {}
+
+
 def _xyz(value: Any, what: str) -> np.ndarray:
     """Points as (X, Y, Z); 2-column rows are plane points (Y, Z) at X = 0."""
     a = _arr(value, what)
@@ -326,7 +332,7 @@ def _ribbon(rib: dict[str, Any], default_thickness: float | None) -> Ribbon:
         # an empty list is a ribbon held only by its joints (the sliced
         # strategy's connector); load_design checks it is in one
         raise DocumentError(f"{what}: no ends")
-    errors = rib.get("errors") if isinstance(rib.get("errors"), dict) else {}
+    errors = _object(rib, "errors")
     return Ribbon(
         index=idx,
         length=length,
@@ -392,27 +398,27 @@ def _joints(doc: dict[str, Any], ribbons: tuple[Ribbon, ...], strategy: dict[str
     of the mean member length, over which the design holds the width."""
     raw = doc.get("joints")
     frac = strategy.get("central_fraction")
-    has_region = (isinstance(frac, (int, float)) and not isinstance(frac, bool)
-                  and 0.0 < float(frac) < 0.5)
+    fraction = (float(frac) if isinstance(frac, (int, float)) and not isinstance(frac, bool)
+                and 0.0 < float(frac) < 0.5 else None)
     if not raw:
         # the central strategy's ribbons meet at O without a listed joint: the
         # node of each nearest O is where they meet (no hub, see HUB_STRATEGIES)
-        if not has_region:
+        if fraction is None:
             return ()
         c = centre[1:]
-        members = tuple((r.index, int(np.argmin(np.linalg.norm(r.centroid - c, axis=1))))
-                        for r in ribbons)
-        radius = float(frac) * float(np.mean([r.length for r in ribbons]))
-        return (Joint("O", members, radius, False),)
+        at_o = tuple((r.index, int(np.argmin(np.linalg.norm(r.centroid - c, axis=1))))
+                     for r in ribbons)
+        return (Joint("O", at_o, fraction * float(np.mean([r.length for r in ribbons])),
+                      False),)
     if not isinstance(raw, list):
         raise DocumentError(f"joints must be a list, got {type(raw).__name__}")
     by_index = {r.index: r for r in ribbons}
-    out = []
+    out: list[Joint] = []
     for j, item in enumerate(raw):
         what = f"joints[{j}]"
         if not isinstance(item, dict) or not isinstance(item.get("members"), list):
             raise DocumentError(f"{what} must be an object with a members list")
-        members = []
+        members: list[tuple[int, int]] = []
         for m in item["members"]:
             if not isinstance(m, dict):
                 raise DocumentError(f"{what} members must be objects with ribbon and node")
@@ -428,8 +434,8 @@ def _joints(doc: dict[str, Any], ribbons: tuple[Ribbon, ...], strategy: dict[str
             members.append((rib, node))
         if not members:
             continue
-        radius = (float(frac) * float(np.mean([by_index[r].length for r, _ in members]))
-                  if has_region else None)
+        radius = (fraction * float(np.mean([by_index[r].length for r, _ in members]))
+                  if fraction is not None else None)
         solid = radius is not None and strategy.get("name") in HUB_STRATEGIES
         out.append(Joint(str(item.get("name", j)), tuple(members), radius, solid))
     return tuple(out)
@@ -495,11 +501,11 @@ def load_design(document: dict[str, Any]) -> Design:
         name = "design"
     name = str(doc.get("name", name))
     centre = doc.get("centre", doc.get("center", [0.0, 0.0, 0.0]))
-    strategy = doc.get("strategy") if isinstance(doc.get("strategy"), dict) else {
-        "name": doc.get("strategy")
-    }
-    material = doc.get("material") if isinstance(doc.get("material"), dict) else {}
-    errors = doc.get("errors") if isinstance(doc.get("errors"), dict) else {}
+    raw_strategy = doc.get("strategy")
+    strategy: dict[str, Any] = (raw_strategy if isinstance(raw_strategy, dict)
+                                else {"name": raw_strategy})
+    material = _object(doc, "material")
+    errors = _object(doc, "errors")
     centre_xyz = _xyz(centre, "centre")[0]
     joints = _joints(doc, ribbons, strategy, centre_xyz)
     held = {r for j in joints for r, _ in j.members}

@@ -106,8 +106,8 @@ def placement(design: Design, wedges: WedgeSet) -> Placement:
             outline = (w.footprint + (pp - pt)) if w is not None else np.empty((0, 2))
             sites.append(Site(rib.index, end.name, w.name if w else "", pp, pt, eps,
                               _angle(pp - O, pt - O), outline))
-    eps = np.array([s.prestrain for s in sites])
-    finite = eps[np.isfinite(eps)]
+    strains = np.array([s.prestrain for s in sites])
+    finite = strains[np.isfinite(strains)]
     radial = all(s.off_radial <= RADIAL_TOL for s in sites)
     spread = float(finite.max() - finite.min()) if finite.size else 0.0
     uniform = bool(finite.size == len(sites) and radial and spread <= UNIFORM_TOL)

@@ -225,7 +225,18 @@ def print_bed(wedges: list[Wedge], spacing: float = 5.0) -> trimesh.Trimesh:
     for i, (m, b) in enumerate(zip(placed, boxes, strict=True)):
         r, c = divmod(i, cols)
         m.apply_translation([c * cell - b[0, 0], r * cell - b[0, 1], -b[0, 2]])
-    return trimesh.util.concatenate(placed)
+    bed = trimesh.util.concatenate(placed)
+    if not isinstance(bed, trimesh.Trimesh):  # trimesh types it as any Geometry
+        raise TypeError(f"the print bed joined into a {type(bed).__name__}, not a mesh")
+    return bed
+
+
+def _stl(mesh: trimesh.Trimesh) -> bytes:
+    """Binary STL bytes of mesh (trimesh's export is typed for every format)."""
+    data = mesh.export(file_type="stl")
+    if not isinstance(data, bytes):
+        raise TypeError(f"trimesh's STL export gave {type(data).__name__}, not bytes")
+    return data
 
 
 def write_wedges(ws: WedgeSet, out_dir: Path, spacing: float = 5.0) -> dict[str, Path]:
@@ -235,11 +246,11 @@ def write_wedges(ws: WedgeSet, out_dir: Path, spacing: float = 5.0) -> dict[str,
     files = {}
     for w in ws.wedges:
         path = out_dir / f"{w.name}.stl"
-        atomic_write(path, w.mesh.export(file_type="stl"), "STL file")
+        atomic_write(path, _stl(w.mesh), "STL file")
         files[w.name] = path
     if ws.wedges:
         path = out_dir / "wedges_bed.stl"
-        atomic_write(path, print_bed(ws.wedges, spacing).export(file_type="stl"), "STL file")
+        atomic_write(path, _stl(print_bed(ws.wedges, spacing)), "STL file")
         files["wedges_bed"] = path
     ws.files = files
     return files
