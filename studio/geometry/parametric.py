@@ -20,11 +20,13 @@ edges that collapse to a point.
 from __future__ import annotations
 
 import functools
+import math
+import threading
 
 import numpy as np
 
 from studio.geometry.errors import shown
-from studio.geometry.expr import MAX_NUMBER, ExpressionError
+from studio.geometry.expr import MAX_NUMBER, ExpressionError, charge_evaluations
 from studio.geometry.graph import (
     as_pair,
     as_point,
@@ -37,6 +39,8 @@ from studio.geometry.surface import Domain, Surface, SurfaceError
 
 _SAMPLES = 129  # per parameter, for initial guesses and the graph check
 _EDGE = 1024  # samples per rectangle edge for the rim search
+_FAST_STEPS = 30  # plain Newton steps before a point goes to the damped reference
+_WARM_STEPS = 8  # from the previous answer, before starting again from a sample
 
 
 class ParametricSurface(Surface):
@@ -192,6 +196,10 @@ class ParametricSurface(Surface):
         from scipy.spatial import cKDTree  # imported here: scipy.spatial is slow to load
 
         self._tree = cKDTree(Pm)
+        # a warm start must come from within one grid cell of the new target
+        py, pz = Pm[:, 0], Pm[:, 1]
+        self._cell = 2.0 * max(np.ptp(py), np.ptp(pz)) / (_SAMPLES - 1)
+        self._last = threading.local()
 
     # -- inversion (alpha, beta) <- (y, z) -------------------------------------------------
 
@@ -227,6 +235,18 @@ class ParametricSurface(Surface):
         return self._P[1](**env) - ty, self._P[2](**env) - tz
 
     def _invert(self, ty, tz):
+        """(alpha, beta) above equation-unit targets: the fast Newton of
+        ``_invert_fast`` first, the damped reference Newton for what it
+        leaves open."""
+        a, b, todo = self._invert_fast(ty, tz)
+        if todo.any():
+            a[todo], b[todo] = self._invert_reference(ty[todo], tz[todo])
+        return a, b
+
+    def _invert_reference(self, ty, tz):
+        """The damped, clipped Newton from the 4 nearest samples (slow: up to
+        12 halvings per step, ~20 evaluations per batch even from a good
+        guess); kept as the fallback and the reference of the fast path."""
         _, near = self._tree.query(np.column_stack([ty, tz]), k=4)
         a, b = self._newton(ty, tz, near[:, 0])
         for j in range(1, near.shape[1]):  # retry failures from the next nearest samples
@@ -235,6 +255,81 @@ class ParametricSurface(Surface):
                 break
             a[bad], b[bad] = self._newton(ty[bad], tz[bad], near[bad, j])
         return a, b
+
+    def _invert_fast(self, ty, tz):
+        """Plain Newton on (y, z)(alpha, beta) = target, unclipped (the
+        expressions usually extend past the rectangle), from the previous
+        batch's answer where this batch repeats its length and a point moved
+        less than a grid cell (bisections and stencils query nearby points
+        batch after batch), else from the nearest sample.
+
+        Returns (alpha, beta, todo): a point converged inside the rectangle
+        (to the reference's 1e-9 of a range) has its parameters, clipped as
+        the reference clips them; one converged outside, or whose iterate
+        left the rectangle by a quarter of a range, is outside D (NaN); the
+        rest (no convergence, non-finite values, a singular Jacobian) is
+        ``todo`` for the reference Newton."""
+        n = len(ty)
+        (a0, a1), (b0, b1) = self.alpha_range, self.beta_range
+        ra, rb = a1 - a0, b1 - b0
+        a = np.empty(n)
+        b = np.empty(n)
+        warm = getattr(self._last, "batch", None)
+        fresh = np.ones(n, dtype=bool)
+        if warm is not None and len(warm[0]) == n:
+            wy, wz, wa, wb = warm
+            fresh = ~(np.isfinite(wa) & (np.hypot(ty - wy, tz - wz) <= self._cell))
+            a[~fresh], b[~fresh] = wa[~fresh], wb[~fresh]
+        if fresh.any():
+            _, k = self._tree.query(np.column_stack([ty[fresh], tz[fresh]]))
+            a[fresh], b[fresh] = self._grid_params[0][k], self._grid_params[1][k]
+        tol = (1e-13 * self._size_eq) ** 2
+        state = np.zeros(n, dtype=np.int8)  # 0 live, 1 converged, 2 outside, 3 todo
+        live = np.arange(n)
+        for _ in range(_FAST_STEPS):
+            ai, bi = a[live], b[live]
+            env = self._env(ai, bi)
+            ry = self._P[1](**env) - ty[live]
+            rz = self._P[2](**env) - tz[live]
+            r2 = ry * ry + rz * rz
+            done = r2 <= tol
+            bad = ~np.isfinite(r2)
+            state[live[done]] = 1
+            state[live[bad]] = 3
+            keep = ~(done | bad)
+            live, ai, bi, ry, rz = live[keep], ai[keep], bi[keep], ry[keep], rz[keep]
+            if not len(live):
+                break
+            env = self._env(ai, bi)
+            ya, yb = self._dPa[1](**env), self._dPb[1](**env)
+            za, zb = self._dPa[2](**env), self._dPb[2](**env)
+            with np.errstate(all="ignore"):
+                det = ya * zb - yb * za
+                da = -(zb * ry - yb * rz) / det
+                db = -(ya * rz - za * ry) / det
+            reach = np.maximum(np.abs(da) / ra, np.abs(db) / rb) / 0.1
+            ok = np.isfinite(reach)
+            shrink = np.where(reach > 1.0, 1.0 / np.where(ok, np.maximum(reach, 1.0), 1.0), 1.0)
+            na, nb = self._wrap(ai + da * shrink, bi + db * shrink)
+            far = ~(self.periodic[0] | ((na > a0 - 0.25 * ra) & (na < a1 + 0.25 * ra)))
+            far |= ~(self.periodic[1] | ((nb > b0 - 0.25 * rb) & (nb < b1 + 0.25 * rb)))
+            state[live[~ok]] = 3
+            state[live[ok & far]] = 2
+            a[live], b[live] = na, nb
+            keep = ok & ~far
+            live = live[keep]
+            if not len(live):
+                break
+        state[live] = 3
+        ea, eb = 1e-9 * ra, 1e-9 * rb
+        conv = state == 1
+        inside = conv & (a >= a0 - ea) & (a <= a1 + ea) & (b >= b0 - eb) & (b <= b1 + eb)
+        out = (state == 2) | (conv & ~inside)
+        a = np.where(inside, np.clip(a, a0, a1), np.nan)
+        b = np.where(inside, np.clip(b, b0, b1), np.nan)
+        self._last.batch = (ty.copy(), tz.copy(), a.copy(), b.copy())
+        todo = ~(inside | out)
+        return a, b, todo
 
     def _clip(self, a, b):
         a, b = self._wrap(a, b)
@@ -325,6 +420,127 @@ class ParametricSurface(Surface):
         else:
             a, b = self._closest(np.stack([x, y, z], axis=-1))
         return self.normal_at(a, b)
+
+    @functools.cached_property
+    def _second(self):
+        """Second derivatives of (x, y, z) in the parameters, each as
+        (aa, ab, bb); None where they are too complex to build."""
+        pa, pb = self.parameters
+        try:
+            return tuple(
+                (da.diff(pa), da.diff(pb), db.diff(pb))
+                for da, db in zip(self._dPa, self._dPb, strict=True)
+            )
+        except ExpressionError:
+            return None
+
+    def scalar_derivatives(self):
+        """A function (x, y, z) mm -> (gradient (3,), Hessian (xx, xy, xz, yy,
+        yz, zz)) of F_mm = (x - X(y, z)) / scale in floats, X the graph's
+        height (the implicit form of the explicit surfaces, whose normal is
+        this surface's), or None for a surface that is not a graph.
+
+        (alpha, beta) above (y, z) come from Newton steps in floats, started
+        from the previous call's answer (a centroid integration queries
+        consecutive points); X's derivatives follow by the chain rule,
+        grad X = x_p J^-1 and Hess X = J^-T (x_pp - X_y y_pp - X_z z_pp) J^-1
+        with J = d(y, z)/d(alpha, beta). It raises one of
+        ``expr.ScalarDomain`` where the caller must use the vectorized normal
+        instead: no convergence, a singular J (a pole, a vertical tangent),
+        a point outside the parameter rectangle."""
+        if not self.is_graph or self._second is None:
+            return None
+        s = self.scale
+        s2 = s**2
+        X, Y, Z = (e.scalar for e in self._P)
+        xa, ya, za = (e.scalar for e in self._dPa)
+        xb, yb, zb = (e.scalar for e in self._dPb)
+        (xaa, xab, xbb), (yaa, yab, ybb), (zaa, zab, zbb) = (
+            tuple(e.scalar for e in row) for row in self._second
+        )
+        (a0, a1), (b0, b1) = self.alpha_range, self.beta_range
+        ra, rb = a1 - a0, b1 - b0
+        ea, eb = 1e-9 * ra, 1e-9 * rb
+        qa, qb = 0.25 * ra, 0.25 * rb
+        per_a, per_b = self.periodic
+        tol2 = (1e-13 * self._size_eq) ** 2
+        tree, grid, cell = self._tree, self._grid_params, self._cell
+        last = [math.nan, math.nan, math.nan, math.nan]  # y, z, alpha, beta of the last answer
+
+        def solve(ty: float, tz: float, a: float, b: float, steps: int):
+            used = 0
+            for _ in range(steps):
+                p = (a, b)
+                ry, rz = Y(p) - ty, Z(p) - tz
+                used += 2
+                if ry * ry + rz * rz <= tol2:
+                    return a, b, used
+                j11, j12, j21, j22 = ya(p), yb(p), za(p), zb(p)
+                used += 4
+                det = j11 * j22 - j12 * j21
+                da = -(j22 * ry - j12 * rz) / det
+                db = -(j11 * rz - j21 * ry) / det
+                reach = max(abs(da) / ra, abs(db) / rb) / 0.1
+                if reach > 1.0:
+                    da, db = da / reach, db / reach
+                a, b = a + da, b + db
+                if per_a:
+                    a = a0 + math.fmod(a - a0, ra) + (ra if a < a0 else 0.0)
+                if per_b:
+                    b = b0 + math.fmod(b - b0, rb) + (rb if b < b0 else 0.0)
+            charge_evaluations(used)
+            raise ArithmeticError("no convergence")
+
+        def derivatives(x: float, y: float, z: float):
+            ty, tz = y / s, z / s
+            try:
+                if not abs(ty - last[0]) + abs(tz - last[1]) <= cell:
+                    raise ArithmeticError("no warm start")
+                a, b, used = solve(ty, tz, last[2], last[3], _WARM_STEPS)
+            except ArithmeticError:
+                k = int(tree.query((ty, tz))[1])
+                a, b, used = solve(ty, tz, float(grid[0][k]), float(grid[1][k]), _FAST_STEPS)
+            if not (per_a or a0 - qa <= a <= a1 + qa) or not (per_b or b0 - qb <= b <= b1 + qb):
+                charge_evaluations(used)
+                raise ArithmeticError("far outside the parameter rectangle")
+            # inside, clipped as parameters_of clips; just outside (an
+            # integrator's stage past the rim), the expressions' continuation,
+            # as the explicit and implicit forms' derivatives continue past D
+            if per_a or a0 - ea <= a <= a1 + ea:
+                a = a if per_a else min(max(a, a0), a1)
+            if per_b or b0 - eb <= b <= b1 + eb:
+                b = b if per_b else min(max(b, b0), b1)
+            last[:] = ty, tz, a, b
+            p = (a, b)
+            charge_evaluations(used + 15)
+            j11, j12, j21, j22 = ya(p), yb(p), za(p), zb(p)
+            det = j11 * j22 - j12 * j21
+            # J^-1 = [[i11, i12], [i21, i22]] (rows: alpha, beta; columns: y, z)
+            i11, i12, i21, i22 = j22 / det, -j12 / det, -j21 / det, j11 / det
+            pa_, pb_ = xa(p), xb(p)
+            Xy = pa_ * i11 + pb_ * i21
+            Xz = pa_ * i12 + pb_ * i22
+            maa = xaa(p) - Xy * yaa(p) - Xz * zaa(p)
+            mab = xab(p) - Xy * yab(p) - Xz * zab(p)
+            mbb = xbb(p) - Xy * ybb(p) - Xz * zbb(p)
+            # Hess X = J^-T M J^-1
+            Xyy = i11 * (maa * i11 + mab * i21) + i21 * (mab * i11 + mbb * i21)
+            Xyz = i11 * (maa * i12 + mab * i22) + i21 * (mab * i12 + mbb * i22)
+            Xzz = i12 * (maa * i12 + mab * i22) + i22 * (mab * i12 + mbb * i22)
+            return ([1.0 / s, -Xy / s, -Xz / s],
+                    [0.0, 0.0, 0.0, -Xyy / s2, -Xyz / s2, -Xzz / s2])
+
+        return derivatives
+
+    def __getstate__(self):
+        # the warm start is per thread and per process: not part of the surface
+        state = self.__dict__.copy()
+        state.pop("_last", None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._last = threading.local()
 
     def _closest(self, p):
         """Parameters of the nearest surface point (Gauss-Newton from the nearest sample)."""
