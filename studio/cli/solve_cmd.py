@@ -22,6 +22,16 @@ def add_parser(subparsers) -> None:
     )
     add_design_arguments(p)
     p.add_argument("--json", metavar="OUT", help="write the solve document here (- for stdout)")
+    p.add_argument("--path-json", metavar="OUT",
+                   help="write the converged states along the release path (fractions, "
+                   "positions, frames, strain, heights, flags; docs/path-json.md) here")
+    p.add_argument("--animation", metavar="OUT.gif|OUT.mp4",
+                   help="render the release path off-screen as a GIF or MP4 (gui extra)")
+    p.add_argument("--animation-colour", choices=("strain", "height"), default="strain",
+                   help="colour the animation by strain (%%) or by the height above the "
+                   "substrate (mm); default strain")
+    p.add_argument("--frames", type=int, default=41, metavar="N",
+                   help="animation frames, uniform in the release fraction (default 41)")
 
 
 def _summary(out: dict) -> str:
@@ -71,9 +81,47 @@ def run(args: argparse.Namespace) -> int:
         out["manufacturing"] = manufacturing(sim.build, sim.max_strain)
     except (DesignError, SimulationError) as exc:
         raise UserError(str(exc)) from None
+    path_lines = _release_outputs(args, doc, surface)
     if args.json is None:
-        return write_stdout(_summary(out) + "\n")
+        return write_stdout("\n".join([_summary(out), *path_lines]) + "\n")
     write_json(args.json, out, "solve")
     return 0
+
+
+def _release_outputs(args: argparse.Namespace, doc, surface) -> list[str]:
+    """--path-json and --animation: the release path's states (one more
+    solve along stops), written for scripts and/or rendered; summary lines."""
+    if not (args.path_json or args.animation):
+        return []
+    from studio.assembly.path_states import release_path
+    from studio.geometry.errors import StudioInputError
+
+    if args.animation and not args.animation.lower().endswith((".gif", ".mp4")):
+        raise UserError(f"--animation {args.animation!r}: the file must end in .gif or .mp4")
+    try:
+        path = release_path(doc, surface=surface)
+    except StudioInputError as exc:
+        raise UserError(f"release path: {exc}") from None
+    lines = [f"release path: {path.n_states} states kept ({path.solves} solves, interpolation "
+             f"within {path.interp_tol:.3g} mm), flags below the substrate at "
+             f"{_fractions(path.dip_fractions)}, contact at {_fractions(path.contact_fractions)}"]
+    if args.path_json:
+        write_json(args.path_json, path.to_document(), "solve")
+    if args.animation:
+        try:
+            from studio.export.animation import write_animation
+        except ImportError as exc:
+            raise UserError(f"--animation needs the gui extra (pyvista, imageio): {exc}") from None
+        try:
+            n = write_animation(path, args.animation, frames=args.frames,
+                                colour=args.animation_colour)
+        except StudioInputError as exc:
+            raise UserError(str(exc)) from None
+        lines.append(f"animation: {n} frames written to {args.animation}")
+    return lines
+
+
+def _fractions(values) -> str:
+    return "none" if len(values) == 0 else ", ".join(f"{v:.3g}" for v in values)
 
 
