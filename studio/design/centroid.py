@@ -317,6 +317,19 @@ class CentroidLine:
         s = S - self.s_back
         out = np.empty((len(S), 5))
         back = s < 0.0
+        if self.symmetric and back.any():
+            # both halves from the forward one in one evaluation (its cost is
+            # per call as much as per point)
+            out[:] = self.forward(np.abs(s)).T
+            y = out[back]
+            y[:, 0] = 2.0 * self.start_u - y[:, 0]
+            if self.half_map == (-1.0, -1.0):
+                y[:, 3:] = 2.0 * self.start_yz - y[:, 3:]
+            else:
+                _map_flat(y, self.half_map, self.start_psi, self.start_psi, self.start_yz,
+                          reverse=True)
+            out[back] = y
+            return out
         if (~back).any():
             out[~back] = self.forward(s[~back]).T
         if back.any():
@@ -657,14 +670,30 @@ def _integrate_centroid(
     "spectral" insists on collocation.
     """
     U = path.length
-    lift = surface.lift
     u0 = float(path.knots[start_knot])
     y0, z0 = path.points[start_knot]
-    X0 = float(np.asarray(lift(np.array([y0]), np.array([z0]))).ravel()[0])
+    half_map = (float(half_map[0]), float(half_map[1]))
+    if symmetric and half_map != (-1.0, -1.0) and method != "rk":
+        raise ValueError("a mirror-symmetric half is integrated by method 'rk' only")
+    spectral = False
+    if symmetric and method in ("auto", "spectral"):
+        inner = path.breaks[(path.breaks > u0 + 1e-9 * U) & (path.breaks < U * (1 - 1e-9))]
+        spectral = not len(inner)  # one cubic piece: analytic, collocation converges fast
+    guide_yz = None
+    if spectral:
+        from studio.design.spectral import GUIDE_POINTS
+
+        guide_yz = path.evaluate(np.linspace(u0, U, GUIDE_POINTS))[0]
+    # the start, both ends and the collocation's guide in one lift: an implicit
+    # surface's lift costs ~0.4 ms a call whatever the points, and is pointwise,
+    # so the values are those of separate calls
+    ends = path.points[[0, -1]]
+    pts = np.concatenate([[[y0, z0]], ends] + ([guide_yz] if guide_yz is not None else []))
+    lifted = np.asarray(surface.lift(pts[:, 0], pts[:, 1]), dtype=float).ravel()
+    X0 = float(lifted[0])
     if not np.isfinite(X0):
         raise DesignError(f"the centre point ({y0:g}, {z0:g}) lies outside D")
-    ends = path.points[[0, -1]]
-    x_ends = np.asarray(lift(ends[:, 0], ends[:, 1]), dtype=float).ravel()
+    x_ends = lifted[1:3].copy()
     scale = max(U, abs(X0), 1e-9)
     # the rim normally lies on the platform; near a vertical rim lift() turns
     # rounding into ~sqrt(eps) r of height, which must not move the end event
@@ -677,24 +706,19 @@ def _integrate_centroid(
             f"the surface has no normal over the centre point ({y0:g}, {z0:g}) mm: its gradient "
             "is not finite there (an overflow, 0/0 or inf - inf)"
         )
-    half_map = (float(half_map[0]), float(half_map[1]))
-    if symmetric and half_map != (-1.0, -1.0) and method != "rk":
-        raise ValueError("a mirror-symmetric half is integrated by method 'rk' only")
-    if symmetric and method in ("auto", "spectral"):
-        inner = path.breaks[(path.breaks > u0 + 1e-9 * U) & (path.breaks < U * (1 - 1e-9))]
-        if not len(inner):  # one cubic piece: analytic, collocation converges fast
-            from studio.design.spectral import solve_half, spectral_tolerance
+    if spectral:
+        from studio.design.spectral import solve_half, spectral_tolerance
 
-            half = solve_half(field, path, u0, X0, psi0, np.array([y0, z0]), U, x_ends[1],
-                              spectral_tolerance(rtol))
-            if half is not None:
-                return CentroidLine(
-                    path=path, field=field, backward=None, forward=half, s_back=half.length,
-                    s_fwd=half.length, start_u=u0, start_yz=np.array([y0, z0]), symmetric=True,
-                    start_psi=psi0,
-                )
-        if method == "spectral":
-            raise DesignError("the spectral solver cannot solve this centroid line")
+        half = solve_half(field, path, u0, X0, psi0, np.array([y0, z0]), U, x_ends[1],
+                          spectral_tolerance(rtol), guide=(guide_yz, lifted[3:]))
+        if half is not None:
+            return CentroidLine(
+                path=path, field=field, backward=None, forward=half, s_back=half.length,
+                s_fwd=half.length, start_u=u0, start_yz=np.array([y0, z0]), symmetric=True,
+                start_psi=psi0,
+            )
+    if symmetric and method == "spectral":
+        raise DesignError("the spectral solver cannot solve this centroid line")
     rhs = _ScalarRhs(field, path, analytic=analytic)
     state0 = np.array([u0, X0, psi0, y0, z0])
     s_max = 3.0 * U + 3.0 * abs(X0) + 1.0

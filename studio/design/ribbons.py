@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -200,7 +200,8 @@ def build_ribbon0(
     S_fine = np.linspace(0.0, Ls, every * design.elements + 1)
     states = line.state(S_fine)
     nodes = slice(None, None, every)
-    target = target_ribbon(line, S_fine[nodes], states[nodes], n, a)
+    rho_hold = hold_radius(line, a)
+    target = target_ribbon(line, S_fine[nodes], states[nodes], n, a, rho_hold)
     thickness = thickness_of(design.thickness, Ls)
     if check:
         slender = slenderness_problem(thickness, Ls)
@@ -208,7 +209,7 @@ def build_ribbon0(
             raise DesignError(slender)
     flat_ref, psi_ref = flat_state(states[[0, -1]], line.start_yz, 0.0)
     beta, ends = end_loads(target, psi_ref, flat_ref, line.start_yz, design.release)
-    full_fine = state_width(line, S_fine, states, hold_radius(line, a), n, a)
+    full_fine = state_width(line, S_fine, states, rho_hold, n, a)
     if check:
         fold = outline_fold(S_fine, states[:, 2], full_fine)
         if fold:
@@ -229,6 +230,18 @@ def _rotation_x(angle: float) -> np.ndarray:
 def rotate_ribbon(ribbon: Ribbon, index: int, angle: float, center) -> Ribbon:
     """``ribbon`` turned by ``angle`` (rad) about the X axis through O = (0, *center)."""
     return rotated_ribbons(ribbon, [index], [angle], center)[0]
+
+
+def _replaced(obj, changes: dict):
+    """``dataclasses.replace(obj, **changes)`` for the frozen, field-only
+    dataclasses of a ribbon (no __post_init__, no init=False fields), without
+    re-running __init__: replace's keyword processing was ~40 % of turning a
+    star's n - 1 copies."""
+    new = object.__new__(type(obj))
+    d = new.__dict__
+    d.update(obj.__dict__)
+    d.update(changes)
+    return new
 
 
 def rotated_ribbons(ribbon: Ribbon, indices, angles, center) -> list[Ribbon]:
@@ -257,9 +270,9 @@ def rotated_ribbons(ribbon: Ribbon, indices, angles, center) -> list[Ribbon]:
                                             ("axis", vec))} for e in ribbon.ends]
     out = []
     for k in range(K):
-        target = replace(t, **{name: v[k] for name, v in tf.items()})
-        precursor = replace(p, **{name: v[k] for name, v in pf.items()})
-        ends = tuple(replace(e, **{name: v[k] for name, v in f.items()})
+        target = _replaced(t, {name: v[k] for name, v in tf.items()})
+        precursor = _replaced(p, {name: v[k] for name, v in pf.items()})
+        ends = tuple(_replaced(e, {name: v[k] for name, v in f.items()})
                      for e, f in zip(ribbon.ends, ef, strict=True))
         out.append(Ribbon(index=int(indices[k]), angle=ribbon.angle + float(angles[k]),
                           target=target, precursor=precursor, ends=ends))

@@ -59,10 +59,12 @@ def hold_radius(line: CentroidLine, a: float) -> float:
 
 
 def target_ribbon(
-    line: CentroidLine, S, states, n_ribbons: int, central_fraction: float
+    line: CentroidLine, S, states, n_ribbons: int, central_fraction: float,
+    rho_hold: float | None = None,
 ) -> TargetRibbon:
     """The target at nodes S (mm) of the integrated centroid ``line``, whose ODE
-    ``states`` (m, 5) at S are given (one dense evaluation serves every use)."""
+    ``states`` (m, 5) at S are given (one dense evaluation serves every use);
+    ``rho_hold`` is ``hold_radius(line, central_fraction)`` if the caller has it."""
     S = np.asarray(S, dtype=float)
     Ls = line.length
     g = local_geometry(line.field, line.path, states[:, 0], states[:, 1])
@@ -76,7 +78,8 @@ def target_ribbon(
     # e1* opposite to e1 (a concave stretch, the sinusoid's outer ring) is pi,
     # whatever sign the rounding gave kappa1
     theta = np.where(theta < -np.pi + 1e-9, theta + 2.0 * np.pi, theta)
-    rho_hold = hold_radius(line, central_fraction)
+    if rho_hold is None:
+        rho_hold = hold_radius(line, central_fraction)
     width = state_width(line, S, states, rho_hold, n_ribbons, central_fraction)
     return TargetRibbon(
         S=S,
