@@ -316,7 +316,7 @@ def segment_crosses_triangle(p, q, a, b, c):
         qv = np.cross(s, e1)
         v = inv * _dot(d, qv)
         t = inv * _dot(e2, qv)
-    return ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1)
+        return ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1)
 
 
 def triangle_distance(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -466,6 +466,24 @@ def section_heights(points: np.ndarray, triads: np.ndarray, width: np.ndarray,
             - 0.5 * width * np.abs(triads[:, 0, 1]) + 0.5 * thickness)
 
 
+def state_flags(points, triads, widths, arc, thickness: float, held, substrate_tol: float,
+                joints=None) -> tuple[np.ndarray, np.ndarray]:
+    """The flags of one state of the whole design (see the module docstring).
+
+    Per ribbon k: points (N_k, 3) mm, triads (N_k, 3, 3), widths (N_k,) mm,
+    arc (N_k,) reference arc length mm, held (N_k,) bool: bonded ends (not
+    tested against the substrate). Returns (dips (K, 3) rows ribbon, node,
+    height mm; contacts (K, 5) as ribbon_contacts).
+    """
+    rows = []
+    for k, (p, T, w, h_) in enumerate(zip(points, triads, widths, held, strict=True)):
+        h = section_heights(p, T, w, thickness)
+        low = np.flatnonzero((h < -substrate_tol) & ~np.asarray(h_, dtype=bool))
+        rows.append(np.column_stack([np.full(low.size, k), low, h[low]]))
+    dips = np.vstack(rows) if rows else np.zeros((0, 3))
+    return dips, ribbon_contacts(points, triads, widths, arc, thickness, joints)
+
+
 # ------------------------------------------------------------------ states
 class _State:
     """The solver's arrays at one state, in the shape ribbon_triads reads."""
@@ -580,7 +598,7 @@ def release_path(design, *, surface=None, spacing: float = SPACING,
         ev.assemble(want_k=False)
         strain = ev.max_strain()
         tri = ribbon_triads(build, st, parts)
-        pts_f, tri_f, dip_rows = [], [], []
+        pts_f, tri_f, held = [], [], []
         for k, copy in enumerate(build.copies):
             s = slot[copy.source]
             nodes = parts[s]
@@ -594,12 +612,12 @@ def release_path(design, *, surface=None, spacing: float = SPACING,
             H[k].append(h)
             pts_f.append(p)
             tri_f.append(T)
-            low = np.flatnonzero((h < -stol) & ~support[nodes])
-            dip_rows += [(k, i, h[i]) for i in low]
-        dips.append(np.array(dip_rows, dtype=float).reshape(-1, 3))
+            held.append(support[nodes])
         if joints is None:
             joints = _joints(pts_f, size)
-        contacts.append(ribbon_contacts(pts_f, tri_f, widths, arcs, t, joints))
+        d, c = state_flags(pts_f, tri_f, widths, arcs, t, held, stol, joints)
+        dips.append(d)
+        contacts.append(c)
     report(1.0, "done")
     name = getattr(getattr(sim.design, "surface", None), "name", None) or ""
     return ReleasePath(
