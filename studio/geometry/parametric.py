@@ -26,12 +26,19 @@ import threading
 import numpy as np
 
 from studio.geometry.errors import shown
-from studio.geometry.expr import MAX_NUMBER, ExpressionError, charge_evaluations
+from studio.geometry.expr import (
+    MAX_NUMBER,
+    ExpressionError,
+    charge_evaluations,
+    constant_value,
+)
 from studio.geometry.graph import (
     as_pair,
     as_point,
     field_expression,
     positive,
+    ray_exit,
+    refine_boundary,
     split_points,
     surface_name,
 )
@@ -60,6 +67,7 @@ class ParametricSurface(Surface):
         parameters=("alpha", "beta"),
         center=None,
         name: str | None = None,
+        plane=None,
     ):
         if name is not None:
             self.name = surface_name(name)
@@ -76,6 +84,11 @@ class ParametricSurface(Surface):
         self.alpha_range = as_pair(alpha_range, "alpha_range")
         self.beta_range = as_pair(beta_range, "beta_range")
         self._center_given = None if center is None else as_point(center, "center")
+        # the assembly plane x = plane (equation units): the surface is trimmed
+        # to x >= plane and lowered onto x = 0 (None: as written, untrimmed)
+        self.plane_spec = plane
+        self.trimmed = plane is not None
+        self._plane = constant_value(plane, "plane") if self.trimmed else 0.0
         try:
             self._P = tuple(
                 field_expression(t, self.parameters, key, order=1)
@@ -101,7 +114,10 @@ class ParametricSurface(Surface):
     def evaluate(self, alpha, beta) -> np.ndarray:
         """Surface points (..., 3) mm at parameters (alpha, beta)."""
         a, b = np.broadcast_arrays(np.asarray(alpha, dtype=float), np.asarray(beta, dtype=float))
-        return self.scale * self._xyz(self._P, a, b)
+        P = self._xyz(self._P, a, b)
+        if self.trimmed:
+            P[..., 0] -= self._plane
+        return self.scale * P
 
     def tangents(self, alpha, beta) -> tuple[np.ndarray, np.ndarray]:
         """dP/dalpha and dP/dbeta (..., 3), mm per radian (per parameter unit)."""
@@ -167,6 +183,13 @@ class ParametricSurface(Surface):
                 f"{self.name}: the surface reaches a coordinate of {big:.3g} at {pa} = "
                 f"{A[i]:.4g}, {pb} = {B[i]:.4g}, beyond {MAX_NUMBER:g} equation units"
             )
+        if self.trimmed:
+            top = float(np.max(P[..., 0]))
+            if not top > self._plane:
+                raise SurfaceError(
+                    f"{self.name}: plane {shown(self.plane_spec)} lies at or above the whole "
+                    f"surface (its highest point is x = {top:.4g}): nothing stands above it"
+                )
         ta, tb = self._xyz(self._dPa, A, B), self._xyz(self._dPb, A, B)
         det = ta[..., 1] * tb[..., 2] - ta[..., 2] * tb[..., 1]
         inner = det[1:-1, 1:-1]
@@ -205,6 +228,10 @@ class ParametricSurface(Surface):
 
     def parameters_of(self, y, z) -> tuple[np.ndarray, np.ndarray]:
         """(alpha, beta) above (y, z) mm, NaN outside D (graphs only)."""
+        return self._params(y, z, trim=True)
+
+    def _params(self, y, z, trim: bool) -> tuple[np.ndarray, np.ndarray]:
+        """``parameters_of``; ``trim`` False keeps the part below the plane."""
         if not self.is_graph:
             raise SurfaceError(
                 f"{self.name} is not a graph over the YZ plane (the Jacobian of (y, z) in "
@@ -220,6 +247,11 @@ class ParametricSurface(Surface):
         idx = np.nonzero(ok)[0]
         if len(idx):
             A[idx], B[idx] = self._invert(ty[idx], tz[idx])
+            if self.trimmed and trim:
+                keep = np.nonzero(np.isfinite(A))[0]
+                low = self._P[0](**self._env(A[keep], B[keep])) < self._plane
+                A[keep[low]] = np.nan
+                B[keep[low]] = np.nan
         return A.reshape(shape), B.reshape(shape)
 
     def _wrap(self, a, b):
@@ -409,14 +441,16 @@ class ParametricSurface(Surface):
 
     def lift(self, y, z) -> np.ndarray:
         a, b = self.parameters_of(y, z)
-        return self.scale * self._P[0](**self._env(a, b))
+        return self.scale * (self._P[0](**self._env(a, b)) - self._plane)
 
     def normal(self, points: np.ndarray) -> np.ndarray:
         """e1 at surface points (N, 3): the normal above (y, z) for graphs (x is
         not used), the normal at the nearest surface point otherwise."""
         x, y, z = split_points(points)
         if self.is_graph:
-            a, b = self.parameters_of(y, z)
+            # a trimmed surface's normal continues below its plane, as the
+            # implicit and explicit forms' gradients continue past D
+            a, b = self._params(y, z, trim=False)
         else:
             a, b = self._closest(np.stack([x, y, z], axis=-1))
         return self.normal_at(a, b)
@@ -545,6 +579,7 @@ class ParametricSurface(Surface):
     def _closest(self, p):
         """Parameters of the nearest surface point (Gauss-Newton from the nearest sample)."""
         q = np.asarray(p, dtype=float).reshape(-1, 3) / self.scale
+        q[:, 0] += self._plane
         A, B = self._grid_params
         P = self._xyz(self._P, A, B)
         from scipy.spatial import cKDTree
@@ -602,6 +637,13 @@ class ParametricSurface(Surface):
 
     @functools.cached_property
     def domain(self) -> Domain:
+        pts = self._edge_polygon()
+        if self.trimmed:
+            return self._trimmed_domain(pts)
+        return Domain(boundary=pts, center=self._center_mm(Domain(pts, np.zeros(2))))
+
+    def _edge_polygon(self) -> np.ndarray:
+        """The images of the rectangle's edges as one CCW polygon (M, 2) mm."""
         samples = self._edge_samples
         total = sum(length for _, _, length, _ in samples)
         rings = []
@@ -616,13 +658,16 @@ class ParametricSurface(Surface):
         area = 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1])
         if area < 0:
             pts = pts[::-1].copy()
-        return Domain(boundary=pts, center=self._center_mm(Domain(pts, np.zeros(2))))
+        return pts
 
     def _center_mm(self, provisional: Domain) -> np.ndarray:
         if self._center_given is not None:
             c = np.array(self._center_given) * self.scale
             if not np.isfinite(self.lift(c[0], c[1])):
-                raise SurfaceError(f"{self.name}: the centre {tuple(c / self.scale)} is not in D")
+                below = f" (below plane {shown(self.plane_spec)})" if self.trimmed else ""
+                raise SurfaceError(
+                    f"{self.name}: the centre {tuple(c / self.scale)} is not in D{below}"
+                )
             return c
         b = provisional.boundary
         y, z = b[:, 0], b[:, 1]
@@ -635,12 +680,119 @@ class ParametricSurface(Surface):
         (a0, a1), (b0, b1) = self.alpha_range, self.beta_range
         return self.evaluate(0.5 * (a0 + a1), 0.5 * (b0 + b1))[1:].copy()
 
+    def _liftable(self, y, z) -> np.ndarray:
+        return np.isfinite(self.lift(y, z))
+
+    def _trimmed_domain(self, untrimmed: np.ndarray) -> Domain:
+        """D of the trimmed surface, found as the graph forms find theirs: rim
+        points on rays from the centre O (the untrimmed rule for O, or the
+        sample nearest the rectangle's centre that stands above the plane),
+        refined where the boundary bends; D must be star-shaped about O."""
+        c = self._center_mm(Domain(untrimmed, np.zeros(2)))
+        if not self._liftable(c[0], c[1]):
+            c = self._trimmed_start()
+        angles = np.linspace(0.0, 2.0 * np.pi, 64, endpoint=False)
+        _, star = ray_exit(self._liftable, c, angles, self._reach(c), self.name)
+        if not star.all():
+            bad = float(angles[np.argmin(star)])
+            raise SurfaceError(
+                f"{self.name}: D above plane {shown(self.plane_spec)} is not star-shaped about "
+                f"({c[0]:.4g}, {c[1]:.4g}) mm: the ray at angle {bad:.3g} rad leaves and "
+                "re-enters it; give a center"
+            )
+        boundary = refine_boundary(lambda t: self._trimmed_rims(t, c), c)
+        return Domain(boundary=boundary, center=np.asarray(c, dtype=float).copy())
+
+    def _trimmed_start(self) -> np.ndarray:
+        (a0, a1), (b0, b1) = self.alpha_range, self.beta_range
+        A, B = np.meshgrid(np.linspace(a0, a1, 33), np.linspace(b0, b1, 33), indexing="ij")
+        P = self.evaluate(A, B)
+        above = P[..., 0] > 0.0
+        if not above.any():  # pragma: no cover - _sample refused it
+            raise SurfaceError(f"{self.name}: nothing stands above plane {shown(self.plane_spec)}")
+        mid = np.array([0.5 * (a0 + a1), 0.5 * (b0 + b1)])
+        k = np.argmin(np.where(above, np.hypot(A - mid[0], B - mid[1]), np.inf))
+        i, j = np.unravel_index(k, A.shape)
+        return P[i, j, 1:].copy()
+
+    def _reach(self, c) -> float:
+        pts = np.vstack([pts for _, pts, _, _ in self._edge_samples])
+        return float(np.max(np.hypot(pts[:, 0] - c[0], pts[:, 1] - c[1]))) * 1.01 + 1e-9
+
+    def _trimmed_rims(self, angles, c) -> np.ndarray:
+        """Distances (M,) mm from c along the rays at ``angles`` to the rim of
+        the trimmed D: the untrimmed rim where it stands at or above the
+        plane, else the root of the untrimmed height minus the plane before
+        it (Illinois steps, to the last floating-point step, on the side
+        inside D). Assumes D star-shaped about c, as ``domain`` checks."""
+        angles = np.atleast_1d(np.asarray(angles, dtype=float))
+        d = np.column_stack([np.cos(angles), np.sin(angles)])
+        rim = self._edge_rims(angles, c)
+        hi = np.einsum("ij,ij->i", rim - c, d)
+        # the exact edge point may round outside the rectangle: just inside it
+        hi_in = hi * (1.0 - 1e-12)
+
+        out = hi.copy()
+        q = c + hi_in[:, None] * d
+        a, b = self._params(q[:, 0], q[:, 1], trim=False)
+        fhi = self._P[0](**self._env(a, b)) - self._plane
+        low = ~(fhi >= 0.0)  # below the plane at the untrimmed rim (or no height there)
+        if not low.any():
+            return out
+        idx = np.nonzero(low)[0]
+        dd = d[idx]
+
+        def h(t):
+            q = c + t[:, None] * dd
+            a, b = self._params(q[:, 0], q[:, 1], trim=False)
+            v = self._P[0](**self._env(a, b)) - self._plane
+            return np.where(np.isfinite(v), v, -1.0)  # no height: outside
+
+        lo = np.zeros(len(idx))
+        flo = h(lo)
+        if not np.all(flo >= 0.0):
+            bad = float(angles[idx[np.argmin(flo >= 0.0)]])
+            raise SurfaceError(
+                f"{self.name}: the ray at angle {bad:.4g} rad starts below plane "
+                f"{shown(self.plane_spec)}"
+            )
+        hi2 = hi_in[idx].copy()
+        fh = h(hi2)
+        side = np.zeros(len(idx), dtype=np.int8)
+        for _ in range(200):
+            live = hi2 - lo > 4.0 * np.finfo(float).eps * np.maximum(hi2, 1e-300)
+            if not live.any():
+                break
+            with np.errstate(all="ignore"):
+                t = hi2 - fh * (hi2 - lo) / (fh - flo)
+            mid = 0.5 * (lo + hi2)
+            t = np.where(np.isfinite(t) & (t > lo) & (t < hi2), t, mid)
+            ft = h(t)
+            up = ft >= 0.0
+            # Illinois: halve the stale end's value when the same end moves twice
+            flo = np.where(live & ~up & (side == -1), 0.5 * flo, flo)
+            fh = np.where(live & up & (side == 1), 0.5 * fh, fh)
+            lo = np.where(live & up, t, lo)
+            flo = np.where(live & up, ft, flo)
+            hi2 = np.where(live & ~up, t, hi2)
+            fh = np.where(live & ~up, ft, fh)
+            side = np.where(live, np.where(up, 1, -1), side).astype(np.int8)
+        out[idx] = lo
+        return out
+
     def rim_points(self, angles) -> np.ndarray:
         """Exact rim points (M, 2) for the rays from O at ``angles``: the first
         crossing with an edge image, refined by bisection on the edge parameter
-        to rounding."""
+        to rounding (for a trimmed surface: bisected on membership)."""
         angles = np.atleast_1d(np.asarray(angles, dtype=float))
         c = self.domain.center
+        if self.trimmed:
+            d = self._trimmed_rims(angles, c)
+            return np.column_stack([c[0] + d * np.cos(angles), c[1] + d * np.sin(angles)])
+        return self._edge_rims(angles, c)
+
+    def _edge_rims(self, angles, c) -> np.ndarray:
+        """Where the rays from c (mm) at ``angles`` first cross an edge image (M, 2)."""
         d = np.column_stack([np.cos(angles), np.sin(angles)])  # (M, 2)
         eps = 1e-12 * self._size_eq * self.scale
         best = np.full((len(angles), 2), np.nan)
@@ -703,6 +855,8 @@ class ParametricSurface(Surface):
         b = np.linspace(*self.beta_range, max(int(n_beta), 2))
         A, B = np.meshgrid(a, b, indexing="ij")
         P = self.evaluate(A, B)
+        if self.trimmed:  # the part below the plane is not the surface (NaN, as off D)
+            P[P[..., 0] < 0.0] = np.nan
         return P[..., 0], P[..., 1], P[..., 2]
 
     def spec(self) -> dict:
@@ -719,6 +873,8 @@ class ParametricSurface(Surface):
             out["parameters"] = list(self.parameters)
         if self._center_given is not None:
             out["center"] = list(self._center_given)
+        if self.trimmed:
+            out["plane"] = self.plane_spec
         if self.name != type(self).name:
             out["name"] = self.name
         return out

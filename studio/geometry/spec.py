@@ -4,7 +4,8 @@ A spec is ``{"kind": ..., ...}`` with the constructor arguments of that kind:
 
 - ``implicit``: F, side, scale, optional region, center, extent, height, name
 - ``explicit``: f, y_range, z_range, scale, optional clip_to_platform, region, center, name
-- ``parametric``: x, y, z, alpha_range, beta_range, scale, optional parameters, center, name
+- ``parametric``: x, y, z, alpha_range, beta_range, scale, optional parameters, center, name,
+  plane (the assembly plane x = plane: trimmed to x >= plane and lowered onto x = 0)
 - ``revolution``: control_points, scale, optional name
 
 Numbers in ranges may be constant text ("-pi/3"). Unknown kinds or keys, and
@@ -37,7 +38,7 @@ KINDS = {
     "parametric": (
         ParametricSurface,
         ("x", "y", "z", "alpha_range", "beta_range"),
-        ("scale", "parameters", "center", "name"),
+        ("scale", "parameters", "center", "name", "plane"),
         {"x": "x_text", "y": "y_text", "z": "z_text"},
     ),
     "revolution": (
