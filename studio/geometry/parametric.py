@@ -853,11 +853,59 @@ class ParametricSurface(Surface):
         n_beta = n_alpha if n_beta is None else n_beta
         a = np.linspace(*self.alpha_range, max(int(n_alpha), 2))
         b = np.linspace(*self.beta_range, max(int(n_beta), 2))
+        if self.trimmed:
+            fitted = self._trimmed_grid(a, len(b), along=1)
+            if fitted is None:
+                P = self._trimmed_grid(b, len(a), along=0)
+                if P is not None:
+                    P = P.transpose(1, 0, 2)
+            else:
+                P = fitted
+            if P is not None:
+                return P[..., 0], P[..., 1], P[..., 2]
         A, B = np.meshgrid(a, b, indexing="ij")
         P = self.evaluate(A, B)
         if self.trimmed:  # the part below the plane is not the surface (NaN, as off D)
             P[P[..., 0] < 0.0] = np.nan
         return P[..., 0], P[..., 1], P[..., 2]
+
+    def _trimmed_grid(self, fixed, n: int, along: int):
+        """A grid of the trimmed surface: for each value of one parameter
+        (``fixed``), n points over the other's longest interval above the
+        plane (its ends bisected onto the plane); None if a value has none."""
+        ranges = (self.alpha_range, self.beta_range)
+        lo, hi = ranges[along]
+        t = np.linspace(lo, hi, 257)
+
+        def height(f, u):
+            a, b = (f, u) if along == 1 else (u, f)
+            return self._P[0](**self._env(a, b)) - self._plane
+
+        F, T = np.meshgrid(fixed, t, indexing="ij")
+        up = height(F, T) >= 0.0
+        ends = np.empty((len(fixed), 2))
+        for i, row in enumerate(up):
+            if not row.any():
+                return None
+            edges = np.diff(np.concatenate([[0], row.astype(int), [0]]))
+            starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+            k = int(np.argmax(stops - starts))
+            ends[i] = t[starts[k]], t[stops[k]]
+        out_lo = np.where(ends[:, 0] > lo, ends[:, 0] - (t[1] - t[0]), lo)
+        out_hi = np.where(ends[:, 1] < hi, ends[:, 1] + (t[1] - t[0]), hi)
+        inn = ends.copy()
+        for _ in range(52):  # both ends onto the plane, on the side above it
+            for j, out in ((0, out_lo), (1, out_hi)):
+                mid = 0.5 * (inn[:, j] + out)
+                ok = height(fixed, mid) >= 0.0
+                inn[:, j] = np.where(ok, mid, inn[:, j])
+                out[:] = np.where(ok, out, mid)
+        s = np.linspace(0.0, 1.0, n)
+        U = inn[:, :1] + s[None, :] * (inn[:, 1:] - inn[:, :1])
+        Fx = np.broadcast_to(np.asarray(fixed)[:, None], U.shape)
+        P = self.evaluate(Fx, U) if along == 1 else self.evaluate(U, Fx)
+        P[..., 0] = np.maximum(P[..., 0], 0.0)  # the bisected ends: on the plane to rounding
+        return P
 
     def spec(self) -> dict:
         out = {
