@@ -144,13 +144,16 @@ def test_slices_that_cannot_reach_the_plane_are_refused_saying_where():
     assert "along Y" in msg and "x = 0" in msg and "(y, z) = (" in msg and "\n" not in msg
     with pytest.raises(DesignError, match="along Y"):
         build_sliced(along_y, surface)
-    # eq. 27 as printed never reaches the platform
-    d27 = strategy_named("sliced").default_design("general-27")
+    # eq. 27 as printed (its preset without the plane it stands on) never reaches the platform
+    printed = {k: v for k, v in resolve_surface("general-27").spec().items() if k != "plane"}
+    d27 = SlicedDesign(surface=printed)
     with pytest.raises(DesignError, match=r"never meets the assembly plane x = 0 .* mm above"):
         build_sliced(d27)
-    # eq. 29's cone band touches the platform only along its seam
-    d29 = strategy_named("sliced").default_design("general-29")
-    with pytest.raises(DesignError, match=r"only along the line from \(-24"):
+    # eq. 29's cone band touches the platform only along its seam: no chord
+    # rises between two ends on it (its rings do: tests/design/test_sliced_rings.py)
+    d29 = SlicedDesign(surface="general-29", n_slices=4, family="chords")
+    with pytest.raises(DesignError, match=r"only along the line from \(-24.*no chord can rise.*"
+                                          r"family 'lines'"):
         build_sliced(d29)
 
 
