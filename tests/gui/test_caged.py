@@ -50,11 +50,11 @@ def test_gallery_offers_the_caged_presets_and_greys_only_the_sliced_ones(make_wi
     for name in ("ellipsoid", "ellipsoid-printed", "caged-23", "caged-24"):
         assert panel.designable(name), name
         assert "(not yet)" not in panel.preset_item(name).text()
-    # the sliced strategy (Sec. 3) designs the arch and eqs. 26, 28; eq. 27 never
-    # reaches the platform and eq. 29 touches it only along its seam
-    for name in ("arch", "general-26", "general-28"):
+    # the sliced strategy (Sec. 3) designs the arch and eqs. 26, 27 (on its
+    # plane x = 0.5), 28; eq. 29 touches the platform only along its seam
+    for name in ("arch", "general-26", "general-27", "general-28"):
         assert panel.designable(name), name
-    for name in ("general-27", "general-29"):
+    for name in ("general-29",):
         assert not panel.designable(name), name
         assert "assembly plane x = 0" in panel.preset_item(name).toolTip()
 

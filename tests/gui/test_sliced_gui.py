@@ -27,9 +27,9 @@ def test_the_arch_opens_as_a_sliced_framework_with_every_handle(make_window, qtb
     panel = w.surface_panel
     qtbot.waitUntil(lambda: not panel.thumb_timer.isActive(), timeout=60_000)
     assert panel.designable("arch") and "(not yet)" not in panel.preset_item("arch").text()
-    # eq. 27 as printed never reaches the platform: greyed, and the tooltip says so
-    assert not panel.designable("general-27")
-    assert "never meets the assembly plane" in panel.preset_item("general-27").toolTip()
+    # eq. 27 stands on its plane x = 0.5 (docs/surfaces.md, trimmed surfaces)
+    assert panel.designable("general-27")
+    assert "(not yet)" not in panel.preset_item("general-27").text()
     _double_click_preset(qtbot, panel, "arch")
     doc = w.state.document
     assert core.surface_key(doc) == "arch" and core.strategy_name(doc) == "sliced"

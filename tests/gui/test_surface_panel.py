@@ -140,7 +140,7 @@ def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
     qtbot.waitUntil(lambda: not panel.thumb_timer.isActive(), timeout=60_000)
     designable = {"hemisphere", "paraboloid", "sinusoid", "drum",  # central
                   "ellipsoid", "ellipsoid-printed", "caged-23", "caged-24",  # caged
-                  "arch", "general-26", "general-28"}  # sliced
+                  "arch", "general-26", "general-27", "general-28"}  # sliced
     for name in core.preset_names():
         item = panel.preset_item(name)
         if name in designable:
@@ -151,18 +151,18 @@ def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
             assert item.foreground().color().name() == "#808080"
             assert item.toolTip().startswith("not designable: the surface ")
             assert "assembly plane x = 0" in item.toolTip()
-    assert "never meets" in panel.preset_item("general-27").toolTip()
+    assert "only along the line" in panel.preset_item("general-29").toolTip()
 
     # double-clicking one explains instead of half-loading it
     doc_before = w.state.document
     messages = []
     w.statusBar().messageChanged.connect(messages.append)
-    _double_click_preset(qtbot, panel, "general-27")
+    _double_click_preset(qtbot, panel, "general-29")
     assert w.state.document is doc_before and w.undo_stack.count() == 0
-    assert any("preset general-27 is not designable: the surface never meets" in m
+    assert any("preset general-29 is not designable: the surface meets" in m
                for m in messages)
-    assert "general-27 is not designable" in panel.gallery_message.text()
-    assert [e for e in w.messages.find("surface") if "general-27" in e.text]
+    assert "general-29 is not designable" in panel.gallery_message.text()
+    assert [e for e in w.messages.find("surface") if "general-29" in e.text]
     # loading a designable one afterwards clears the refusal
     w.set_surface("paraboloid", "preset paraboloid")
     assert core.surface_key(w.state.document) == "paraboloid"
