@@ -168,6 +168,9 @@ def carried_start(start: Solution, model: FrameModel,
     return x, np.einsum("nij,nkj->nik", T, p.T0)
 
 
+#: why a step predicted by extrapolation is re-taken with the tangent predictor
+UNSTABLE_EXTRAPOLATION = "unstable after the extrapolation predictor"
+
 #: how many times a flat ribbon's path is restarted with a 3x stronger upward bias
 IMPERFECTION_RETRIES = 2
 
@@ -246,6 +249,19 @@ class Options:
     #: size. The second-order predictor term is not used (two assemblies
     #: per step, no gain).
     mixed_newton: bool = True
+    #: with the mixed Newton, predict a step by extrapolating the last
+    #: extrapolate + 1 accepted states (positions, rotations and the local
+    #: deformations the tangent's stresses come from) as polynomials in the
+    #: rotation factor g, instead of the tangent predictor; 0: always the
+    #: tangent predictor. Why: along g the shape is close to a quadratic
+    #: (the supports' translations lam U = g^2 U exactly), so the quadratic
+    #: lands 10-100x closer to the next state than the tangent predictor
+    #: (whose first correction was ~25 % of it); taking the stresses from
+    #: the same extrapolation rather than linearizing them along that long
+    #: increment is what lets Newton converge from there in 1-3 corrections
+    #: (hemisphere design: 47 -> 23 linear solves). Not across a fading
+    #: imperfection (its load is not smooth in lam at imperfection_end).
+    extrapolate: int = 2
 
 
 def _upward_bias(p: Prepared, c: float, substrate: bool) -> np.ndarray | None:
@@ -354,6 +370,11 @@ class PathSolver:
         self._pending = (None, 1.0)
         pm = self.opt.path_memory
         self.memory = (p.joints.size > 0 and not self.mixed) if pm is None else bool(pm)
+        #: accepted states of this branch (x, Rg, g, plocal), the last ones,
+        #: for the extrapolation predictor; filled by run_path only
+        self.history: list[tuple[np.ndarray, np.ndarray, float, np.ndarray]] = []
+        self.extrapolated = False  # the last step was predicted by extrapolation
+        self.tangent_next = False  # predict the next step with the tangent
 
     # ------------------------------------------------------------------ basics
     def load(self, lam: float) -> np.ndarray:
@@ -493,6 +514,7 @@ class PathSolver:
         mu = 0.0
         res_prev = math.inf
         back = 0  # back-offs of the current increment (line search)
+        polished = False
         xs = Rs = None
         s = 1.0
         for it in range(max_iter + 1):
@@ -528,6 +550,18 @@ class PathSolver:
                         break
                     mu *= 4.0
                 shift = mu
+            if ((res <= 1.0 and (last <= opt.utol or res <= 1e-3)) or (loose and res <= loose_ratio)
+                    or (res <= 1e3 and last <= 1e-3 * opt.utol)):  # stalled on round-off
+                if (not loose and not shifted and res > 1e-3 and not polished
+                        and last > 1e-3 * opt.utol and it < max_iter):
+                    # a final state let through by its small increment: one
+                    # more correction (the tangent is at hand). Where Newton
+                    # happened to land at res ~ 1e-3 or at ~1 decided a
+                    # reaction's accuracy (case F's end force: 1e-12 or 3e-9
+                    # EI/L, both within rtol), and the extrapolation
+                    # predictor changed where it lands
+                    polished = True
+                    res = 2.0  # fall through to the correction below
             if ((res <= 1.0 and (last <= opt.utol or res <= 1e-3)) or (loose and res <= loose_ratio)
                     or (res <= 1e3 and last <= 1e-3 * opt.utol)):  # stalled on round-off
                 if shifted and shift != 0.0:
@@ -581,11 +615,57 @@ class PathSolver:
         d[p.free] = d_f * self._limit(d_f, 0.5)
         self._advance(d, 1.0)
 
+    def _remember(self) -> None:
+        """Keep the current (accepted) state for the extrapolation predictor:
+        the last extrapolate + 1 of them, none while an imperfection fades."""
+        k = self.opt.extrapolate
+        if k <= 0 or (self.f_imp is not None and self.lam < self.imp_end):
+            return
+        self.history.append((self.x.copy(), self.Rg.copy(), self.g, self.plocal.copy()))
+        del self.history[:-(k + 1)]
+
+    def extrapolate(self, g_new: float) -> None:
+        """Move to the Lagrange extrapolation in g of the remembered states
+        (the current one last), the prescribed DOFs by self.dp exactly, and
+        give the next tangent the extrapolated local deformations as its
+        stresses (the mixed Newton's, see Options.extrapolate)."""
+        h = self.history
+        s = [e[2] for e in h]
+        weights = []
+        for j in range(len(h)):
+            w = 1.0
+            for m in range(len(h)):
+                if m != j:
+                    w *= (g_new - s[m]) / (s[j] - s[m])
+            weights.append(w)
+        d = np.zeros(self.x.size * 2)
+        dj = np.empty_like(d)
+        self.plt[:] = weights[-1] * h[-1][3]
+        for j in range(len(h) - 1):
+            relative_spins(h[j][1], self.Rg, dj)  # spins taking Rg to state j's
+            dj.reshape(-1, 6)[:, :3] = h[j][0] - self.x
+            d += weights[j] * dj
+            self.plt += weights[j] * h[j][3]
+        pd = self.p.pdofs
+        d[pd] = self.dp[pd]
+        apply_increment(self.x, self.Rg, d, 1.0)
+        self.nt_on = True
+
     def step(self, lam_new: float, loose: bool = False) -> tuple[bool, int]:
-        """Predictor and Newton from the current state to lam_new."""
+        """Predictor and Newton from the current state to lam_new; returns
+        (converged, linear solves: the tangent predictor's counts as one)."""
         g_new = self.gfun(lam_new)
         h = lam_new - self.lam
         self._set_dp(h, g_new - self.g)
+        self.extrapolated = (self.mixed_on and not self.tangent_next
+                             and len(self.history) >= 2
+                             and np.array_equal(self.history[-1][0], self.x))
+        self.tangent_next = False
+        if self.extrapolated:
+            self.extrapolate(g_new)
+            self.lam, self.g = lam_new, g_new
+            self._pending = (None, 1.0)
+            return self.newton(lam_new, self.opt.max_iter, loose=loose, stall=True)
         self.predict(lam_new)
         xp = self.x.copy()
         Rp = self.Rg.copy()
@@ -666,6 +746,13 @@ class PathSolver:
         Returns (accepted, reason if not, branch switched)."""
         switched = False
         if self.opt.require_stable and not self.is_stable():
+            if self.extrapolated:
+                # near a critical point the extrapolation can land beyond
+                # it, where the tangent path stops: the step is re-taken
+                # with the tangent predictor before any branch is switched
+                # (the sliced general-28 took another stable branch at lam
+                # 0.0014 otherwise)
+                return False, UNSTABLE_EXTRAPOLATION, False
             if not self.recover():
                 return False, "unstable and no stable state along the lowest eigenmode", False
             switched = True
@@ -706,6 +793,9 @@ class PathSolver:
         if self.f_imp is not None and self.lam < self.imp_end < lam_end:
             stops.add(self.imp_end)  # land exactly where the bias is gone
         stops = sorted(stops)
+        self.history.clear()
+        self.assemble(want_k=False)  # this state's own local deformations
+        self._remember()
         dlam = opt.dlam0
         cap = math.inf  # path_memory: bound on the next step after a failed one
         prev_inc = None
@@ -737,6 +827,9 @@ class PathSolver:
             if not ok:
                 self.restore(before)
                 self.record.rejected_steps += 1
+                if reason == UNSTABLE_EXTRAPOLATION:
+                    self.tangent_next = True
+                    continue
                 if self.mixed and not self.mixed_on and reason == "Newton did not converge":
                     # the first step from the reference: where the consistent
                     # tangent diverges (the eq. 22 framework, twisted ends)
@@ -751,6 +844,9 @@ class PathSolver:
                 continue
             prev_inc = self.x - before[0]
             self.mixed_on = self.mixed
+            if switched:
+                self.history.clear()  # another branch: its states do not extrapolate
+            self._remember()
             self.corr, self.corr_h = (None, 1.0) if switched else self._pending
             self.record.load_factors.append(self.lam)
             self.record.iterations.append(it)

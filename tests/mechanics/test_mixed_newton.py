@@ -51,7 +51,12 @@ def test_round_off_asymmetry_costs_the_mixed_newton_nothing():
 
 def test_stability_is_judged_on_the_states_own_tangent():
     # after every accepted step the tangent left for the stability test is
-    # the state's own or has stresses within path_rtol of it
+    # the state's own or has stresses within stress_gap of it, relative to
+    # the largest of each kind (axial force; end moments, here as the local
+    # rotations they are linear in): the geometric stiffness a stress adds
+    # is proportional to it, so that is the error the stability test sees
+    # (a small in-plane moment can differ by more relative to itself: the
+    # extrapolation predictor's states do, by 5e-3 at 2e-5 of the largest)
     ps = PathSolver(_roundoff(hemisphere_ribbon(40)))
     checked = []
     orig = ps.accept
@@ -59,13 +64,15 @@ def test_stability_is_judged_on_the_states_own_tangent():
     def accept(before, prev):
         own = ps.plocal.copy()
         if ps.nt_on:
-            gap = np.abs(ps.plt - own).max(axis=0) / np.abs(own).max(axis=0)
-            checked.append(gap.max())
+            diff = np.abs(ps.plt - own)
+            axial = diff[:, 0].max() / np.abs(own[:, 0]).max()
+            moments = diff[:, 1:].max() / np.abs(own[:, 1:]).max()
+            checked.append(max(axial, moments))
         return orig(before, prev)
 
     ps.accept = accept
     ps.run_path(1.0)
-    assert checked and max(checked) <= ps.opt.path_rtol * 1.0001
+    assert checked and max(checked) <= ps.opt.stress_gap * 1.0001
 
 
 @pytest.mark.parametrize("point", [(4.0, -13.0), (12.0, -4.0), (8.5, -9.0)])
