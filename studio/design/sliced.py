@@ -34,8 +34,9 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
+from scipy.interpolate import make_interp_spline
 
-from studio.design.caged import detect_mirrors
+from studio.design.caged import detect_mirrors, mirror_points
 from studio.design.central import WIDTH_MAX, WIDTH_MIN, check_release, thickness_of
 from studio.design.errors import DesignError
 from studio.design.fields import float_array, nested_tuples
@@ -55,7 +56,13 @@ SPREAD = 0.9
 N_SLICES = (2, 32)
 MIRRORS = ("along", "across")
 KEYS = ("name", "n_slices", "direction", "cuts", "widths", "connector_width", "symmetry",
-        "central_fraction", "thickness", "release", "wedge")
+        "central_fraction", "thickness", "release", "wedge", "family", "seam_gap")
+#: slice families: straight chords of D, or the surface's own parameter lines
+#: (eq. 29's rings t = const, which touch the plane at one point only)
+FAMILIES = ("chords", "lines")
+#: default gap (mm) between the two bonded ends of a slice that closes on
+#: itself (a ring cut open where it touches the platform): two wedges side by side
+SEAM_GAP = 2.0
 #: an end counts as on the plane x = 0 below this fraction of D's extent
 PLANE_TOL = 1e-3
 #: a slice's middle must stand this fraction of D's extent above the plane
@@ -98,6 +105,8 @@ class SlicedDesign:
     elements: int = 60
     release: str = "radial"
     wedge: str = "incline"
+    family: str | None = None
+    seam_gap: float = SEAM_GAP
 
     strategy: ClassVar[str] = "sliced"
 
@@ -153,13 +162,21 @@ class SlicedDesign:
             raise DesignError(f"wedge must be 'incline' or 'full', got {shown(self.wedge)}")
         if not isinstance(self.material, Material):
             raise DesignError(f"material must be a Material, got {shown(self.material)}")
+        if self.family is not None and self.family not in FAMILIES:
+            raise DesignError(f"family must be one of {list(FAMILIES)} or null, got "
+                              f"{shown(self.family)}")
+        g = finite_number(self.seam_gap, "seam_gap")
+        if not g > 0.0:
+            raise DesignError(f"seam_gap must be positive (mm), got {g}")
+        object.__setattr__(self, "seam_gap", g)
 
     def __hash__(self) -> int:
         surface = self.surface if isinstance(self.surface, str) else json.dumps(
             self.surface, sort_keys=True)
         return hash((surface, self.n_slices, self.direction, self.cuts, self.widths,
                      self.connector_width, self.symmetry, self.central_fraction,
-                     self.thickness, self.material, self.elements, self.release, self.wedge))
+                     self.thickness, self.material, self.elements, self.release, self.wedge,
+                     self.family, self.seam_gap))
 
     @property
     def n_ribbons(self) -> int:
@@ -180,6 +197,8 @@ class SlicedDesign:
             "thickness": self.thickness,
             "release": self.release,
             "wedge": self.wedge,
+            "family": self.family,
+            "seam_gap": self.seam_gap,
         }
 
 
@@ -373,9 +392,11 @@ def plane_problem(surface, direction: float, n_slices: int) -> str | None:
             f"{z:.3g}) mm, where the surface stands x = {x[0, e]:.3g} mm above the plane)")
 
 
-def ground_problem(surface) -> str | None:
+def ground_problem(surface, chords_only: bool = False) -> str | None:
     """Why no slice can bond to the platform because D's boundary nowhere
-    stands on the plane x = 0 (eq. 27 as printed), or None."""
+    stands on the plane x = 0 (eq. 27 as printed), or only along one line
+    that no parameter line stands on at both ends (``chords_only``: that no
+    chord can), or None."""
     rim = np.asarray(surface.domain.boundary, dtype=float)
     x = lift_near(surface, rim)
     ground = np.isfinite(x) & (np.abs(x) <= PLANE_TOL * _extent(surface))
@@ -389,9 +410,13 @@ def ground_problem(surface) -> str | None:
         # that line, flat on the platform (eq. 29's band touches along its seam)
         lo, hi = g[np.argmin(rel @ np.linalg.svd(rel)[2][0])], g[np.argmax(rel @ np.linalg.svd(
             rel)[2][0])]
+        lines = line_band(surface, SEAM_GAP) is not None
+        if lines and not chords_only:
+            return None  # its parameter lines stand on that line at both ends (eq. 29's rings)
         return (f"the surface meets the assembly plane x = 0 only along the line from "
-                f"({lo[0]:.3g}, {lo[1]:.3g}) to ({hi[0]:.3g}, {hi[1]:.3g}) mm, so no slice can "
-                "rise between two ends on the platform")
+                f"({lo[0]:.3g}, {lo[1]:.3g}) to ({hi[0]:.3g}, {hi[1]:.3g}) mm, so no "
+                f"{'chord' if lines else 'slice'} can rise between two ends on the platform"
+                + (" (its parameter lines can: family 'lines')" if lines else ""))
     k = int(np.nanargmin(np.where(np.isfinite(x), x, np.nan)))
     return (f"the surface never meets the assembly plane x = 0 on the boundary of D: its lowest "
             f"boundary point ({rim[k, 0]:.3g}, {rim[k, 1]:.3g}) mm stands x = {x[k]:.3g} mm "
@@ -412,6 +437,226 @@ def is_open(surface) -> bool:
     return bool(on.any() and np.mean(~on) >= OPEN_SHARE)
 
 
+# ------------------------------------------- slices along parameter lines
+
+
+def _is_parametric(surface) -> bool:
+    return all(callable(getattr(surface, a, None)) for a in ("evaluate", "parameters_of")) and \
+        bool(getattr(surface, "is_graph", False))
+
+
+def _ranges(surface) -> tuple[tuple[float, float], tuple[float, float]]:
+    return tuple(map(float, surface.alpha_range)), tuple(map(float, surface.beta_range))
+
+
+def _along_ends(surface, across: int, b, gap: float) -> tuple[np.ndarray, np.ndarray]:
+    """The along parameter's values (m,) at the two ends of the lines whose
+    across parameter is b (m,): the whole range, or, where a line closes on
+    itself (its two ends one point, as eq. 29's rings at the seam), the range
+    less gamma at each end, gamma = gap / (2 |dP/d(along)|) (rad or parameter
+    units): the two bonded ends then lie ``gap`` mm apart (to first order)."""
+    b = np.atleast_1d(np.asarray(b, dtype=float))
+    rng = _ranges(surface)
+    lo, hi = rng[1 - across]
+    a0, a1 = np.full(b.shape, lo), np.full(b.shape, hi)
+    p0 = _line_points(surface, across, b, a0)
+    p1 = _line_points(surface, across, b, a1)
+    closed = np.linalg.norm(p0 - p1, axis=-1) <= 1e-6 * _extent(surface)
+    if closed.any():
+        tangents = surface.tangents(*_params(across, b, a0))
+        speed = np.linalg.norm(tangents[1 - across], axis=-1)
+        gamma = np.where(closed, 0.5 * gap / np.maximum(speed, 1e-300), 0.0)
+        a0, a1 = a0 + gamma, a1 - gamma
+    return a0, a1
+
+
+def _params(across: int, b, a) -> tuple[np.ndarray, np.ndarray]:
+    """(alpha, beta) of the points at across value b and along value a."""
+    return (np.asarray(a, float), np.asarray(b, float)) if across == 1 else (
+        np.asarray(b, float), np.asarray(a, float))
+
+
+def _line_points(surface, across: int, b, a) -> np.ndarray:
+    """Surface points (m, 3) mm of the parameter lines at across value b, along value a."""
+    return np.asarray(surface.evaluate(*_params(across, b, a)), dtype=float).reshape(-1, 3)
+
+
+def _lines_on_plane(surface, across: int, b, gap: float) -> np.ndarray:
+    """Whether the parameter lines at across values b stand on the plane x = 0
+    at both ends and rise above it at their middle."""
+    b = np.asarray(b, dtype=float)
+    e0, e1 = _along_ends(surface, across, b, gap)
+    tol = PLANE_TOL * _extent(surface)
+    x0 = _line_points(surface, across, b, e0)[:, 0]
+    x1 = _line_points(surface, across, b, e1)[:, 0]
+    xm = _line_points(surface, across, b, 0.5 * (e0 + e1))[:, 0]
+    return (np.isfinite(x0) & np.isfinite(x1) & (np.abs(x0) <= tol) & (np.abs(x1) <= tol)
+            & np.isfinite(xm) & (xm > RISE * _extent(surface)))
+
+
+def line_band(surface, gap: float) -> tuple[int, float, float] | None:
+    """The parameter lines of a parametric graph that stand on the plane x = 0
+    at both ends: (across, b_lo, b_hi), ``across`` the index of the parameter
+    held constant along a line (1: beta, the lines run along alpha) and
+    [b_lo, b_hi] the widest interval of its values whose lines do (edges
+    found by bisection, the range's own ends kept); memoised per surface.
+    None if the surface has no such lines."""
+    if not _is_parametric(surface):
+        return None
+    memo = _memo(surface)
+    key = ("sliced-lines", float(gap))
+    if key in memo:
+        return memo[key]
+    best = None
+    for across in (1, 0):
+        lo, hi = _ranges(surface)[across]
+        b = lo + (np.arange(_BAND_SAMPLES) + 0.5) / _BAND_SAMPLES * (hi - lo)
+        ok = _lines_on_plane(surface, across, b, gap)
+        if not ok.any():
+            continue
+        edges = np.diff(np.concatenate([[0], ok.astype(int), [0]]))
+        starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+        k = int(np.argmax(stops - starts))
+        i0, i1 = int(starts[k]), int(stops[k])
+        good = np.array([b[i0], b[i1]])
+        bad = np.array([b[i0 - 1] if i0 > 0 else lo, b[i1 + 1] if i1 < len(b) - 1 else hi])
+        for _ in range(30):
+            mid = 0.5 * (good + bad)
+            m = _lines_on_plane(surface, across, mid, gap)
+            good, bad = np.where(m, mid, good), np.where(m, bad, mid)
+        # a run reaching the range's end keeps it: the lines there are D's edge
+        b_lo = lo if i0 == 0 and _lines_on_plane(surface, across, [lo], gap)[0] else good[0]
+        b_hi = hi if i1 == len(b) - 1 and _lines_on_plane(surface, across, [hi], gap)[0] \
+            else good[1]
+        share = (b_hi - b_lo) / (hi - lo)
+        if best is None or share > best[0] + 1e-9:
+            best = (share, (across, float(b_lo), float(b_hi)))
+    out = None if best is None else best[1]
+    memo[key] = out
+    return out
+
+
+def _ground_is_line(surface) -> bool:
+    """Whether the surface meets the plane x = 0 on D's boundary only along one line."""
+    rim = np.asarray(surface.domain.boundary, dtype=float)
+    x = lift_near(surface, rim)
+    ground = np.isfinite(x) & (np.abs(x) <= PLANE_TOL * _extent(surface))
+    g = rim[ground]
+    if len(g) < 3:
+        return False
+    spread = np.linalg.svd(g - g.mean(axis=0), compute_uv=False) / math.sqrt(len(g))
+    return bool(spread[-1] <= RISE * _extent(surface))
+
+
+def family_of(design: SlicedDesign, surface) -> str:
+    """The design's slice family: as set, or "lines" for a parametric graph that
+    meets the plane along one line only and whose parameter lines stand on it
+    at both ends (eq. 29), else "chords"."""
+    if design.family is not None:
+        return design.family
+    memo = _memo(surface)
+    key = ("slice-family", design.seam_gap)
+    if key not in memo:
+        memo[key] = "lines" if (_ground_is_line(surface)
+                                and line_band(surface, design.seam_gap) is not None) else "chords"
+    return memo[key]
+
+
+@dataclass(frozen=True)
+class LineSlicing:
+    """Slices along the surface's parameter lines: slice k lies about the line
+    whose across parameter (index ``across``: 1 holds beta, the lines run along
+    alpha) is offsets[k], its strip [offsets[k] -+ delta / 2] in parameter
+    units; r in [0, 1] runs along the line between its two bonded ends."""
+
+    across: int
+    offsets: np.ndarray
+    delta: float
+    gap: float
+    surface: object = field(compare=False, repr=False)
+    direction: float = float("nan")
+
+    @property
+    def center(self) -> np.ndarray:
+        return np.asarray(self.surface.domain.center, dtype=float)
+
+    def across_value(self, k: int, line: int, s):
+        """Across parameter of line ``line`` of slice k at s."""
+        sign = 1.0 if line == 0 else -1.0
+        return self.offsets[k] + sign * np.asarray(s, float) * 0.5 * self.delta
+
+    def s_of(self, k: int, line: int, b):
+        sign = 1.0 if line == 0 else -1.0
+        return sign * (np.asarray(b, float) - self.offsets[k]) / (0.5 * self.delta)
+
+    def yz(self, b, r) -> np.ndarray:
+        """(y, z) mm of the points at across values b and line coordinates r (m,)."""
+        b = np.atleast_1d(np.asarray(b, float))
+        e0, e1 = _along_ends(self.surface, self.across, b, self.gap)
+        a = e0 + np.asarray(r, float) * (e1 - e0)
+        return _line_points(self.surface, self.across, b, a)[:, 1:]
+
+    def br(self, yz) -> tuple[np.ndarray, np.ndarray]:
+        """(b, r) of points (m, 2) mm: NaN off D."""
+        yz = np.asarray(yz, float).reshape(-1, 2)
+        alpha, beta = self.surface.parameters_of(yz[:, 0], yz[:, 1])
+        b, a = (beta, alpha) if self.across == 1 else (alpha, beta)
+        e0, e1 = _along_ends(self.surface, self.across, np.where(np.isfinite(b), b, 0.0),
+                             self.gap)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return b, (a - e0) / (e1 - e0)
+
+
+def line_slicing(design: SlicedDesign, surface) -> LineSlicing:
+    """The slicing along parameter lines; DesignError if no such lines stand on the plane."""
+    found = line_band(surface, design.seam_gap)
+    if found is None:
+        why = "the surface is not a parametric graph" if not _is_parametric(surface) else (
+            "none of its parameter lines stands on the assembly plane x = 0 at both ends "
+            f"(with the ends {design.seam_gap:g} mm apart where a line closes on itself)")
+        raise DesignError(f"family 'lines': {why}")
+    across, lo, hi = found
+    delta = (hi - lo) / design.n_slices
+    offsets = lo + (np.arange(design.n_slices) + 0.5) * delta
+    return LineSlicing(across, offsets, delta, design.seam_gap, surface)
+
+
+#: points of a cutting line along a parameter line per gap between sample
+#: points: a cubic through (y, z) points a quarter of that gap apart keeps to
+#: the parameter line within ~1e-3 of a strip (at a half it strays ~20 %)
+LINE_SUBDIVISION = 4
+
+
+def dense_line_points(sl: LineSlicing, cuts) -> np.ndarray:
+    """Each cutting line of ``cuts`` (n, 2, 5, 2) followed along the surface's
+    parameter lines, (n, 2, 4 m + 1, 2) mm with m = LINE_SUBDIVISION: its
+    across parameter interpolated in r (a cubic through its five sample
+    points), evaluated at the sample points and m - 1 points between each
+    two; a line of constant across value is a parameter line (eq. 29's ring),
+    which a cubic through five (y, z) points would cut across."""
+    cuts = np.asarray(cuts, float)
+    n, m = cuts.shape[0], LINE_SUBDIVISION
+    b, r = sl.br(cuts.reshape(-1, 2))
+    b, r = b.reshape(n, 2, 5), r.reshape(n, 2, 5)
+    if not (np.all(np.isfinite(b)) and np.all(np.isfinite(r))):
+        j = int(np.flatnonzero(~(np.isfinite(b) & np.isfinite(r)).ravel())[0])
+        raise DesignError(f"sample point {point_name(j)} lies off every parameter line of D")
+    out = np.empty((n, 2, 4 * m + 1, 2))
+    frac = np.arange(m) / m
+    for k in range(n):
+        for ln in (0, 1):
+            rr = r[k, ln]
+            if np.any(np.diff(rr) <= 0.0):
+                raise DesignError(f"slice {k + 1}: the sample points of cutting line {ln + 1} "
+                                  "are not in order along the slice")
+            rd = np.append((rr[:-1, None] + frac[None, :] * np.diff(rr)[:, None]).ravel(),
+                           rr[-1])
+            bd = make_interp_spline(rr, b[k, ln], k=3)(rd)
+            out[k, ln] = sl.yz(bd, rd)
+            out[k, ln, 0::m] = cuts[k, ln]  # the sample points themselves, not their round trip
+    return out
+
+
 def direction_of(design: SlicedDesign, surface) -> float:
     """The design's slice direction (rad): as set, or the candidate whose band
     of chords ending on the plane x = 0 covers the largest share of D's
@@ -422,7 +667,7 @@ def direction_of(design: SlicedDesign, surface) -> float:
     memo = _memo(surface)
     key = "slice-direction"
     if key not in memo:
-        ground = ground_problem(surface)
+        ground = ground_problem(surface, chords_only=True)
         if ground:
             raise DesignError(ground)
         best, share, first = None, 0.0, None
@@ -483,7 +728,9 @@ class Slicing:
 
 
 def slicing(design: SlicedDesign, surface) -> Slicing:
-    """The slices' frame (direction chosen or set)."""
+    """The slices' frame (direction chosen or set; a LineSlicing for the family "lines")."""
+    if family_of(design, surface) == "lines":
+        return line_slicing(design, surface)
     direction = direction_of(design, surface)
     offsets, delta = slice_offsets(surface, direction, design.n_slices)
     return Slicing(direction, np.asarray(surface.domain.center, float), offsets, delta)
@@ -492,6 +739,16 @@ def slicing(design: SlicedDesign, surface) -> Slicing:
 def points_at(surface, sl: Slicing, ks, lines, s, r) -> np.ndarray:
     """(y, z) mm of sample points given by slice, line, s and r (arrays (m,))."""
     ks, lines = np.asarray(ks, int), np.asarray(lines, int)
+    if isinstance(sl, LineSlicing):
+        b = np.array([sl.across_value(k, ln, sv) for k, ln, sv in zip(
+            ks, lines, np.asarray(s, float), strict=True)])
+        out = sl.yz(b, r)
+        bad = ~np.all(np.isfinite(out), axis=1)
+        if bad.any():
+            j = int(np.flatnonzero(bad)[0])
+            raise DesignError(f"slice {ks[j] + 1}: cutting line {lines[j] + 1} at parameter "
+                              f"{b[j]:.4g} lies off the surface")
+        return out
     b = np.array([sl.across(k, ln, sv) for k, ln, sv in zip(ks, lines, np.asarray(s, float),
                                                               strict=True)])
     a01 = chords(surface, sl.direction, b)
@@ -508,6 +765,11 @@ def points_at(surface, sl: Slicing, ks, lines, s, r) -> np.ndarray:
 def coordinates(surface, sl: Slicing, cuts) -> tuple[np.ndarray, np.ndarray]:
     """(s, r) of every sample point of ``cuts`` (n, 2, 5, 2), flat (n * 10,)."""
     flat = np.asarray(cuts, float).reshape(-1, 2)
+    ks = np.arange(len(flat)) // 10
+    lines = (np.arange(len(flat)) // 5) % 2
+    if isinstance(sl, LineSlicing):
+        b, r = sl.br(flat)
+        return np.array([sl.s_of(k, ln, bv) for k, ln, bv in zip(ks, lines, b, strict=True)]), r
     d, n = frame(sl.direction)
     rel = flat - sl.center
     a, b = rel @ d, rel @ n
@@ -535,9 +797,17 @@ def snap_ends(cuts, surface, sl: Slicing) -> np.ndarray:
     """The cuts with A and D moved onto D's boundary along their chords."""
     out = np.array(cuts, dtype=float)
     flat = out.reshape(-1, 2)
-    _, n = frame(sl.direction)
     j = np.array([index(k, ln, e) for k in range(out.shape[0]) for ln in (0, 1)
                   for e in END_SLOTS])
+    if isinstance(sl, LineSlicing):
+        b, _ = sl.br(flat[j])
+        if not np.all(np.isfinite(b)):
+            bad = j[int(np.flatnonzero(~np.isfinite(b))[0])]
+            raise DesignError(f"sample point {point_name(bad)} ({flat[bad, 0]:.4g}, "
+                              f"{flat[bad, 1]:.4g}) lies outside D")
+        flat[j] = sl.yz(b, np.where(j % 5 == 0, 0.0, 1.0))
+        return flat.reshape(out.shape)
+    _, n = frame(sl.direction)
     b = (flat[j] - sl.center) @ n
     a01 = chords(surface, sl.direction, b)
     d, _ = frame(sl.direction)
@@ -562,6 +832,8 @@ def mirrors_of(design: SlicedDesign, surface) -> tuple[str, ...]:
     in the slices' frame (only when the slices run along an axis)."""
     if design.symmetry is not None:
         return design.symmetry
+    if family_of(design, surface) == "lines":
+        return line_mirrors(design, surface)
     direction = direction_of(design, surface)
     ang = math.degrees(direction) % 180.0
     found = detect_mirrors(surface)
@@ -573,6 +845,30 @@ def mirrors_of(design: SlicedDesign, surface) -> tuple[str, ...]:
         out += ["along"] if "y" in found else []
         out += ["across"] if "z" in found else []
     return tuple(sorted(out))
+
+
+def line_mirrors(design: SlicedDesign, surface) -> tuple[str, ...]:
+    """The surface's "y"/"z" mirrors read on its parameter lines: "along" where
+    the mirror takes every line to itself reversed (r -> 1 - r; eq. 29's z),
+    "across" where it swaps the lines at b and b_lo + b_hi - b; checked at
+    sample points to 1e-6 of D's size."""
+    sl = line_slicing(design, surface)
+    lo = sl.offsets[0] - 0.5 * sl.delta
+    hi = sl.offsets[-1] + 0.5 * sl.delta
+    b = lo + np.array([0.2, 0.5, 0.8]) * (hi - lo)
+    r = np.array([0.1, 0.3, 0.45])
+    bb, rr = np.repeat(b, len(r)), np.tile(r, len(b))
+    p = sl.yz(bb, rr)
+    c = np.asarray(surface.domain.center, dtype=float)
+    tol = 1e-6 * _extent(surface)
+    out = []
+    for m in detect_mirrors(surface):
+        q = mirror_points(p, m, c)
+        if np.max(np.abs(q - sl.yz(bb, 1.0 - rr))) <= tol:
+            out.append("along")
+        elif np.max(np.abs(q - sl.yz(lo + hi - bb, rr))) <= tol:
+            out.append("across")
+    return tuple(sorted(set(out)))
 
 
 def mirror_index(j: int, mirror: str, n_slices: int) -> int:

@@ -44,6 +44,7 @@ from studio.design.centroid import (
     MAX_EVALUATIONS,
     CentroidLine,
     SurfaceField,
+    _integrate_centroid,
     _ScalarRhs,
     _TooManySteps,
     integrate_centroid,
@@ -59,11 +60,13 @@ from studio.design.sliced import (
     MID_SLOT,
     PLANE_TOL,
     SLOTS,
+    LineSlicing,
     SlicedDesign,
     Slicing,
     _extent,
     chords,
     cuts_of,
+    dense_line_points,
     frame,
     lift_near,
     member,
@@ -94,8 +97,11 @@ def _centroid(surface, lay, rtol: float):
     cache = _memo(surface).setdefault("sliced_lines", OrderedDict())
     key = (lay.points.tobytes(), float(rtol))
     line = cache.get(key)
-    if line is None:
-        line = integrate_centroid(surface, lay.path, start_knot=MID_SLOT, rtol=rtol)
+    if line is None and lay.mid != MID_SLOT:
+        line = _loop_centroid(surface, lay, rtol)
+        cache[key] = line
+    elif line is None:
+        line = integrate_centroid(surface, lay.path, start_knot=lay.mid, rtol=rtol)
         cache[key] = line
         while len(cache) > LINE_CACHE:
             cache.popitem(last=False)
@@ -104,12 +110,33 @@ def _centroid(surface, lay, rtol: float):
     return line
 
 
+#: the evaluation budget of a slice along a parameter line, in units of the
+#: centroid's own MAX_EVALUATIONS: such a line is a whole loop over 17 cubic
+#: pieces (eq. 29's ring), ~3000 steps of 13 normals each found by inverting
+#: the parametrization, 1.1e5-1.3e5 evaluations (0.2 s CPU) on eq. 29
+LOOP_BUDGET = 4
+
+
+def _loop_centroid(surface, lay, rtol: float) -> CentroidLine:
+    """integrate_centroid for a slice along a parameter line, with
+    LOOP_BUDGET times its evaluation budget (the same refusals otherwise)."""
+    try:
+        with evaluation_budget(LOOP_BUDGET * MAX_EVALUATIONS):
+            return _integrate_centroid(surface, lay.path, start_knot=lay.mid, rtol=rtol)
+    except EvaluationLimit:
+        raise DesignError(f"the centroid line needs more than {LOOP_BUDGET * MAX_EVALUATIONS} "
+                          "evaluations of the surface: its normal is too costly to follow "
+                          "there") from None
+
+
 class SliceLayout(CutLines):
     """The projection of one slice: its two cutting lines through A, B, M, C,
-    D and its centroid (mm)."""
+    D (or, along parameter lines, through those and the points halfway) and
+    its centroid (mm); ``mid`` is M's index among the lines' points."""
 
     def __init__(self, index: int, lines: np.ndarray, ends: np.ndarray):
         super().__init__(index, [lines[0], lines[1]], ends)
+        self.mid = (len(self.points) - 1) // 2
 
     def dense(self) -> list[np.ndarray]:
         """Both cutting lines sampled at LINE_SAMPLES + 1 parameters."""
@@ -143,6 +170,11 @@ def _first_crossing(polys: list[np.ndarray], skip=None) -> tuple[int, int, np.nd
 def _centroid_ends(surface, sl: Slicing, cuts: np.ndarray) -> np.ndarray:
     """Each slice's centroid ends (n, 2, 2) mm: the chord ends at the mean
     across coordinate of its two lines' A (and D)."""
+    if isinstance(sl, LineSlicing):
+        b, _ = sl.br(cuts[:, :, [0, 4]].reshape(-1, 2))
+        bm = b.reshape(len(cuts), 2, 2).mean(axis=1)  # (n, 2 ends)
+        return np.stack([sl.yz(bm[:, 0], np.zeros(len(cuts))),
+                         sl.yz(bm[:, 1], np.ones(len(cuts)))], axis=1)
     d, n = frame(sl.direction)
     b = (cuts[:, :, [0, 4]] - sl.center) @ n  # (n, 2 lines, 2 ends)
     bm = b.mean(axis=1)  # (n, 2)
@@ -161,7 +193,8 @@ def check_layout(design: SlicedDesign, surface):
         sl = slicing(design, surface)
     except DesignError as exc:
         return [str(exc)], [], None, None
-    if design.direction is not None:
+    lines_family = isinstance(sl, LineSlicing)
+    if design.direction is not None and not lines_family:
         problem = plane_problem(surface, sl.direction, design.n_slices)
         if problem:
             return [problem], [], sl, None
@@ -198,10 +231,14 @@ def check_layout(design: SlicedDesign, surface):
                                f"({p[0]:.4g}, {p[1]:.4g}) lies outside D")
     if out:
         return out, [], sl, None
+    try:
+        shapes = dense_line_points(sl, cuts) if lines_family else cuts
+    except DesignError as exc:
+        return [str(exc)], [], sl, None
     layouts = []
     for k in range(n):
         try:
-            layouts.append(SliceLayout(k, cuts[k], ends[k]))
+            layouts.append(SliceLayout(k, shapes[k], ends[k]))
         except DesignError as exc:
             out.append(f"slice {k + 1}: {exc}")
     if out:
@@ -235,7 +272,7 @@ def check_layout(design: SlicedDesign, surface):
         return ([f"slice {la + 1}: {what} near ({where[0]:.3g}, {where[1]:.3g}) mm (ribbons "
                  "must not overlap: move the sample points apart)"], layouts, sl, None)
     try:
-        conn = projection_path(np.array([lay.points[MID_SLOT] for lay in layouts]))
+        conn = projection_path(np.array([lay.points[lay.mid] for lay in layouts]))
     except DesignError as exc:
         return [f"connector: {exc}"], layouts, sl, None
     problems = [f"connector: {p}" for p in path_problems(surface, conn)]

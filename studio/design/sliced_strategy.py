@@ -23,6 +23,7 @@ from studio.design.sliced import (
     KEYS,
     MID_SLOT,
     R_DEFAULT,
+    SEAM_GAP,
     SlicedDesign,
     coordinates,
     cuts_of,
@@ -83,6 +84,12 @@ class SlicedStrategy:
                 over["n_slices"] = int(info["n_slices"])
             if info.get("direction") is not None:
                 over["direction"] = float(info["direction"])
+            # eq. 29's rings need their ends turned in-plane (docs/strategies.md)
+            for key in ("wedge", "family"):
+                if info.get(key) is not None:
+                    over[key] = str(info[key])
+            if info.get("seam_gap") is not None:
+                over["seam_gap"] = float(info["seam_gap"])
         return SlicedDesign(surface=surface_source, **over)
 
     def design_from_dict(self, strategy: dict, common: dict) -> SlicedDesign:
@@ -110,6 +117,10 @@ class SlicedStrategy:
             if "release" in strategy else "radial",
             wedge=field(strategy, "wedge", str, "strategy.wedge")
             if "wedge" in strategy else "incline",
+            family=None if strategy.get("family", None) is None else field(
+                strategy, "family", str, "strategy.family"),
+            seam_gap=num(strategy, "seam_gap", "strategy.seam_gap")
+            if strategy.get("seam_gap", None) is not None else SEAM_GAP,
         )
 
     def check(self, design: SlicedDesign, surface) -> list[str]:
