@@ -20,4 +20,7 @@ if [ "$status" -ge 128 ]; then
     status=0
     .venv/bin/python -m pytest "$@" || status=$?
 fi
-exit "$status"
+[ "$status" -eq 0 ] || exit "$status"
+# The core's tests once more, in an environment without Qt/VTK (.venv-core):
+# what GA and cluster workers run on must not need the GUI stack.
+bash scripts/core-tests.sh
