@@ -18,6 +18,7 @@ pyvista's own movie writer does.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -141,11 +142,13 @@ def render_frames(path: ReleasePath, *, fractions=None, colour: str = "strain",
 
 def write_animation(path: ReleasePath, out: str | os.PathLike, *, frames: int = FRAMES,
                     colour: str = "strain", fps: float = 10.0,
-                    size: tuple[int, int] = (640, 480)) -> int:
+                    size: tuple[int, int] = (640, 480),
+                    on_frame: Callable[[int, int], bool] | None = None) -> int:
     """Write the release as a GIF or MP4 (by the file's suffix); returns the
     frames written. ``frames`` uniform in the release fraction, ``fps`` frames
-    per second. One-line StudioInputError for a bad suffix, frame count or
-    an unwritable file."""
+    per second; ``on_frame(done, total)`` after each frame, returning False
+    cancels (the partial file is removed and 0 returned). One-line
+    StudioInputError for a bad suffix, frame count or an unwritable file."""
     import imageio.v2 as imageio
 
     target = Path(out)
@@ -168,10 +171,19 @@ def write_animation(path: ReleasePath, out: str | os.PathLike, *, frames: int = 
     except (OSError, ValueError) as exc:
         raise StudioInputError(f"cannot write the animation {str(target)!r}: {exc}") from None
     count = 0
+    cancelled = False
+    images = render_frames(path, fractions=fractions, colour=colour, size=(w, h))
     try:
-        for img in render_frames(path, fractions=fractions, colour=colour, size=(w, h)):
+        for img in images:
             writer.append_data(img)
             count += 1
+            if on_frame is not None and on_frame(count, len(fractions)) is False:
+                cancelled = True
+                break
     finally:
+        images.close()  # its off-screen plotter goes now, not when collected
         writer.close()
+    if cancelled:
+        target.unlink(missing_ok=True)
+        return 0
     return count

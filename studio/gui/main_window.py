@@ -49,6 +49,7 @@ from studio.gui.log_dock import install as install_log
 from studio.gui.optimize_panel import OptimizePanel
 from studio.gui.point_editor import PointEditor
 from studio.gui.project import Autosave, RecentFiles, atomic_write, data_dir
+from studio.gui.release_player import ReleasePlayer
 from studio.gui.settings_dialog import SettingsDialog
 from studio.gui.state import AppState
 from studio.gui.surface_panel import SurfacePanel
@@ -373,7 +374,18 @@ class MainWindow(QMainWindow):
         self._move_timer.timeout.connect(self._flush_move)
 
         self.view3d = View3D(self)
-        self.setCentralWidget(self.view3d)
+        # the release path's slider and Play/Pause sit under the 3D view (issue 17)
+        self.release_player = ReleasePlayer(
+            self.view3d, lambda: self.shown_document, self.messages,
+            redraw=lambda: self._draw(self._last_result) if self._last_result else None,
+            status=lambda text: self.statusBar().showMessage(text, 8000))
+        centre = QWidget(objectName="view3d-area")
+        centre_box = QVBoxLayout(centre)
+        centre_box.setContentsMargins(0, 0, 0, 0)
+        centre_box.setSpacing(0)
+        centre_box.addWidget(self.view3d, 1)
+        centre_box.addWidget(self.release_player)
+        self.setCentralWidget(centre)
         self.layout_view = LayoutView()
         self.precursor_toggle = QCheckBox("show flat precursor (mm)")
         self.precursor_toggle.toggled.connect(self.layout_view.show_precursor)
@@ -561,6 +573,9 @@ class MainWindow(QMainWindow):
         self.optimize_panel.failuresExplained.connect(
             lambda text, reasons: self.messages.add("warning", "optimize", text, reasons)
         )
+        # another design drawn: the release path on the slider was the last one's
+        self.liveApplied.connect(
+            lambda _r: self.release_player.document_changed(self.shown_document))
 
     # -- start-up ------------------------------------------------------------
     def load_initial(self, target: str | None = None) -> None:
@@ -1319,5 +1334,6 @@ class MainWindow(QMainWindow):
             self._export_thread.wait()
         if self._profile_thread is not None:
             self._profile_thread.wait()
+        self.release_player.shutdown()
         self.view3d.close_view()
         QApplication.processEvents()
