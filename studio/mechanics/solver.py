@@ -347,8 +347,9 @@ class PathSolver:
         self.mixed = bool(self.opt.mixed_newton)
         # from the flat reference the linearized axial force of the first
         # step is grossly compressive (the chords' shortening by the bow is
-        # second order), and that tangent diverged: the mixed tangent starts
-        # after the first accepted step
+        # second order), and that tangent diverged: without the
+        # extrapolation the mixed tangent starts after the first accepted
+        # step; with it run_path starts it at once, with the start's stresses
         self.mixed_on = False
         self.ftrans = (p.free % 6) < 3
         self.ptrans = ~p.protational
@@ -375,6 +376,7 @@ class PathSolver:
         self.history: list[tuple[np.ndarray, np.ndarray, float, np.ndarray]] = []
         self.extrapolated = False  # the last step was predicted by extrapolation
         self.tangent_next = False  # predict the next step with the tangent
+        self.path_start = False  # no step of run_path accepted yet
 
     # ------------------------------------------------------------------ basics
     def load(self, lam: float) -> np.ndarray:
@@ -667,6 +669,14 @@ class PathSolver:
             self._pending = (None, 1.0)
             return self.newton(lam_new, self.opt.max_iter, loose=loose, stall=True)
         self.predict(lam_new)
+        if self.mixed_on and self.path_start:
+            # the first step has no states to extrapolate the stresses from:
+            # its tangent keeps the start's own (the reference's: none).
+            # Linearized along the predictor they are grossly compressive
+            # (the chords' shortening by the bow is second order), and from
+            # there the mixed Newton diverged and the consistent one took
+            # 6-8 iterations; with the start's stresses it takes 3-5
+            self.plt[:] = self.pl_base
         xp = self.x.copy()
         Rp = self.Rg.copy()
         applied = None
@@ -796,6 +806,9 @@ class PathSolver:
         self.history.clear()
         self.assemble(want_k=False)  # this state's own local deformations
         self._remember()
+        if self.mixed and opt.extrapolate > 0:
+            self.mixed_on = True  # the first step with the start's stresses
+        self.path_start = True
         dlam = opt.dlam0
         cap = math.inf  # path_memory: bound on the next step after a failed one
         prev_inc = None
@@ -844,6 +857,7 @@ class PathSolver:
                 continue
             prev_inc = self.x - before[0]
             self.mixed_on = self.mixed
+            self.path_start = False
             if switched:
                 self.history.clear()  # another branch: its states do not extrapolate
             self._remember()
