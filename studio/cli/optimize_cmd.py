@@ -37,6 +37,14 @@ def add_parser(subparsers) -> None:
     p.add_argument(
         "--workers", type=int, default=None, help="evaluation processes (default: one per core)"
     )
+    p.add_argument(
+        "--scheduler", metavar="tcp://HOST:8786", default=None,
+        help="evaluate on the running Dask cluster of this scheduler instead of local "
+        "processes (same seed, same result; docs/cluster.md); a lost scheduler stops the run "
+        "at its last checkpoint (default: studio-optimize.ckpt), which --resume continues "
+        "anywhere")
+    p.add_argument("--batch", type=int, default=None, metavar="N",
+                   help="with --scheduler: designs per Dask task (default 2)")
     p.add_argument("--json", metavar="OUT", help="write the result here (- for stdout)")
     p.add_argument("--widths", action="store_true", help="also optimise the widths w1, w2")
     p.add_argument("--refine", action="store_true", help="polish the best by a local search")
@@ -155,14 +163,18 @@ def _settings(args: argparse.Namespace):
 
     if args.resume is not None and not os.path.lexists(args.resume):
         raise UserError(f"no checkpoint at {args.resume}")
+    if args.batch is not None and args.scheduler is None:
+        raise UserError("--batch sets the designs per task of --scheduler")
     try:
         return AGASettings(
+            scheduler=args.scheduler,
+            batch=args.batch,
             population=args.population,
             generations=args.generations,
             seed=args.seed,
             workers=args.workers,
             # a resumed run keeps writing to the checkpoint it came from
-            checkpoint=args.checkpoint or args.resume,
+            checkpoint=args.checkpoint or args.resume or _cluster_checkpoint(args),
             refine=args.refine,
             method=args.method,
             restart_diversity=args.restart_diversity,
@@ -174,6 +186,20 @@ def _settings(args: argparse.Namespace):
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
+
+
+#: where a cluster run keeps its checkpoint when --checkpoint names none
+CLUSTER_CHECKPOINT = "studio-optimize.ckpt"
+
+
+def _cluster_checkpoint(args: argparse.Namespace) -> str | None:
+    """A run on a cluster always checkpoints: a scheduler that goes away must
+    leave a run that --resume continues, also on this machine."""
+    if args.scheduler is None:
+        return None
+    print(f"studio optimize: checkpoint {CLUSTER_CHECKPOINT} (--checkpoint to choose another)",
+          file=sys.stderr)
+    return CLUSTER_CHECKPOINT
 
 
 def _profile_arg(args: argparse.Namespace):
@@ -250,10 +276,16 @@ def run(args: argparse.Namespace) -> int:
     # a bad output path is refused now, not after the run it would lose
     check_output(args.json, "--json")
     check_output(args.checkpoint, "--checkpoint")
+    if args.scheduler is not None and args.checkpoint is None and args.resume is None:
+        check_output(CLUSTER_CHECKPOINT, "--checkpoint")
     check_output(args.save_best, "--save-best")
     settings = _settings(args)
     if args.verbose:
         logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    elif settings.scheduler is not None:
+        from studio.optimize.cluster import quiet_dask_logs
+
+        quiet_dask_logs()
     try:
         problem = central.build_problem(
             args.source, args.widths, args.elements, width_profile=_profile_arg(args),
@@ -263,9 +295,13 @@ def run(args: argparse.Namespace) -> int:
 
     progress = ProgressLine(sys.stderr)
     state = RunState(on_report=None if args.quiet else progress)
+    from studio.optimize.cluster import ClusterError
+
     try:
         with _CancelOnInterrupt(state, sys.stderr):
             result = optimize(problem, settings, state, resume=args.resume)
+    except ClusterError as exc:  # unreachable, lost, or a worker running other code
+        raise UserError(str(exc)) from None
     except ValueError as exc:  # a checkpoint of another problem, or not a checkpoint
         msg = str(exc)
         if args.resume is not None and args.resume not in msg:

@@ -44,6 +44,7 @@ from studio.optimize.checkpoint import (
     problem_identity,
     save_checkpoint,
 )
+from studio.optimize.cluster import ClusterEvaluator, ClusterLostError
 from studio.optimize.diversity import population_diversity
 from studio.optimize.evaluation_map import Evaluator, MapFn
 from studio.optimize.problem import Evaluation, Problem, failed
@@ -193,7 +194,9 @@ class _Search:
         """Evaluate the designs not yet in the cache, in chunks; False if stopped."""
         todo = list(dict.fromkeys(x for x in xs if x not in self.cache))
         self.counters["cache_hits"] += len(xs) - len(todo)
-        step = max(1, self.settings.chunk_size)
+        # a cluster sizes its chunks by its own worker threads, not this machine's
+        hint = getattr(self.evaluator, "chunk_hint", None)
+        step = max(1, self.settings.chunk or hint or self.settings.chunk_size)
         for start in range(0, len(todo), step):
             if not self.hold():
                 return False
@@ -486,35 +489,17 @@ def run(
         search_class = CMASearch
     workers = 1 if map_fn is not None else settings.n_workers
     cancelled = False
-    evaluator = Evaluator(problem, workers, map_fn, settings.mp_context, settings.in_process)
-    with evaluator:
-        search = search_class(problem, settings, state, evaluator, checkpoint)
-        if checkpoint is None:
-            if search.initial_generation():
-                search.generation = 0
-                search.finish_generation(None, None)
-            else:
-                cancelled = True
-        for gen in range(search.generation + 1, settings.generations + 1):
-            # pause and cancel also between generations that need no new
-            # evaluation (all cached), which would otherwise never look
-            if cancelled or not search.hold():
-                cancelled = True
-                break
-            done, pc_mean, pm_mean = search.next_generation()
-            if not done:
-                cancelled = True
-                break
-            search.generation = gen
-            search.finish_generation(pc_mean, pm_mean)
-
-        best_x, best_ev = search.best()
-        refined: Refinement | None = None
-        if settings.refine and not cancelled and best_ev.ok:
-            refined, x, ev = _refine(search, best_x, best_ev)
-            if refined.kept and ev is not None:
-                best_x, best_ev = x, ev
-            cancelled = state.cancelled()
+    if settings.scheduler is not None and map_fn is None:
+        evaluator = ClusterEvaluator(problem, settings.scheduler, settings.batch)
+    else:
+        evaluator = Evaluator(problem, workers, map_fn, settings.mp_context, settings.in_process)
+    search = None
+    try:
+        with evaluator:
+            search = search_class(problem, settings, state, evaluator, checkpoint)
+            best_x, best_ev, refined, cancelled = _drive(search, settings, state, checkpoint)
+    except ClusterLostError as exc:
+        raise ClusterLostError(_stopped_note(str(exc), search, settings)) from None
 
     return RunResult(
         best_x=best_x,
@@ -530,6 +515,49 @@ def run(
         refined=refined,
         failure_messages=dict(search.failure_messages),
     )
+
+
+def _stopped_note(message: str, search: _Search | None, settings: AGASettings) -> str:
+    """``message`` with where the stopped run can be continued from."""
+    done = -1 if search is None else search.generation
+    if done < 0:
+        return f"{message}; the run stopped before its first generation was complete"
+    if not settings.checkpoint:
+        return f"{message}; the run stopped after generation {done} (no checkpoint was asked for)"
+    return (f"{message}; the run stopped after generation {done}: --resume "
+            f"{settings.checkpoint} continues it, on this machine too")
+
+
+def _drive(search: _Search, settings: AGASettings, state: State, checkpoint):
+    """The generations and the refinement: (best x, its evaluation, refinement, cancelled)."""
+    cancelled = False
+    if checkpoint is None:
+        if search.initial_generation():
+            search.generation = 0
+            search.finish_generation(None, None)
+        else:
+            cancelled = True
+    for gen in range(search.generation + 1, settings.generations + 1):
+        # pause and cancel also between generations that need no new
+        # evaluation (all cached), which would otherwise never look
+        if cancelled or not search.hold():
+            cancelled = True
+            break
+        done, pc_mean, pm_mean = search.next_generation()
+        if not done:
+            cancelled = True
+            break
+        search.generation = gen
+        search.finish_generation(pc_mean, pm_mean)
+
+    best_x, best_ev = search.best()
+    refined: Refinement | None = None
+    if settings.refine and not cancelled and best_ev.ok:
+        refined, x, ev = _refine(search, best_x, best_ev)
+        if refined.kept and ev is not None:
+            best_x, best_ev = x, ev
+        cancelled = state.cancelled()
+    return best_x, best_ev, refined, cancelled
 
 
 def _refine(search: _Search, x0, ev0) -> tuple[Refinement, tuple[float, ...], Evaluation | None]:

@@ -46,7 +46,7 @@ MAX_WORKERS = 256
 MAX_REFINE_BUDGET = 100_000
 
 
-_OPTIONAL_INT = ("workers", "chunk")
+_OPTIONAL_INT = ("workers", "chunk", "batch")
 _OPTIONAL_BOOL = ("in_process",)
 
 
@@ -101,6 +101,11 @@ class AGASettings:
     # the problem's own design (its project's variables) is one of the initial
     # population, so a run never ends worse than where the designer started
     seed_start: bool = False
+    # a running Dask scheduler (tcp://HOST:8786) evaluates instead of local
+    # processes (studio.optimize.cluster); results are the same either way
+    scheduler: str | None = None
+    # designs per Dask task; None: studio.optimize.cluster.DEFAULT_BATCH
+    batch: int | None = None
 
     def __post_init__(self) -> None:
         self._check_types()
@@ -125,6 +130,12 @@ class AGASettings:
             raise ValueError(f"refine_budget must be in [0, {MAX_REFINE_BUDGET}]")
         if self.chunk is not None and self.chunk < 1:
             raise ValueError("chunk must be >= 1")
+        if self.batch is not None and not 1 <= self.batch <= MAX_POPULATION:
+            raise ValueError(f"batch must be in [1, {MAX_POPULATION}], got {self.batch}")
+        if self.scheduler is not None:
+            from studio.optimize.cluster import check_address
+
+            object.__setattr__(self, "scheduler", check_address(self.scheduler))
         if not 0 <= self.elite < self.population:
             raise ValueError("elite must be in [0, population)")
         if self.init_resample < 0:
@@ -159,7 +170,7 @@ class AGASettings:
                 ok = v is None or _is_int(v)
             elif f.name in _OPTIONAL_BOOL:
                 ok = v is None or isinstance(v, (bool, np.bool_))
-            elif f.name == "checkpoint":
+            elif f.name in ("checkpoint", "scheduler"):
                 ok = v is None or isinstance(v, str)
             elif isinstance(f.default, bool):
                 ok = isinstance(v, (bool, np.bool_))
