@@ -54,6 +54,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="write the best design as a project file (studio solve PROJECT "
                    "re-solves it)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--scheduler", metavar="tcp://HOST:8786", default=None,
+                   help="then run the same problem on this Dask scheduler and report its "
+                        "evaluations per second against the local pool's (docs/cluster.md)")
+    p.add_argument("--batch", type=int, default=None, metavar="N",
+                   help="with --scheduler: designs per Dask task (default 2)")
 
 
 def run_bench(args: argparse.Namespace) -> int:
@@ -132,6 +137,18 @@ def run_bench(args: argparse.Namespace) -> int:
         write_json(save_best, doc.to_dict(), "bench", indent=2)
         figures["saved_best"] = save_best
     print(summary, file=sys.stderr if json_out == "-" else sys.stdout)
+    if get("scheduler", None) is not None and not result.cancelled:
+        from studio.optimize import cluster
+
+        cluster.quiet_dask_logs()  # a lost scheduler is one line, not Dask's tracebacks
+        state = RunState(on_report=None if get("quiet", False) else progress)
+        try:
+            figures["cluster"] = cluster.compare_with_local(
+                problem, settings, result, get("scheduler", None), get("batch", None), state)
+        finally:
+            progress.close()
+        print(cluster.comparison_line(figures["cluster"]),
+              file=sys.stderr if json_out == "-" else sys.stdout)
     if json_out is not None:
         write_json(json_out, figures, "bench")
     return 130 if result.cancelled else 0

@@ -428,3 +428,61 @@ def quiet_dask_logs(level: int = logging.CRITICAL) -> None:
 def _one_line(exc: BaseException) -> str:
     text = " ".join(str(exc).split())
     return text or type(exc).__name__
+
+
+def compare_with_local(problem: Problem, settings, local, address: str,
+                       batch: int | None = None, state=None) -> dict:
+    """Run ``problem`` with ``settings`` on the Dask scheduler at ``address``
+    and compare with ``local``, the same run on the local pool: evaluations
+    per second of both, whether the results are the same, and the scheduling
+    overhead (the median round trip of an empty task against the worker time
+    of the designs a task carries). For ``studio bench optimize --scheduler``."""
+    from dataclasses import replace
+
+    from studio.optimize.aga import run
+
+    result = run(problem, replace(settings, scheduler=address, batch=batch), state)
+    with ClusterEvaluator(problem, address, batch) as evaluator:
+        round_trip = evaluator.scheduling_overhead(30)
+        threads, per_task = evaluator.threads, evaluator.batch
+
+    def rate(r) -> float | None:
+        return r.evaluations / r.wall_time if r.wall_time > 0 else None
+
+    # worker seconds per evaluation of the local run: its wall time on its workers
+    per_eval = (local.wall_time * settings.n_workers / local.evaluations
+                if local.evaluations else None)
+    same = ([repr(r.deterministic()) for r in result.history]
+            == [repr(r.deterministic()) for r in local.history] and result.best_x == local.best_x)
+    local_rate, cluster_rate = rate(local), rate(result)
+    return {
+        "scheduler": address,
+        "threads": threads,
+        "batch": per_task,
+        "evaluations": result.evaluations,
+        "wall_time": result.wall_time,
+        "evaluations_per_second": cluster_rate,
+        "local_evaluations_per_second": local_rate,
+        "ratio_to_local": cluster_rate / local_rate if cluster_rate and local_rate else None,
+        "same_result": same,
+        "task_round_trip": round_trip,
+        "worker_seconds_per_evaluation": per_eval,
+        "overhead_fraction": round_trip / (per_task * per_eval) if per_eval else None,
+    }
+
+
+def comparison_line(fig: dict) -> str:
+    """One line of :func:`compare_with_local`'s figures."""
+    def num(v, fmt):
+        return "--" if v is None else format(v, fmt)
+
+    share = fig["overhead_fraction"]
+
+    return (f"on {fig['scheduler']} ({fig['threads']} worker threads, {fig['batch']} designs a "
+            f"task): {fig['evaluations']} evaluations in {fig['wall_time']:.1f} s = "
+            f"{num(fig['evaluations_per_second'], '.2f')} evaluations/s, "
+            f"{num(fig['ratio_to_local'], '.2f')} x the local pool's "
+            f"{num(fig['local_evaluations_per_second'], '.2f')}; "
+            f"{'same result' if fig['same_result'] else 'A DIFFERENT RESULT'}; a task's round trip "
+            f"{1e3 * fig['task_round_trip']:.1f} ms = "
+            f"{num(None if share is None else 100 * share, '.2f')} % of its designs' worker time")
