@@ -18,7 +18,7 @@ from collections.abc import Callable
 from typing import Any
 
 from PySide6.QtCharts import QChart, QChartView, QLineSeries, QValueAxis
-from PySide6.QtCore import QObject, Qt, QTimer, Signal
+from PySide6.QtCore import QObject, QSettings, Qt, QTimer, Signal
 from PySide6.QtGui import QPainter
 from PySide6.QtWidgets import (
     QCheckBox,
@@ -27,6 +27,7 @@ from PySide6.QtWidgets import (
     QGridLayout,
     QHBoxLayout,
     QLabel,
+    QLineEdit,
     QProgressBar,
     QPushButton,
     QSizePolicy,
@@ -104,6 +105,10 @@ TIPS = {
     "method": "the paper's adaptive genetic algorithm, or CMA-ES, which keeps improving "
               "where the GA's population collapses on a framework's 24-60 variables "
               "(docs/optimizer.md)",
+    "scheduler": "where the designs are evaluated: empty for this machine's worker "
+                 "processes, or a running Dask scheduler (tcp://HOST:8786) whose cluster "
+                 "evaluates them; the same seed gives the same result either way "
+                 "(docs/cluster.md). Kept in the studio's settings",
     "from_design": "the current design is one of the first generation, so the run never "
                    "ends worse than it",
 }
@@ -118,7 +123,7 @@ def run_in_processes(run, problem, settings: AGASettings, state: RunState):
     Python-heavy thread starves the GUI thread of the GIL, so a one-process
     spawned pool is given as its map instead. Workers are spawned: no Qt.
     """
-    if settings.n_workers > 1:
+    if settings.n_workers > 1 or settings.scheduler is not None:
         return run(problem, settings, state)
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
@@ -181,12 +186,18 @@ class OptimizePanel(QWidget):
         self.method.addItem("adaptive GA (paper)", "aga")
         self.method.addItem("CMA-ES", "cmaes")
         self.from_design = QCheckBox("start from the current design")
+        self.scheduler = QLineEdit()
+        self.scheduler.setObjectName("optimize.scheduler")
+        self.scheduler.setPlaceholderText("this machine (or tcp://HOST:8786)")
+        self.scheduler.setClearButtonEnabled(True)
+        self._scheduler_restored = False
         form = QFormLayout()
         for label, box, tip in (("Method", self.method, "method"),
                                 ("Population", self.population, "population"),
                                 ("Generations", self.generations, "generations"),
                                 ("Seed", self.seed, "seed"),
-                                ("Workers", self.workers, "workers")):
+                                ("Workers", self.workers, "workers"),
+                                ("Run on", self.scheduler, "scheduler")):
             box.setToolTip(TIPS[tip])
             name = QLabel(label)
             name.setToolTip(TIPS[tip])
@@ -290,6 +301,7 @@ class OptimizePanel(QWidget):
             refine=self.refine.isChecked(),
             method=self.method.currentData(),
             seed_start=self.from_design.isChecked(),
+            scheduler=self.scheduler.text().strip() or None,
         )
 
     def start(self) -> None:
@@ -298,8 +310,17 @@ class OptimizePanel(QWidget):
             return
         from studio.optimize import aga
 
+        try:
+            settings = self.settings()
+        except ValueError as exc:  # a mistyped scheduler address: say so, start nothing
+            self.activity.setText(f"Run on: {exc}")
+            return
+        self._remember_scheduler(settings.scheduler)
+        if settings.scheduler is not None:
+            from studio.optimize.cluster import quiet_dask_logs
+
+            quiet_dask_logs()  # the panel says what happened, in one line
         problem = self._problem_factory(self.width_variables.isChecked())
-        settings = self.settings()
         state = RunState(on_report=self._reporter.report.emit)
         self._state = state
         self._best_fitness = math.inf
@@ -322,9 +343,10 @@ class OptimizePanel(QWidget):
         # bar is busy and the text says what the run is doing
         self.progress.setRange(0, 0)
         self.eta_label.setText("ETA –")
+        where = (f"the Dask cluster at {settings.scheduler}" if settings.scheduler else
+                 f"{settings.workers} worker process{'es' if settings.workers != 1 else ''}")
         self.activity.setText(f"evaluating the initial population: {settings.population} "
-                              f"designs on {settings.workers} worker process"
-                              f"{'es' if settings.workers != 1 else ''}…")
+                              f"designs on {where}…")
         self.best_label.setText("best δ̄ –")
         self.best_label.setToolTip("")
         self._thread = TaskThread(
@@ -335,6 +357,25 @@ class OptimizePanel(QWidget):
         self._thread.start()
         self._update_buttons()
         self.runningChanged.emit(True)
+
+    def _app_settings(self) -> QSettings | None:
+        """The studio's settings (the main window's QSettings), if the panel is in one."""
+        settings = getattr(self.window(), "settings", None)
+        return settings if isinstance(settings, QSettings) else None
+
+    def _remember_scheduler(self, address: str | None) -> None:
+        settings = self._app_settings()
+        if settings is not None:
+            settings.setValue("optimize/scheduler", address or "")
+
+    def showEvent(self, event) -> None:  # noqa: N802 - Qt's name
+        # the window's settings are reachable only once the panel is in it
+        if not self._scheduler_restored:
+            self._scheduler_restored = True
+            settings = self._app_settings()
+            if settings is not None and not self.scheduler.text():
+                self.scheduler.setText(str(settings.value("optimize/scheduler", "") or ""))
+        super().showEvent(event)
 
     def pause(self) -> None:
         """Hold the run after the current chunk of evaluations; the ETA stops."""
@@ -523,6 +564,6 @@ class OptimizePanel(QWidget):
         self.resume_button.setEnabled(paused)
         self.stop_button.setEnabled(running)
         self.apply_button.setEnabled(self.best is not None)
-        for w in (self.population, self.generations, self.seed, self.workers,
+        for w in (self.population, self.generations, self.seed, self.workers, self.scheduler,
                   self.width_variables, self.refine):
             w.setEnabled(not running)
