@@ -261,10 +261,14 @@ def _time_cases(cases: dict, repeat: int, base: _Baseline | None) -> dict:
             "min_ms": 1000 * min(times[key]),
             # CPU time of this process: less sensitive to other load on the machine
             "median_cpu_ms": 1000 * statistics.median(cpu[key]),
+            "min_cpu_ms": 1000 * min(cpu[key]),
             "target_ms": TARGETS[key],
             "steps": steps,
             "newton_iterations": sol.path.total_iterations,
             "iterations_per_step": sol.path.total_iterations / max(steps, 1),
+            # what an iteration count does not show: assemblies for the
+            # stability tests, rejected steps and the final state
+            "tangent_assemblies": sol.path.tangents,
             "rejected_steps": sol.path.rejected_steps,
             "warm_start": sol.path.warm_start,
             "n_elements": sol.n_elements,
@@ -285,7 +289,8 @@ def _time_cases(cases: dict, repeat: int, base: _Baseline | None) -> dict:
     out["ratios"] = [
         {"case": a, "reference": b, "ratio": out["cases"][a]["median_ms"]
          / out["cases"][b]["median_ms"], "ratio_cpu": out["cases"][a]["median_cpu_ms"]
-         / out["cases"][b]["median_cpu_ms"], "target": r}
+         / out["cases"][b]["median_cpu_ms"], "ratio_cpu_min": out["cases"][a]["min_cpu_ms"]
+         / out["cases"][b]["min_cpu_ms"], "target": r}
         for a, b, r in RATIOS
     ]
     out["timed_s"] = time.perf_counter() - t0
@@ -302,9 +307,10 @@ def _print(out: dict) -> None:
             flag = "ok" if c["median_ms"] <= c["target_ms"] else "over target"
             tgt = f"target {c['target_ms']:.0f} ms, {flag}"
         print(f"  {key:17s} {c['median_ms']:8.1f} ms  (min {c['min_ms']:.1f}, cpu "
-              f"{c['median_cpu_ms']:.1f}, {tgt})  {c['steps']} steps, "
+              f"{c['median_cpu_ms']:.1f}, min {c['min_cpu_ms']:.1f}, {tgt})  {c['steps']} steps, "
               f"{c['newton_iterations']} Newton iterations "
-              f"({c['iterations_per_step']:.2f} per step), {c['rejected_steps']} rejected")
+              f"({c['iterations_per_step']:.2f} per step), {c['rejected_steps']} rejected, "
+              f"{c['tangent_assemblies']} tangents")
         print(f"  {'':17s} {c['description']}")
         b = c.get("baseline")
         if b is not None:
@@ -317,8 +323,9 @@ def _print(out: dict) -> None:
                   f"{b['max_position_difference_mm']:.1e} mm")
     for r in out.get("ratios", []):
         flag = "ok" if r["ratio"] <= r["target"] else "over target"
-        print(f"  {r['case']} / {r['reference']} = {r['ratio']:.3f} (cpu {r['ratio_cpu']:.3f}; "
-              f"target <= {r['target']:g}, {flag})")
+        print(f"  {r['case']} / {r['reference']} = {r['ratio']:.3f} (cpu median "
+              f"{r['ratio_cpu']:.3f}, min {r['ratio_cpu_min']:.3f}; target <= {r['target']:g}, "
+              f"{flag})")
 
 
 def run(args: argparse.Namespace) -> int:

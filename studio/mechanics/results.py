@@ -28,7 +28,13 @@ class PathRecord:
     """How the equilibrium path was followed."""
 
     load_factors: list[float] = field(default_factory=list)  # accepted steps
-    iterations: list[int] = field(default_factory=list)  # Newton iterations per accepted step
+    #: linear solves per accepted step: Newton corrections, plus one for a
+    #: tangent predictor (an extrapolated step has no predictor solve)
+    iterations: list[int] = field(default_factory=list)
+    #: tangent assemblies of the whole solve, rejected steps, stability
+    #: tests and the final state's included (what a solve costs, besides
+    #: its factorizations)
+    tangents: int = 0
     rejected_steps: int = 0
     measures: list[str] = field(default_factory=list)  # e.g. "rotation lead", "eigenmode +X"
     wall_time: float = 0.0  # s

@@ -404,6 +404,8 @@ class PathSolver:
         use_dp: K self.dp into self.kdp1 (else K dp2 into kdp2 with the tangent)."""
         p = self.p
         t = self.tan
+        if want_k or use_dp:
+            self.record.tangents += 1
         if use_dp:
             assemble(self.x, self.Rg, p.elements, p.R0e, p.l0, p.EA, p.GJ, p.EIy, p.EIz,
                      p.rmap, p.bw, t.ab, self.fint, want_k, self.dp[None, :], self.kdp1,
@@ -973,7 +975,8 @@ def solve(model: FrameModel, options: Options | None = None,
         done = ps.warm_start(start)
         if not done:
             ps.reset()
-            ps.record = PathRecord(measures=["warm start failed: full path"])
+            ps.record = PathRecord(measures=["warm start failed: full path"],
+                                   tangents=ps.record.tangents)
     if not done:
         measures = list(ps.record.measures)
         for attempt in range(IMPERFECTION_RETRIES + 1):
@@ -991,8 +994,9 @@ def solve(model: FrameModel, options: Options | None = None,
                     opt = dataclasses.replace(ps.opt, mixed_newton=False)
                     measures.append(f"mixed Newton failed ({exc.reason} at lam = "
                                     f"{exc.load_fraction:.3g}): the displacement-based Newton")
+                    spent = ps.record.tangents
                     ps = PathSolver(model, opt)
-                    ps.record = PathRecord(measures=list(measures))
+                    ps.record = PathRecord(measures=list(measures), tangents=spent)
                     ps.run_path(1.0, t0)
                 break
             except SolverError as exc:
@@ -1003,10 +1007,11 @@ def solve(model: FrameModel, options: Options | None = None,
                 if not _bias_retry(ps, model, exc, attempt):
                     raise
                 opt = dataclasses.replace(ps.opt, imperfection=3.0 * ps.opt.imperfection)
+                spent = ps.record.tangents
                 ps = PathSolver(model, opt)
                 measures.append(f"retried with the upward bias at {opt.imperfection:g} L "
                                 f"({exc.reason} at lam = {exc.load_fraction:.3g})")
-                ps.record = PathRecord(measures=list(measures))
+                ps.record = PathRecord(measures=list(measures), tangents=spent)
         ps.record.imperfection = ps.opt.imperfection
     sol = ps.solution()
     sol.path.wall_time = time.perf_counter() - t0

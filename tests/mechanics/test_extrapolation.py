@@ -44,6 +44,10 @@ def test_hemisphere_design_takes_at_most_three_solves_a_step():
     path = solve(simulate(CentralDesign(surface="hemisphere")).model).path
     assert path.total_iterations / len(path.load_factors) <= 3.0
     assert path.rejected_steps == 0
+    # every tangent is counted: one per iteration and accepted state at
+    # least, a few more for the stability tests and the final state
+    steps = len(path.load_factors)
+    assert path.total_iterations + steps <= path.tangents <= 4 * steps
 
 
 def test_extrapolation_lands_closer_than_the_tangent_predictor():
