@@ -43,7 +43,7 @@ def _top_handle(lv, name) -> int:
     return next(item.index for item in lv.items(at) if isinstance(item, Handle))
 
 
-def test_gallery_offers_the_caged_presets_and_greys_only_the_sliced_ones(make_window, qtbot):
+def test_gallery_offers_the_caged_presets_and_the_sliced_ones(make_window, qtbot):
     w = make_window("hemisphere", solve=False)
     panel = w.surface_panel
     qtbot.waitUntil(lambda: not panel.thumb_timer.isActive(), timeout=60_000)
@@ -51,12 +51,9 @@ def test_gallery_offers_the_caged_presets_and_greys_only_the_sliced_ones(make_wi
         assert panel.designable(name), name
         assert "(not yet)" not in panel.preset_item(name).text()
     # the sliced strategy (Sec. 3) designs the arch and eqs. 26, 27 (on its
-    # plane x = 0.5), 28; eq. 29 touches the platform only along its seam
-    for name in ("arch", "general-26", "general-27", "general-28"):
+    # plane x = 0.5), 28, and eq. 29 along its rings
+    for name in ("arch", "general-26", "general-27", "general-28", "general-29"):
         assert panel.designable(name), name
-    for name in ("general-29",):
-        assert not panel.designable(name), name
-        assert "assembly plane x = 0" in panel.preset_item(name).toolTip()
 
 
 def test_ellipsoid_from_the_gallery_is_a_caged_framework_with_every_handle(make_window, qtbot):

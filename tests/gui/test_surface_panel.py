@@ -140,56 +140,20 @@ def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
     qtbot.waitUntil(lambda: not panel.thumb_timer.isActive(), timeout=60_000)
     designable = {"hemisphere", "paraboloid", "sinusoid", "drum",  # central
                   "ellipsoid", "ellipsoid-printed", "caged-23", "caged-24",  # caged
-                  "arch", "general-26", "general-27", "general-28"}  # sliced
+                  "arch", "general-26", "general-27", "general-28", "general-29"}  # sliced
     for name in core.preset_names():
         item = panel.preset_item(name)
         if name in designable:
             assert panel.designable(name) and item.text() == name
-        else:  # greyed, marked, and the tooltip says why (no slice reaches the plane)
+        else:  # greyed, marked, and the tooltip says why
             assert not panel.designable(name)
             assert "(not yet)" in item.text()
             assert item.foreground().color().name() == "#808080"
-            assert item.toolTip().startswith("not designable: the surface ")
-            assert "assembly plane x = 0" in item.toolTip()
-    assert "only along the line" in panel.preset_item("general-29").toolTip()
-
-    # double-clicking one explains instead of half-loading it
-    doc_before = w.state.document
-    messages = []
-    w.statusBar().messageChanged.connect(messages.append)
-    _double_click_preset(qtbot, panel, "general-29")
-    assert w.state.document is doc_before and w.undo_stack.count() == 0
-    assert any("preset general-29 is not designable: the surface meets" in m
-               for m in messages)
-    assert "general-29 is not designable" in panel.gallery_message.text()
-    assert [e for e in w.messages.find("surface") if "general-29" in e.text]
-    # loading a designable one afterwards clears the refusal
-    w.set_surface("paraboloid", "preset paraboloid")
-    assert core.surface_key(w.state.document) == "paraboloid"
-    assert "not designable" not in panel.gallery_message.text()
-
-
-def test_a_refused_preset_does_not_stay_marked_as_loaded(make_window, qtbot, tmp_path):
-    """Double-clicking a refused preset left it highlighted over the hemisphere
-    still loaded, and opening a hemisphere project kept the refusal on screen."""
-    w = make_window("hemisphere", solve=False)
-    panel = w.surface_panel
-    gallery = panel.gallery
-    w.save_to(tmp_path / "hemi.json")
-    _double_click_preset(qtbot, panel, "general-29")  # refused: see docs/strategies.md
-    assert core.surface_key(w.state.document) == "hemisphere"
-    assert "general-29 is not designable" in panel.gallery_message.text()
-    w.resize(1280, 720)
-    qtbot.wait(100)
-    label = panel.gallery_message  # two wrapped lines, both whole
-    assert label.height() >= label.heightForWidth(label.width()) > label.fontMetrics().height()
-    marked = [i.data(Qt.ItemDataRole.UserRole) for i in gallery.selectedItems()]
-    assert marked == ["hemisphere"]
-    assert gallery.currentItem().data(Qt.ItemDataRole.UserRole) == "hemisphere"
-
-    assert w.open_path(tmp_path / "hemi.json")
-    assert "not designable" not in panel.gallery_message.text()
-    assert [i.data(Qt.ItemDataRole.UserRole) for i in gallery.selectedItems()] == ["hemisphere"]
+            assert item.toolTip().startswith("not designable: ")
+    # eq. 29, the last preset refused (it touches the platform only along its
+    # seam), is designed along its rings now: tests/gui/test_sliced_rings_gui.py;
+    # no preset is refused any more, so the refusal's display has no preset to
+    # show it on
 
 
 def test_expression_message_wraps_and_keeps_its_full_text(make_window, qtbot):
