@@ -144,3 +144,14 @@ def test_rings_that_cannot_be_built_are_refused_naming_the_slice(cone):
     # a surface with no parameter lines at all
     with pytest.raises(DesignError, match="family 'lines': the surface is not a parametric"):
         build_sliced(SlicedDesign(surface="arch", family="lines"))
+
+
+def test_the_project_file_keeps_the_family_and_the_seam_gap(cone):
+    from studio.design.document import DesignDocument
+
+    design, _, _ = cone
+    wider = SlicedDesign(**{**design.__dict__, "seam_gap": 3.0})
+    doc = DesignDocument(design=wider)
+    strategy = doc.to_dict()["strategy"]
+    assert strategy["family"] == "lines" and strategy["seam_gap"] == 3.0
+    assert DesignDocument.from_json(doc.to_json()).design == wider
