@@ -51,10 +51,84 @@ def wants_native_window() -> bool:
     return platform not in ("offscreen", "minimal")
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # np.cross's axis handling costs more than the products on these sizes;
+    # the same products and differences, so the same values
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def _strip_normals(p: np.ndarray, e2: np.ndarray) -> np.ndarray:
+    """Unit e2 x tangent at the nodes of strips p, e2 (..., N, 3)."""
+    nrm = _cross(e2, np.gradient(p, axis=-2))
+    nrm /= np.maximum(np.linalg.norm(nrm, axis=-1), 1e-12)[..., None]
+    return nrm
+
+
+#: faces of stacked strips, per (ribbon count, node count): a live update
+#: draws the same strips again and again
+_FACES: dict = {}
+
+
+def _stacked_faces(R: int, n: int) -> np.ndarray:
+    key = (R, n)
+    faces = _FACES.get(key)
+    if faces is None:
+        i = (2 * n * np.arange(R)[:, None] + 2 * np.arange(n - 1)[None, :]).ravel()
+        faces = np.column_stack([np.full(len(i), 4), i, i + 1, i + 3, i + 2]).ravel()
+        faces.flags.writeable = False
+        if len(_FACES) > 16:
+            _FACES.clear()
+        _FACES[key] = faces
+    return faces
+
+
+def _stacked_strips(ribbons: list[RibbonDraw], widths=None, offset: float = 0.0):
+    """strip_arrays for ribbons of one node count, all in one set of (R, N)
+    array operations (the values of the per-ribbon loop); ``widths`` replaces
+    the ribbons' widths and ``offset`` moves each strip that fraction of its
+    length along its normal (the thin layer)."""
+    p = np.stack([np.asarray(r.points, dtype=float) for r in ribbons])
+    e2 = np.stack([np.asarray(r.e2, dtype=float) for r in ribbons])
+    R, n = p.shape[:2]
+    nrm = _strip_normals(p, e2)
+    if offset:
+        length = np.linalg.norm(np.diff(p, axis=1), axis=2).sum(axis=1)
+        p = p + (offset * length)[:, None, None] * nrm
+        nrm = _strip_normals(p, e2)
+    w = np.stack([np.asarray(r.width if widths is None else widths[k], dtype=float)
+                  for k, r in enumerate(ribbons)])
+    half = (0.5 * w)[:, :, None] * e2
+    side = np.empty((R, 2 * n, 3))
+    side[:, 0::2] = p - half
+    side[:, 1::2] = p + half
+    u1 = np.repeat(np.stack([np.asarray(r.u1, dtype=float) for r in ribbons]), 2, axis=1)
+    return (side.reshape(-1, 3), _stacked_faces(R, n), u1.ravel(),
+            np.repeat(nrm, 2, axis=1).reshape(-1, 3))
+
+
+def _uniform(ribbons: list[RibbonDraw]) -> bool:
+    """Whether the ribbons can be stacked: one node count of at least 2."""
+    if not ribbons:
+        return False
+    n = len(ribbons[0].points)
+    return n >= 2 and all(len(r.points) == n and len(r.u1) == n for r in ribbons)
+
+
 def strip_arrays(ribbons: list[RibbonDraw]):
     """The quad strips' points (2N, 3), faces (VTK cell array), U1 per point
     and point normals, all ribbons together; None when no ribbon has 2 nodes.
     Plain arrays: a live update copies them into the drawn mesh."""
+    if _uniform(ribbons):
+        return _stacked_strips(ribbons)
+    return _strips_one_by_one(ribbons)
+
+
+def _strips_one_by_one(ribbons: list[RibbonDraw]):
+    """strip_arrays ribbon by ribbon (ribbons of different node counts)."""
     pts, faces, u1, normals = [], [], [], []
     offset = 0
     for r in ribbons:
@@ -69,9 +143,7 @@ def strip_arrays(ribbons: list[RibbonDraw]):
         side[1::2] = p + half
         pts.append(side)
         u1.append(np.repeat(np.asarray(r.u1, dtype=float), 2))
-        nrm = np.cross(e2, np.gradient(p, axis=0))
-        nrm /= np.maximum(np.linalg.norm(nrm, axis=1), 1e-12)[:, None]
-        normals.append(np.repeat(nrm, 2, axis=0))
+        normals.append(np.repeat(_strip_normals(p, e2), 2, axis=0))
         i = offset + 2 * np.arange(n - 1)
         faces.append(np.column_stack([np.full(n - 1, 4), i, i + 1, i + 3, i + 2]))
         offset += 2 * n
@@ -99,12 +171,16 @@ def strip_mesh(ribbons: list[RibbonDraw]) -> pv.PolyData:
     return mesh
 
 
-def _same_topology(mesh: pv.PolyData | None, points: np.ndarray, faces: np.ndarray) -> bool:
-    """Whether ``mesh`` has these many points and exactly these faces."""
+def _same_topology(mesh: pv.PolyData | None, points: np.ndarray, faces: np.ndarray,
+                   drawn: np.ndarray | None = None) -> bool:
+    """Whether ``mesh`` has these many points and exactly these faces
+    (``drawn``: the faces it was built with, if kept; reading ``mesh.faces``
+    converts VTK's cell array, ~1 ms a call in a drag's update)."""
     if mesh is None or mesh.n_points != len(points):
         return False
-    drawn = mesh.faces
-    return drawn.shape == faces.shape and np.array_equal(drawn, faces)
+    if drawn is None:
+        drawn = mesh.faces
+    return drawn is faces or (drawn.shape == faces.shape and np.array_equal(drawn, faces))
 
 
 #: the thin layer is drawn this fraction of the ribbon's length under the thick
@@ -124,6 +200,14 @@ def thin_layer_mesh(ribbons: list[RibbonDraw]) -> pv.PolyData:
     return mesh
 
 
+def thin_layer_arrays(ribbons: list[RibbonDraw]):
+    """strip_arrays of the thin layer (``thin_layer_ribbons``), or None."""
+    layered = [r for r in ribbons if r.width_full is not None]
+    if _uniform(layered):
+        return _stacked_strips(layered, [r.width_full for r in layered], THIN_OFFSET)
+    return strip_arrays(thin_layer_ribbons(ribbons))
+
+
 def thin_layer_ribbons(ribbons: list[RibbonDraw]) -> list[RibbonDraw]:
     """The thin layer's strips as ribbons: each ribbon that has one, moved
     :data:`THIN_OFFSET` of its length along its underside, at ``width_full``."""
@@ -134,9 +218,7 @@ def thin_layer_ribbons(ribbons: list[RibbonDraw]) -> list[RibbonDraw]:
         p = np.asarray(r.points, dtype=float)
         if len(p) < 2:
             continue
-        e2 = np.asarray(r.e2, dtype=float)
-        nrm = np.cross(e2, np.gradient(p, axis=0))
-        nrm /= np.maximum(np.linalg.norm(nrm, axis=1), 1e-12)[:, None]
+        nrm = _strip_normals(p, np.asarray(r.e2, dtype=float))
         length = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
         layers.append(dataclasses.replace(r, points=p + THIN_OFFSET * length * nrm,
                                           width=np.asarray(r.width_full, dtype=float)))
@@ -264,6 +346,13 @@ class View3D(QWidget):
         self._wedge_actor = None
         self._best_actor = None
         self._thin_mesh: pv.PolyData | None = None
+        # the faces each strip mesh was built with, to compare a live update's
+        # topology without converting the mesh's cell array back
+        self._ribbon_faces: np.ndarray | None = None
+        self._thin_faces: np.ndarray | None = None
+        self._target_cells: np.ndarray | None = None
+        self._ribbon_views: tuple = ()
+        self._thin_views: tuple = ()
         self._thin_actor = None
         self._thin_visible = True
         self._camera_set = False
@@ -308,7 +397,7 @@ class View3D(QWidget):
         arrays = lines_arrays(lines)
         old = self._target_mesh
         if arrays is not None and old is not None and old.n_points == len(arrays[0]) \
-                and np.array_equal(old.lines, arrays[1]):
+                and np.array_equal(self._target_cells, arrays[1]):
             if not np.array_equal(old.points, arrays[0]):
                 old.points[:] = arrays[0]  # same topology: move the drawn lines in place
                 old.Modified()
@@ -322,6 +411,7 @@ class View3D(QWidget):
         if arrays is not None:
             mesh = pv.PolyData(arrays[0], lines=arrays[1])
             self._target_mesh = mesh
+            self._target_cells = arrays[1]
             self._target_actor = self.plotter.add_mesh(
                 mesh, color="black", line_width=2, name="target", render=False
             )
@@ -332,20 +422,22 @@ class View3D(QWidget):
                     render: bool = True) -> None:
         """Draw the assembled ribbons (strip meshes coloured by U1) and the wedges."""
         arrays = strip_arrays(ribbons)
-        if arrays is not None and _same_topology(self._ribbon_mesh, arrays[0], arrays[1]):
+        if arrays is not None and _same_topology(self._ribbon_mesh, arrays[0], arrays[1],
+                                                 self._ribbon_faces):
             # same topology: copy coordinates, normals and colours into the drawn
             # mesh (no PolyData is built for a live update, no actor replaced)
-            drawn = self._ribbon_mesh
-            drawn.points[:] = arrays[0]
-            drawn.point_data["U1 (mm)"][:] = arrays[2]
-            drawn.point_data["Normals"][:] = arrays[3]
-            drawn.Modified()
+            points, u1, normals = self._ribbon_views
+            points[:] = arrays[0]
+            u1[:] = arrays[2]
+            normals[:] = arrays[3]
+            self._ribbon_mesh.Modified()
             self.in_place_count += 1
         elif arrays is not None:
             new = strip_mesh(ribbons)
             if self._ribbon_actor is not None:
                 self.plotter.remove_actor(self._ribbon_actor, render=False)
             self._ribbon_mesh = new
+            self._ribbon_faces = arrays[1]
             # the mesh carries its own normals: smooth (Gouraud) shading without
             # pyvista's smooth_shading, which would draw a copy of the mesh
             self._ribbon_actor = self.plotter.add_mesh(
@@ -354,6 +446,10 @@ class View3D(QWidget):
                                  "position_x": 0.86, "position_y": 0.2},
             )
             self._ribbon_actor.GetProperty().SetInterpolationToGouraud()
+            # numpy views of the drawn arrays (their writes mark the VTK arrays
+            # modified): pyvista's property lookups were ~1/3 of an in-place update
+            self._ribbon_views = (new.points, new.point_data["U1 (mm)"],
+                                  new.point_data["Normals"])
         if self._ribbon_mesh is not None and arrays is not None:
             u = arrays[2]
             lo, hi = float(np.min(u)), float(np.max(u))
@@ -374,12 +470,12 @@ class View3D(QWidget):
         return np.array(self._ribbon_actor.mapper.dataset.points)
 
     def _set_thin(self, ribbons: list[RibbonDraw]) -> None:
-        layers = thin_layer_ribbons(ribbons)
-        arrays = strip_arrays(layers)
+        arrays = thin_layer_arrays(ribbons)
         old = self._thin_mesh
-        if arrays is not None and _same_topology(old, arrays[0], arrays[1]):
-            old.points[:] = arrays[0]  # same strips: move them in place
-            old.point_data["Normals"][:] = arrays[3]
+        if arrays is not None and _same_topology(old, arrays[0], arrays[1], self._thin_faces):
+            points, normals = self._thin_views  # same strips: move them in place
+            points[:] = arrays[0]
+            normals[:] = arrays[3]
             old.Modified()
             return
         if self._thin_actor is not None:
@@ -389,11 +485,13 @@ class View3D(QWidget):
         if arrays is not None:
             mesh = thin_layer_mesh(ribbons)
             self._thin_mesh = mesh
+            self._thin_faces = arrays[1]
             self._thin_actor = self.plotter.add_mesh(
                 mesh, color=THIN_COLOUR, scalars=None, name="thin-layer", render=False,
                 show_scalar_bar=False,
             )
             self._thin_actor.GetProperty().SetInterpolationToGouraud()
+            self._thin_views = (mesh.points, mesh.point_data["Normals"])
             self._thin_actor.SetVisibility(self._thin_visible)
 
     def set_thin_layer_visible(self, on: bool) -> None:
