@@ -48,9 +48,11 @@ from studio.optimize.problem import Evaluation, Problem, failed
 
 log = logging.getLogger(__name__)
 
-#: designs per task by default: a solve takes 0.05-1.5 s, a task's round trip
-#: through the scheduler about 2-5 ms (docs/cluster.md), so two designs a task
-#: keep the overhead near 1 % while a lost worker costs at most two re-solves
+#: designs per task by default: a solve takes 0.05-1.5 s (0.6 s of a worker
+#: on average for the hemisphere), a task's round trip through the scheduler
+#: 13 ms on this loopback (62 ms with the 2 cores loaded x8; docs/cluster.md),
+#: so two designs a task keep the overhead at 1-5 % while a lost worker costs
+#: at most two re-solves
 DEFAULT_BATCH = 2
 
 #: scheme://host:port, or host:port (Dask's default scheme is tcp)

@@ -189,8 +189,9 @@ def dask_worker(address: str, studio_root: str, nworkers: int = 1):
     proc = subprocess.Popen(
         [sys.executable, "-m", "dask", "worker", address, "--nworkers", str(nworkers),
          "--nthreads", "1", "--no-dashboard", "--death-timeout", "60"],
-        # python -m puts its folder first on sys.path: one without a studio in it
-        cwd=studio_root, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        # python -m puts the working folder first on sys.path: the studio to import
+        cwd=studio_root, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        start_new_session=True)
     try:
         with Client(address, timeout=60) as client:
             client.wait_for_workers(nworkers, timeout=120)
