@@ -24,6 +24,14 @@ Symmetry: a mirror of the surface through C along d ("along": a -> -a) or
 across it ("across": b -> -b) ties sample points into orbits, as for the
 caged strategy; mirrors "y" and "z" of the surface are these when d is
 along an axis.
+
+Slices along parameter lines (``family`` "lines"): a surface that meets the
+plane only along one line (eq. 29's cone band along its seam) has no chord
+rising between two ends on it; a parametric graph's own parameter lines may
+(eq. 29's rings t = const, each touching the seam at one point). The across
+coordinate is then the parameter held constant, r runs along the line, and
+a line that closes on itself is cut open with its two ends ``seam_gap`` mm
+apart (LineSlicing; docs/strategies.md, "Slices along parameter lines").
 """
 
 from __future__ import annotations
@@ -89,7 +97,10 @@ class SlicedDesign:
     ``symmetry``: mirrors ("along", "across") whose partners move together;
     None detects them. ``elements``: beam elements of each ribbon.
     ``central_fraction`` a: each slice's width is held over |S - S_M| < a Ls
-    about the connector's crossing (eq. 20's joint region).
+    about the connector's crossing (eq. 20's joint region). ``family``:
+    "chords", "lines" (the surface's parameter lines) or None (chosen from
+    the surface, see family_of); ``seam_gap`` (mm): the distance between the
+    two ends of a line that closes on itself.
     """
 
     surface: str | dict = "arch"
