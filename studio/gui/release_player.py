@@ -59,6 +59,7 @@ class FlagSlider(QSlider):
         self.setObjectName("release-slider")
         self.flags: list[tuple[float, str]] = []  # (fraction, colour)
         self.setMinimumHeight(26)
+        self.setMinimumWidth(260)  # the buttons beside it must not squeeze the scrubbing room
 
     def set_flags(self, flags: list[tuple[float, str]]) -> None:
         self.flags = list(flags)
@@ -311,7 +312,10 @@ class ReleasePlayer(QWidget):
         if BAR_NAME in bars:
             # one scale and title for the whole path (the view's own are U1's)
             bars[BAR_NAME].SetTitle("strain (%)" if self.colour_by == "strain" else "height (mm)")
-            self.view.plotter.update_scalar_bar_range((lo, hi))
+            bars[BAR_NAME].SetLabelFormat("%.2f")  # strains of tenths of a percent
+            # by name: unnamed, pyvista sets the range of the last mapper added
+            # (the wedges', the thin layer's), not the ribbons'
+            self.view.plotter.update_scalar_bar_range((lo, hi), name=BAR_NAME)
         self.view.render()
         self._showing = True
         flags = flag_text(path, st.nearest)
@@ -326,6 +330,7 @@ class ReleasePlayer(QWidget):
         bars = self.view.plotter.scalar_bars
         if BAR_NAME in bars:
             bars[BAR_NAME].SetTitle(BAR_NAME)
+            bars[BAR_NAME].SetLabelFormat("%.1f")  # the view's own
         if self._redraw is not None:
             self._redraw()
 

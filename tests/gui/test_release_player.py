@@ -95,6 +95,9 @@ def test_play_runs_to_the_end_and_colour_by_height_retitles_the_bar(player_windo
     lo, hi = bar.GetLookupTable().GetRange()
     assert lo == pytest.approx(min(h.min() for h in p.path.height), abs=1e-9)
     assert hi == pytest.approx(max(h.max() for h in p.path.height), abs=1e-9)
+    # the ribbons themselves are coloured on that scale (not the last mapper added)
+    rng = w.view3d.plotter.actors["ribbons"].mapper.scalar_range
+    assert rng == pytest.approx((lo, hi), abs=1e-9)
     # back to the assembled drawing: the view's own colour bar again
     p.back_button.click()
     assert bar.GetTitle() == BAR_NAME
