@@ -190,7 +190,9 @@ class Options:
     max_iter: int = 12  # Newton iterations per step (the mixed Newton converges in 2-6)
     max_steps: int = 5000  # attempted steps, accepted or not
     dlam0: float = 3e-4  # first load-factor step
-    dlam_max: float = 0.25
+    #: 0.25 before the extrapolation predictor; with it the eq. 22
+    #: framework's last steps were held at 0.25 converging in 2 corrections
+    dlam_max: float = 0.5
     dlam_min: float = 1e-9
     second_order: bool = True  # add the last step's h^2-scaled correction to the predictor
     cut_back: float = 0.25  # step factor after a failed or rejected step
@@ -331,6 +333,7 @@ class PathSolver:
         self.kdp2 = np.zeros((2, 6 * N))
         self.kdp1 = np.zeros((1, 6 * N))
         self._kstate = (np.empty(0), np.empty(0))  # state of the last tangent assembly
+        self._k_own = False  # ... and it was the state's own (not the mixed one)
         self.dlam_step = self.dg_step = 0.0
         self.plocal = np.zeros((p.elements.shape[0], 7))
         M = p.elements.shape[0]
@@ -419,6 +422,7 @@ class PathSolver:
                  self.mixed)
         # fint and ab now belong to this state (forces alone: ab is stale)
         self._kstate = (self.x.copy(), self.Rg.copy()) if want_k else (np.empty(0), np.empty(0))
+        self._k_own = want_k and not self.nt_on  # ab is this state's own tangent
 
     def _advance(self, d: np.ndarray, scale: float, again: bool = False) -> None:
         """Apply the increment scale d (6N) to the state of the last tangent
@@ -940,8 +944,11 @@ class PathSolver:
         return axial + kw / p.l0 * p.half_t + ks / p.l0 * p.half_w
 
     def solution(self) -> Solution:
-        self.nt_on = False  # the final state's own tangent: its stability and eigenvalue
-        self.assemble(want_k=True)
+        kx, kR = self._kstate
+        if not (self._k_own and kx.shape == self.x.shape and np.array_equal(kx, self.x)
+                and np.array_equal(kR, self.Rg)):
+            self.nt_on = False  # the final state's own tangent: its stability and eigenvalue
+            self.assemble(want_k=True)
         lmin = self.lowest_eigenvalue()
         return Solution(
             positions=self.x.copy(), triads=self.triads(), reactions=self.reactions(),
