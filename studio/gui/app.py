@@ -14,10 +14,12 @@ from pathlib import Path
 from typing import Any
 
 from PySide6.QtCore import QCoreApplication, QEventLoop, QTimer
+from PySide6.QtGui import QGuiApplication, QIcon
 from PySide6.QtWidgets import QApplication, QMessageBox
 
 from studio import __version__
 from studio.gui.capture import screenshot
+from studio.gui.resources import resource_path
 
 SCREENSHOT_TIMEOUT_MS = 120_000
 DEFAULT_TARGET = "hemisphere"  # studio.gui.core.DEFAULT_PRESET, without importing the core
@@ -41,6 +43,11 @@ def application(argv: list[str] | None = None) -> QApplication:
     app = QApplication.instance()
     if app is None:
         app = QApplication([sys.argv[0], *(argv or [])])
+    if app.windowIcon().isNull():
+        # the window's and the taskbar's icon; the desktop file name ties the
+        # window to packaging/buckle-studio.desktop (Wayland's app id)
+        QGuiApplication.setDesktopFileName("buckle-studio")
+        app.setWindowIcon(QIcon(str(resource_path("icons", "studio.svg"))))
     return app
 
 

@@ -143,9 +143,11 @@ def about_text() -> str:
     import studio
 
     try:
-        import vtk
+        # the one module that holds the version: `import vtk` loads all of VTK
+        # (seconds), and the desktop bundle ships only the modules the studio uses
+        from vtkmodules.vtkCommonCore import vtkVersion
 
-        vtk_version = vtk.vtkVersion.GetVTKVersion()
+        vtk_version = vtkVersion.GetVTKVersion()
     except Exception:  # VTK missing or broken: About still opens
         vtk_version = "not available"
     return (
