@@ -118,6 +118,9 @@ class ReleasePath:
     interp_error: float = 0.0
     #: intervals still above interp_tol after max_rounds (interpolated unchecked)
     unresolved: int = 0
+    #: the miss measured at the midpoints of the intervals halved last (mm):
+    #: their halves (the unresolved intervals) were not checked again
+    unresolved_error: float = 0.0
     solves: int = 0  # path solves it took
     source: str = ""
 
@@ -172,7 +175,9 @@ class ReleasePath:
             "thickness": self.thickness,
             "substrate": {"plane": "X = -thickness/2", "tolerance": self.substrate_tol},
             "interpolation": {"tolerance": self.interp_tol, "max_error": self.interp_error,
-                              "unresolved_intervals": self.unresolved, "solves": self.solves},
+                              "unresolved_intervals": self.unresolved,
+                              "unresolved_error": self.unresolved_error,
+                              "solves": self.solves},
             "widths": [w.tolist() for w in self.width],
             "flags": {"below_substrate": self.dip_fractions.tolist(),
                       "contact": self.contact_fractions.tolist()},
@@ -228,6 +233,7 @@ class ReleasePath:
                 interp_tol=float(data["interpolation"]["tolerance"]),
                 interp_error=float(data["interpolation"]["max_error"]),
                 unresolved=int(data["interpolation"]["unresolved_intervals"]),
+                unresolved_error=float(data["interpolation"]["unresolved_error"]),
                 solves=int(data["interpolation"]["solves"]),
                 source=str(data.get("source", "")),
             )
@@ -530,7 +536,7 @@ def release_path(design, *, surface=None, spacing: float = SPACING,
     grid = sorted(kept | {0.0, 1.0})
     todo = [(grid[i], grid[i + 1]) for i in range(len(grid) - 1)]
     tol = interp_tol
-    worst, unresolved, solves = 0.0, 0, 0
+    worst, unresolved, unresolved_error, solves = 0.0, 0, 0.0, 0
     for rnd in range(max_rounds + 1):
         mids = {round(0.5 * (lo + hi), 12): (lo, hi) for lo, hi in todo}
         stops = tuple(sorted(kept | set(mids)))
@@ -553,19 +559,20 @@ def release_path(design, *, surface=None, spacing: float = SPACING,
         pos.update({f: s.positions for f, s in snap.items()})
         if tol is None:
             tol = INTERP_REL * float(np.ptp(sol.positions, axis=0).max())
-        nxt = []
+        nxt, missed = [], 0.0
         for m, (lo, hi) in mids.items():
             err = float(np.abs(pos[m] - 0.5 * (pos[lo] + pos[hi])).max())
             if err <= tol:
                 worst = max(worst, err)
             else:
                 kept.add(m)
+                missed = max(missed, err)
                 nxt += [(lo, m), (m, hi)]
         todo = nxt
         if not todo:
             break
     else:
-        unresolved = len(todo)
+        unresolved, unresolved_error = len(todo), missed
     fractions = np.array([0.0, *sorted(kept), 1.0])
     build, parts, model = sim.build, sim.parts, sim.model
     ev = PathSolver(model, base)
@@ -619,12 +626,14 @@ def release_path(design, *, surface=None, spacing: float = SPACING,
         dips.append(d)
         contacts.append(c)
     report(1.0, "done")
-    name = getattr(getattr(sim.design, "surface", None), "name", None) or ""
+    surf = getattr(sim.design, "surface", "")
+    name = surf if isinstance(surf, str) else getattr(surf, "name", "") or ""
     return ReleasePath(
         fractions=fractions, points=tuple(np.array(x) for x in P),
         triads=tuple(np.array(x) for x in TT), strain=tuple(np.array(x) for x in ST),
         height=tuple(np.array(x) for x in H), width=widths, dips=tuple(dips),
         contacts=tuple(contacts), thickness=t, substrate_tol=float(stol),
-        interp_tol=float(tol), interp_error=worst, unresolved=unresolved, solves=solves,
+        interp_tol=float(tol), interp_error=worst, unresolved=unresolved,
+        unresolved_error=float(unresolved_error), solves=solves,
         source=str(name),
     )
