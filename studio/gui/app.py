@@ -22,7 +22,7 @@ from studio.gui.capture import screenshot
 from studio.gui.resources import resource_path
 
 SCREENSHOT_TIMEOUT_MS = 120_000
-DEFAULT_TARGET = "hemisphere"  # studio.gui.core.DEFAULT_PRESET, without importing the core
+DEFAULT_TARGET = "hemisphere"  # studio.workspace.DEFAULT_PRESET, without importing the core
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:

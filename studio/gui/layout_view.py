@@ -28,7 +28,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from studio.gui import core
+from studio import workspace
 
 HANDLE_PX = 12  # handle diameter on screen, independent of zoom
 #: above this many handles their names are tooltips only (a caged layout has 65)
@@ -254,8 +254,8 @@ class LayoutView(QGraphicsView):
         layer's (empty without one), each ring (k, 2) mm, united at the joint
         as the DXF's CUT_THICK and CUT_THIN are."""
         if self._cut_rings is None:
-            self._cut_rings = (core.precursor_cut(self._precursor),
-                               core.precursor_cut(self._thin))
+            self._cut_rings = (workspace.precursor_cut(self._precursor),
+                               workspace.precursor_cut(self._thin))
         return self._cut_rings
 
     def show_precursor(self, on: bool) -> None:

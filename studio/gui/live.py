@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from studio.gui import core
-from studio.gui.model import RibbonDraw, WedgeDraw
+from studio import workspace
 from studio.lifeline import die_with_parent
+from studio.workspace.model import RibbonDraw, WedgeDraw
 
 
 @dataclass(frozen=True)
@@ -77,31 +77,31 @@ class LiveSolve:
     def __call__(self, request: LiveRequest) -> LiveResult:
         doc = request.document
         if not request.solve:
-            drawing = core.design_drawing(core.build(doc))
+            drawing = workspace.design_drawing(workspace.build(doc))
             return LiveResult(document=doc, **drawing, solved=False)
         memo = self._memo
         if memo is not None and _same_document(memo.document, doc):
             # the very design solved last (the start-up solve done before the
             # window asked, or a re-post): its result, for this request's document
             return dataclasses.replace(memo, document=doc)
-        key = core.warm_start_key(doc)
+        key = workspace.warm_start_key(doc)
         start = self._last[1] if self._last is not None and self._last[0] == key else None
         t0, c0 = time.perf_counter(), time.process_time()
         try:
-            sim = core.simulate(doc, start)  # DesignProblem: the design itself is bad
-        except core.DesignProblem:
+            sim = workspace.simulate(doc, start)  # DesignProblem: the design itself is bad
+        except workspace.DesignProblem:
             raise
         except Exception as exc:  # the solver failed: draw the target, keep the last shape
-            drawing = core.design_drawing(core.build(doc))
+            drawing = workspace.design_drawing(workspace.build(doc))
             return LiveResult(document=doc, **drawing, solve_error=str(exc) or type(exc).__name__,
                               solve_seconds=time.perf_counter() - t0)
         self._last = (key, sim)
         # the simulation's own build gives the drawings: no second design build
         self._memo = LiveResult(
-            document=doc, **core.design_drawing(core.build_of(sim)),
-            ribbons=core.ribbons_to_draw(sim), errors=core.errors_of(sim),
-            ribbon_errors=core.ribbon_errors_of(sim),
-            max_strain=core.max_strain_of(sim), stable=core.stable_of(sim),
+            document=doc, **workspace.design_drawing(workspace.build_of(sim)),
+            ribbons=workspace.ribbons_to_draw(sim), errors=workspace.errors_of(sim),
+            ribbon_errors=workspace.ribbon_errors_of(sim),
+            max_strain=workspace.max_strain_of(sim), stable=workspace.stable_of(sim),
             warm=start is not None, solve_seconds=time.perf_counter() - t0,
             substeps=int(sim.substeps), fallback=bool(sim.fallback),
             solve_cpu_seconds=time.process_time() - c0,
@@ -125,7 +125,7 @@ def _same_document(a: Any, b: Any) -> bool:
 # waiting ~300 ms). So the one worker thread hands each snapshot to one
 # dedicated child process and waits (releasing the GIL); the child keeps its
 # LiveSolve, and with it the warm-start solution, between requests. The child
-# is spawned and imports no Qt (this module and studio.gui.core are Qt-free).
+# is spawned and imports no Qt (this module and studio.workspace are Qt-free).
 
 _CHILD_SOLVE: LiveSolve | None = None
 

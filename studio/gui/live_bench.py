@@ -37,7 +37,7 @@ from PySide6.QtCore import QEventLoop, QPoint, QPointF, QSettings, Qt, QTimer
 from PySide6.QtGui import QMouseEvent
 from PySide6.QtWidgets import QApplication
 
-from studio.gui import core
+from studio import workspace
 
 #: the handle each preset's drag moves when none is named: the central
 #: strategy's A, an inner point of the caged ellipsoid (R2.B2 lies over
@@ -103,7 +103,7 @@ def _send(widget, kind, pos: QPoint, button, buttons) -> None:
 
 def surface_size(window) -> float:
     """Half the largest extent of D (mm): the drag's own scale of its steps."""
-    boundary, _ = core.domain_drawing(core.surface_of(window.state.document))
+    boundary, _ = workspace.domain_drawing(workspace.surface_of(window.state.document))
     return 0.5 * float(np.ptp(np.asarray(boundary, dtype=float), axis=0).max())
 
 
@@ -138,15 +138,15 @@ def scripted_drag(window, handle: str | None = None, *, seconds: float = 3.0, hz
     a busy window would fall behind the hand and the drag last longer)."""
     w = window
     doc = w.state.document
-    pts = core.sample_points(doc)
-    key = handle or DEFAULT_HANDLES.get(core.strategy_name(doc), "")
+    pts = workspace.sample_points(doc)
+    key = handle or DEFAULT_HANDLES.get(workspace.strategy_name(doc), "")
     if key not in pts.keys:
         raise ValueError(f"the design has no handle {key!r} (it has {', '.join(pts.keys[:8])}…)")
     index = pts.keys.index(key)
     if not pts.movable[index]:
         raise ValueError(f"handle {key!r} is fixed")
     size = surface_size(w)
-    centre = np.asarray(core.surface_of(doc).domain.center, dtype=float)
+    centre = np.asarray(workspace.surface_of(doc).domain.center, dtype=float)
     path = _path(np.asarray(pts.points[index], dtype=float), centre, amplitude * size)
     lv = w.layout_view
     vp = lv.viewport()
@@ -234,12 +234,12 @@ def scripted_drag(window, handle: str | None = None, *, seconds: float = 3.0, hz
     steps = []
     last = None
     for d, _ in solved:
-        p = np.asarray(core.sample_points(d).points[index], dtype=float)
+        p = np.asarray(workspace.sample_points(d).points[index], dtype=float)
         if last is not None:
             steps.append(float(np.hypot(*(p - last))))
         last = p
     return DragStats(
-        preset=str(core.surface_key(doc)).strip('"'), handle=key, seconds=held,
+        preset=str(workspace.surface_key(doc)).strip('"'), handle=key, seconds=held,
         mouse_moves=len(moves), updates_drawn=len(during),
         rate_per_s=len(during) / held if held > 0 else 0.0,
         latency_ms=({q: float(np.percentile(lat, int(q[1:]))) for q in ("p50", "p90", "p99")}

@@ -38,7 +38,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from studio.gui import core
+from studio import workspace
 from studio.gui import help as studio_help
 from studio.gui.capture import screenshot
 from studio.gui.commands import SetDocumentCommand, move_point_command
@@ -78,7 +78,7 @@ BUSY_AFTER_MS = 250  # a solve slower than this shows the busy indicator
 def _best_lines(request) -> list:
     """Target centroid lines of an optimizer's best design (worker thread)."""
     doc, best_design, best_x = request
-    return core.best_lines(doc, best_design, best_x)
+    return workspace.best_lines(doc, best_design, best_x)
 
 
 class _LoggedCall:
@@ -95,7 +95,7 @@ class _LoggedCall:
     def __call__(self, request: LiveRequest) -> LiveResult:
         try:
             return self.fn(request)
-        except core.DesignProblem:
+        except workspace.DesignProblem:
             raise
         except Exception:
             logging.getLogger("studio.gui.live").exception("the live solve failed unexpectedly")
@@ -585,13 +585,13 @@ class MainWindow(QMainWindow):
         if target and Path(target).suffix == ".json" and Path(target).exists():
             if self.open_path(Path(target)):
                 return
-        name = target or core.DEFAULT_PRESET
+        name = target or workspace.DEFAULT_PRESET
         try:
-            doc = core.preset_document(name)
+            doc = workspace.preset_document(name)
         except Exception as exc:
             QMessageBox.warning(self, APP_NAME, f"Cannot load {name!r}: {exc}")
-            doc = core.preset_document(core.DEFAULT_PRESET)
-            name = core.DEFAULT_PRESET
+            doc = workspace.preset_document(workspace.DEFAULT_PRESET)
+            name = workspace.DEFAULT_PRESET
         self._replace_document(doc, None)
         self.surface_panel.select_preset(name)
 
@@ -610,8 +610,8 @@ class MainWindow(QMainWindow):
             self.autosave.discard()
             return False
         try:
-            doc = core.document_from_json(text)
-        except core.DocumentProblem as exc:
+            doc = workspace.document_from_json(text)
+        except workspace.DocumentProblem as exc:
             QMessageBox.warning(self, APP_NAME, f"The autosave cannot be read:\n{exc}")
             self.autosave.discard()
             return False
@@ -632,7 +632,7 @@ class MainWindow(QMainWindow):
         self.setWindowModified(False)
         # the same surface as before emits no surfaceChanged: the gallery must still
         # mark this document's preset and drop a refusal of an earlier double-click
-        self.surface_panel.show_document_surface(core.surface_spec_of(doc))
+        self.surface_panel.show_document_surface(workspace.surface_spec_of(doc))
 
     def _document_changed(self, doc: Any) -> None:
         self._pending_doc = doc
@@ -674,7 +674,7 @@ class MainWindow(QMainWindow):
         """``doc``, or a design on the way to it a short step from the last request."""
         index = self._drag_index
         try:
-            target = np.asarray(core.sample_points(doc).points[index], dtype=float)
+            target = np.asarray(workspace.sample_points(doc).points[index], dtype=float)
         except Exception:
             return doc
         last = self._posted_point
@@ -686,31 +686,31 @@ class MainWindow(QMainWindow):
             return doc
         y, z = last + (self._drag_step_mm / gap) * (target - last)
         try:
-            stepped = core.with_point(doc, index, float(y), float(z))
-        except core.DesignProblem:
+            stepped = workspace.with_point(doc, index, float(y), float(z))
+        except workspace.DesignProblem:
             return doc
         self._posted_point = np.array([y, z])
         return stepped
 
     def _surface_changed(self, doc: Any) -> None:
-        surface = core.surface_of(doc)
-        X, Y, Z = core.surface_grid(surface, n=SURFACE_GRID_N)
+        surface = workspace.surface_of(doc)
+        X, Y, Z = workspace.surface_grid(surface, n=SURFACE_GRID_N)
         self.view3d.set_surface(X, Y, Z)
         # nothing of the old surface may stay drawn on the new one
         self.view3d.clear_ribbons()
         self.view3d.set_target_lines([], render=False)
         self.view3d.set_best(None)  # an optimiser's best belongs to the old surface
-        self.layout_view.set_domain(*core.domain_drawing(surface), core.rim_snap(surface))
+        self.layout_view.set_domain(*workspace.domain_drawing(surface), workspace.rim_snap(surface))
         self.layout_view.set_centroid_lines([])
         self.layout_view.set_cutting_lines([])
         self.layout_view.set_precursor([])
         self.width_editor.set_ribbon(None, self._domain_size())
-        self.surface_panel.show_document_surface(core.surface_spec_of(doc))
+        self.surface_panel.show_document_surface(workspace.surface_spec_of(doc))
 
     def _sync_points(self, doc: Any) -> None:
         """Handles and the numeric entry at the document's sample points."""
         try:
-            pts = core.sample_points(doc)
+            pts = workspace.sample_points(doc)
         except Exception:  # a design that cannot even place its points: none shown
             self.layout_view.set_points(np.zeros((0, 2)), [], [])
             self.point_editor.set_points(np.zeros((0, 2)), [], [])
@@ -731,18 +731,18 @@ class MainWindow(QMainWindow):
 
     def _sync_profile(self, doc: Any) -> None:
         """The width handles and their controls at the document's own profile."""
-        takes = doc is not None and core.takes_width_profile(doc)
+        takes = doc is not None and workspace.takes_width_profile(doc)
         self.width_bar.setVisible(takes)
         self.width_editor.set_enabled(takes)
         if not takes:
             return
-        profile = core.width_profile_of(doc)
+        profile = workspace.width_profile_of(doc)
         if profile is not None and self.width_bar.k_spin.value() != len(profile):
             self.width_bar.k_spin.blockSignals(True)  # the document's k, not a k edit
             self.width_bar.k_spin.setValue(len(profile))
             self.width_bar.k_spin.blockSignals(False)
         self.width_editor.set_profile(profile, self.width_bar.k_spin.value())
-        self.width_bar.show_profile(profile, core.min_width_of(doc))
+        self.width_bar.show_profile(profile, workspace.min_width_of(doc))
 
     def _live_finished(self, outcome: Outcome) -> None:
         if self._closing:
@@ -810,9 +810,9 @@ class MainWindow(QMainWindow):
             logged.add(message)
             details = []
             if doc is not None:
-                details.append(f"surface: {core.surface_key(doc)}")
+                details.append(f"surface: {workspace.surface_key(doc)}")
                 try:
-                    pts = core.sample_points(doc)
+                    pts = workspace.sample_points(doc)
                     listed = [i for i, m in enumerate(pts.movable) if m]
                     if len(listed) > 8:  # a framework's 64: the selected one and its partners
                         sel = self.state.selection
@@ -851,7 +851,7 @@ class MainWindow(QMainWindow):
         self.layout_view.set_cutting_lines(result.cutting_2d)
         self.layout_view.set_precursor(result.precursor, result.thin_precursor)
         self._profile_ribbon(result)
-        self.width_bar.show_cut(*core.cut_widths(result.ribbons))
+        self.width_bar.show_cut(*workspace.cut_widths(result.ribbons))
         # one render per applied result: in software GL (Xvfb) a render is the
         # most expensive part of an update
         self.view3d.set_target_lines(result.target_3d, render=False)
@@ -881,7 +881,7 @@ class MainWindow(QMainWindow):
         doc = self.state.document
         self._posted_point = None
         if doc is not None:
-            self._posted_point = np.asarray(core.sample_points(doc).points[index], dtype=float)
+            self._posted_point = np.asarray(workspace.sample_points(doc).points[index], dtype=float)
         self.state.set_selection(index)
 
     def _point_moved(self, index: int, y: float, z: float) -> None:
@@ -912,11 +912,11 @@ class MainWindow(QMainWindow):
         if doc is None:
             return
         try:
-            new = core.with_point(doc, index, y, z)
-        except core.DesignProblem as exc:
+            new = workspace.with_point(doc, index, y, z)
+        except workspace.DesignProblem as exc:
             self.state.status(str(exc), 3000)
             return
-        name = core.sample_points(doc).names[index]
+        name = workspace.sample_points(doc).names[index]
         self.undo_stack.push(move_point_command(self.state, new, name, self._drag_id))
         if self._dragging:
             # the symmetry partners follow the dragged handle at once, and an
@@ -952,9 +952,9 @@ class MainWindow(QMainWindow):
         if doc is None:
             return
         try:
-            new = core.with_profile_control(doc, control, value,
+            new = workspace.with_profile_control(doc, control, value,
                                             len(self.width_editor.values))
-        except core.DesignProblem as exc:
+        except workspace.DesignProblem as exc:
             self.state.status(f"width profile refused: {exc}", 5000)
             return
         self.undo_stack.push(SetDocumentCommand(self.state, new, f"Width control {control}",
@@ -973,12 +973,12 @@ class MainWindow(QMainWindow):
     def _profile_k_changed(self, k: int) -> None:
         """Another number of width controls: the profile resampled (one undo step)."""
         doc = self.state.document
-        if doc is None or core.width_profile_of(doc) is None:
+        if doc is None or workspace.width_profile_of(doc) is None:
             self._sync_profile(doc)  # a uniform design: only the handles change
             return
         try:
-            new = core.with_profile_controls(doc, k)
-        except core.DesignProblem as exc:
+            new = workspace.with_profile_controls(doc, k)
+        except workspace.DesignProblem as exc:
             self._refuse_profile(str(exc))
             return
         self.undo_stack.push(SetDocumentCommand(self.state, new, f"Width profile: k = {k}"))
@@ -986,11 +986,11 @@ class MainWindow(QMainWindow):
     def clear_width_profile(self) -> None:
         """Uniform width again (eq. 8), one undo step."""
         doc = self.state.document
-        if doc is None or core.width_profile_of(doc) is None:
+        if doc is None or workspace.width_profile_of(doc) is None:
             return
         try:
-            new = core.with_width_profile(doc, None)
-        except core.DesignProblem as exc:
+            new = workspace.with_width_profile(doc, None)
+        except workspace.DesignProblem as exc:
             self._refuse_profile(str(exc))
             return
         self.undo_stack.push(SetDocumentCommand(self.state, new, "Uniform width"))
@@ -1000,7 +1000,8 @@ class MainWindow(QMainWindow):
         worker (about a second) behind a progress dialog that can cancel it; one
         undo step, or a one-line refusal when the closed form does not hold."""
         doc = self.state.document
-        if doc is None or not core.takes_width_profile(doc) or self._profile_thread is not None:
+        if (doc is None or not workspace.takes_width_profile(doc)
+                or self._profile_thread is not None):
             return
         k = self.width_bar.k_spin.value()
         progress = QProgressDialog("Computing the moment width profile…", "Cancel", 0, 0, self)
@@ -1008,7 +1009,7 @@ class MainWindow(QMainWindow):
         progress.setMinimumDuration(300)
         self._profile_progress = progress  # tests cancel it
         self._profile_thread = thread = TaskThread(
-            lambda: core.moment_profile_document(doc, k), "moment-profile", self)
+            lambda: workspace.moment_profile_document(doc, k), "moment-profile", self)
 
         def done(outcome: Outcome) -> None:
             # Cancel (the button, Esc) sets the flag; reset() below clears it
@@ -1032,7 +1033,7 @@ class MainWindow(QMainWindow):
             else:
                 self.undo_stack.push(SetDocumentCommand(self.state, outcome.result,
                                                         "Moment width profile"))
-                values = core.width_profile_of(outcome.result) or ()
+                values = workspace.width_profile_of(outcome.result) or ()
                 self.state.status("moment width profile: w̄ = "
                                   + ", ".join(f"{v:.2f}" for v in values), 5000)
             self.profileComputed.emit(outcome)
@@ -1042,7 +1043,7 @@ class MainWindow(QMainWindow):
 
     def _refuse_profile(self, reason: str) -> None:
         """A width profile the design refuses: one line, in the status bar and Messages."""
-        text = f"width profile refused: {core.refusal_text(reason).splitlines()[0]}"
+        text = f"width profile refused: {workspace.refusal_text(reason).splitlines()[0]}"
         self.state.status(text, 0)
         self.messages.add("warning", "width profile", text)
 
@@ -1051,14 +1052,14 @@ class MainWindow(QMainWindow):
         doc = self.state.document
         if doc is None:
             return
-        name = core.sample_points(doc).names[index]
-        if not core.point_inside(doc, y, z):
+        name = workspace.sample_points(doc).names[index]
+        if not workspace.point_inside(doc, y, z):
             self.state.status(f"{name} = ({y:.2f}, {z:.2f}) mm is outside the domain D", 5000)
             self._sync_points(doc)
             return
         try:
-            new = core.with_point(doc, index, y, z)
-        except core.DesignProblem as exc:
+            new = workspace.with_point(doc, index, y, z)
+        except workspace.DesignProblem as exc:
             self.state.status(str(exc), 5000)
             self._sync_points(doc)
             return
@@ -1075,18 +1076,19 @@ class MainWindow(QMainWindow):
         the caged one otherwise; it is loaded (the designer sees the surface
         typed) even when that design fails, which is then shown with the reason.
         """
-        reason = core.design_problem(surface, core.settings_of(self.state.document).n_ribbons)
+        n_ribbons = workspace.settings_of(self.state.document).n_ribbons
+        reason = workspace.design_problem(surface, n_ribbons)
         if reason is not None and isinstance(surface, str):
             text = f"{label} is {reason}"  # "preset arch is not designable yet: needs …"
             self.state.status(text, 0)
             self.messages.add("warning", "surface", text)
             # the refused preset must not stay marked as if it were the one loaded
-            self.surface_panel.mark_document_surface(core.surface_spec_of(self.state.document))
+            self.surface_panel.mark_document_surface(workspace.surface_spec_of(self.state.document))
             self.surface_panel.show_refusal(text)
             return
         try:
-            doc = core.with_surface(self.state.document, surface)
-        except core.DesignProblem as exc:
+            doc = workspace.with_surface(self.state.document, surface)
+        except workspace.DesignProblem as exc:
             self.state.status(f"cannot design on this surface: {exc}", 5000)
             return
         self.undo_stack.push(SetDocumentCommand(self.state, doc, f"Surface: {label}"))
@@ -1101,7 +1103,7 @@ class MainWindow(QMainWindow):
         QMessageBox.about(self, f"About {APP_NAME}", studio_help.about_text())
 
     def edit_settings(self) -> None:
-        dialog = SettingsDialog(core.settings_of(self.state.document), self)
+        dialog = SettingsDialog(workspace.settings_of(self.state.document), self)
         try:
             if dialog.exec() == SettingsDialog.DialogCode.Accepted:  # safe: Qt dialog loop
                 self.apply_settings(dialog.value())
@@ -1110,15 +1112,15 @@ class MainWindow(QMainWindow):
 
     def apply_settings(self, settings) -> None:
         try:
-            doc = core.with_settings(self.state.document, settings)
-        except core.DesignProblem as exc:
+            doc = workspace.with_settings(self.state.document, settings)
+        except workspace.DesignProblem as exc:
             QMessageBox.warning(self, APP_NAME, f"These settings make no design:\n{exc}")
             return
         self.undo_stack.push(SetDocumentCommand(self.state, doc, "Design settings"))
 
     # -- optimisation ----------------------------------------------------------
     def _build_problem(self, width_variables: bool):
-        return core.build_problem(self.state.document, width_variables)
+        return workspace.build_problem(self.state.document, width_variables)
 
     def _best_improved(self, report) -> None:
         self._best_worker.submit((self.state.document, report.best_design, report.best_x))
@@ -1130,8 +1132,8 @@ class MainWindow(QMainWindow):
 
     def apply_best(self, best) -> None:
         try:
-            doc = core.with_best(self.state.document, best.best_design, best.best_x)
-        except core.DesignProblem as exc:
+            doc = workspace.with_best(self.state.document, best.best_design, best.best_x)
+        except workspace.DesignProblem as exc:
             self.state.status(f"cannot apply the best design: {exc}", 5000)
             return
         self.undo_stack.push(SetDocumentCommand(self.state, doc, "Apply best design"))
@@ -1166,8 +1168,8 @@ class MainWindow(QMainWindow):
 
     def file_new(self) -> None:
         if self.maybe_save():
-            self._replace_document(core.preset_document(core.DEFAULT_PRESET), None)
-            self.surface_panel.select_preset(core.DEFAULT_PRESET)
+            self._replace_document(workspace.preset_document(workspace.DEFAULT_PRESET), None)
+            self.surface_panel.select_preset(workspace.DEFAULT_PRESET)
 
     def file_open(self) -> None:
         if not self.maybe_save():
@@ -1179,8 +1181,8 @@ class MainWindow(QMainWindow):
     def open_path(self, path: Path) -> bool:
         """Read a project; on any problem show it and change nothing."""
         try:
-            doc = core.read_document(Path(path))
-        except core.DocumentProblem as exc:
+            doc = workspace.read_document(Path(path))
+        except workspace.DocumentProblem as exc:
             QMessageBox.critical(self, APP_NAME, f"Cannot open {Path(path).name}:\n{exc}")
             return False
         self._replace_document(doc, Path(path))
@@ -1207,7 +1209,7 @@ class MainWindow(QMainWindow):
 
     def save_to(self, path: Path) -> bool:
         try:
-            atomic_write(Path(path), core.document_to_json(self.state.document))
+            atomic_write(Path(path), workspace.document_to_json(self.state.document))
         except (OSError, ValueError) as exc:  # ValueError: fileio refuses a FIFO/device/folder
             QMessageBox.critical(self, APP_NAME, f"Cannot save {path}:\n{exc}")
             return False
@@ -1232,7 +1234,7 @@ class MainWindow(QMainWindow):
     def _autosave_payload(self):
         if self.undo_stack.isClean() and not self.isWindowModified():
             return None
-        return core.document_to_json(self.state.document), self.state.path
+        return workspace.document_to_json(self.state.document), self.state.path
 
     def file_export(self) -> None:
         failure = self.readout.failure_message if self.readout.failed else ""
@@ -1253,7 +1255,7 @@ class MainWindow(QMainWindow):
         progress.setCancelButton(None)
         progress.setWindowModality(Qt.WindowModality.WindowModal)
         progress.setMinimumDuration(300)
-        self._export_thread = TaskThread(lambda: core.export(doc, folder), "export", self)
+        self._export_thread = TaskThread(lambda: workspace.export(doc, folder), "export", self)
 
         def done(outcome: Outcome) -> None:
             # reset() also stops the dialog's show-after-300-ms timer, so that nothing
@@ -1269,7 +1271,7 @@ class MainWindow(QMainWindow):
             if outcome.ok:
                 flags = list(getattr(outcome.result, "flags", []) or [])
                 if flags:
-                    text = (f"exported to {folder} with {core.flag_summary(flags)} "
+                    text = (f"exported to {folder} with {workspace.flag_summary(flags)} "
                             "(details in Messages)")
                     self.messages.add("warning", "export", text, flags)
                 else:
@@ -1277,7 +1279,7 @@ class MainWindow(QMainWindow):
                     self.messages.add("info", "export", text)
                 self.state.status(text, 0)
             else:
-                error = core.refusal_text(outcome.error)
+                error = workspace.refusal_text(outcome.error)
                 self.messages.add("error", "export", f"export to {folder} failed: {error}")
                 QMessageBox.critical(self, APP_NAME, f"Export failed:\n{error}")
             self.exportFinished.emit(outcome)

@@ -38,8 +38,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from studio.gui.model import RibbonDraw
 from studio.gui.workers import Outcome, TaskThread
+from studio.workspace.model import RibbonDraw
 
 STEPS = 1000  # slider positions from 0 to 1
 PLAY_MS = 40  # Play asks for a frame every 40 ms ...

@@ -25,7 +25,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from studio.gui.model import DesignSettings
+from studio.workspace.model import DesignSettings
 
 __all__ = ["DesignSettings", "SettingsDialog", "weights_problem"]
 

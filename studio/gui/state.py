@@ -14,7 +14,7 @@ from typing import Any
 
 from PySide6.QtCore import QObject, Signal
 
-from studio.gui.core import surface_key
+from studio.workspace import surface_key
 
 
 class AppState(QObject):

@@ -10,7 +10,7 @@ Three tabs, each ending in one signal, ``surfaceChosen(surface, label)``:
   the last valid surface stays on screen until the text is valid again.
 - Draw: a generatrix x(ρ) for a surface of revolution (profile_editor).
 
-Surfaces are built from a spec dict through the core (``core.surface_from_spec``);
+Surfaces are built from a spec dict through the workspace (``workspace.typed_surface``);
 the panel adds no geometry of its own.
 """
 
@@ -39,7 +39,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from studio.gui import core
+from studio import workspace
 from studio.gui.profile_editor import ProfileEditor
 from studio.gui.thumbnails import THUMB, child_init, height_map_argb, preset_thumbnail
 
@@ -140,7 +140,7 @@ class ExpressionEditor(QWidget):
                              "height x = f(y, z), or a parametric patch; lengths in mm")
         self.stack = QStackedWidget()
         self.fields: dict[str, dict[str, QLineEdit]] = {}
-        defaults = core.EXPRESSION_DEFAULTS
+        defaults = workspace.EXPRESSION_DEFAULTS
         for key in self.FORMS:
             page = QWidget()
             f = QFormLayout(page)
@@ -173,7 +173,7 @@ class ExpressionEditor(QWidget):
         layout.addWidget(self.message)
         layout.addStretch(1)
         self._fit_page(self.stack.currentIndex())
-        self.last_error: core.SurfaceProblem | None = None
+        self.last_error: workspace.SurfaceProblem | None = None
 
     def _fit_page(self, index: int) -> None:
         """The stack as tall as the page shown: sized for the five-row parametric
@@ -260,8 +260,8 @@ class ExpressionEditor(QWidget):
         for edit in self.fields[self.kind].values():
             edit.setStyleSheet("")
         try:
-            surface = core.typed_surface(self.kind, self.spec())
-        except core.SurfaceProblem as problem:
+            surface = workspace.typed_surface(self.kind, self.spec())
+        except workspace.SurfaceProblem as problem:
             self.last_error = problem
             where = f" (column {problem.column})" if problem.column is not None else ""
             plain = f"{problem.field}: {problem.message}{where}"
@@ -342,8 +342,8 @@ class SurfacePanel(QWidget):
         blank = QPixmap(THUMB, THUMB)  # full-size placeholder: items keep their size
         blank.fill(QColor(0, 0, 0, 0))
         missing = []
-        for name in core.preset_names():
-            problem = core.preset_problem(name)
+        for name in workspace.preset_names():
+            problem = workspace.preset_problem(name)
             item = QListWidgetItem(QIcon(blank), name if problem is None
                                    else f"{name}\n{NOT_DESIGNABLE}")
             item.setData(Qt.ItemDataRole.UserRole, name)
@@ -400,7 +400,7 @@ class SurfacePanel(QWidget):
             self.gallery_message.setText(GALLERY_HINT)  # an earlier refusal is over
             self.gallery_message.setToolTip("")
             try:
-                spec_dict = core.preset_spec(spec)
+                spec_dict = workspace.preset_spec(spec)
             except Exception:  # an unknown preset never gets this far; stay quiet if so
                 return
             self.expression.show_surface(spec_dict, f"preset {spec}")
@@ -473,8 +473,8 @@ class SurfacePanel(QWidget):
     def _profile_preview(self, profile: np.ndarray) -> None:
         """Check the generatrix as it is edited and draw the core's curve."""
         try:
-            curve = core.generatrix_curve(core.revolution_surface(profile))
-        except core.SurfaceProblem as problem:
+            curve = workspace.generatrix_curve(workspace.revolution_surface(profile))
+        except workspace.SurfaceProblem as problem:
             self.profile.set_preview(None)
             self.profile_message.setText(f"<span style='color:#b00000'>{problem.message}</span>")
             self.apply_profile.setEnabled(False)
@@ -485,8 +485,8 @@ class SurfacePanel(QWidget):
 
     def _profile_apply(self) -> None:
         try:
-            surface = core.revolution_surface(self.profile.profile())
-        except core.SurfaceProblem as problem:
+            surface = workspace.revolution_surface(self.profile.profile())
+        except workspace.SurfaceProblem as problem:
             self.profile_message.setText(f"<span style='color:#b00000'>{problem.message}</span>")
             return
         self.profile_message.setText("")

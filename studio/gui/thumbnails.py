@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from studio.gui import core
+from studio import workspace
 from studio.lifeline import die_with_parent
 
 THUMB = 64
@@ -52,7 +52,7 @@ def height_map_argb(surface: Any, size: int = THUMB) -> np.ndarray:
 
 def preset_thumbnail(name: str, size: int = THUMB) -> tuple[np.ndarray, str]:
     """A preset's height map and description (run in the child process)."""
-    return height_map_argb(core.preset_surface(name), size), core.preset_description(name)
+    return height_map_argb(workspace.preset_surface(name), size), workspace.preset_description(name)
 
 
 def child_init() -> None:

@@ -20,7 +20,7 @@ from PySide6.QtCore import QSize, Qt, Signal
 from PySide6.QtGui import QGuiApplication, QShowEvent
 from PySide6.QtWidgets import QVBoxLayout, QWidget
 
-from studio.gui.model import RibbonDraw, WedgeDraw
+from studio.workspace.model import RibbonDraw, WedgeDraw
 
 __all__ = ["RibbonDraw", "View3D", "WedgeDraw"]
 from pyvistaqt import QtInteractor

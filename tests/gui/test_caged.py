@@ -14,7 +14,7 @@ from gui_helpers import drag, save_shot
 from PySide6.QtCore import QPoint, Qt
 from PySide6.QtWidgets import QFileDialog
 
-from studio.gui import core
+from studio import workspace
 
 
 def _double_click_preset(qtbot, panel, name):
@@ -29,7 +29,7 @@ def _double_click_preset(qtbot, panel, name):
 
 def _on_rim(doc, yz) -> float:
     """Distance (mm) of ``yz`` from the boundary point of D on its ray from O."""
-    snap = core.rim_snap(core.surface_of(doc))
+    snap = workspace.rim_snap(workspace.surface_of(doc))
     y, z = snap(*yz)
     return math.hypot(y - yz[0], z - yz[1])
 
@@ -60,7 +60,7 @@ def test_ellipsoid_from_the_gallery_is_a_caged_framework_with_every_handle(make_
     w = make_window("hemisphere", solve=False)
     _double_click_preset(qtbot, w.surface_panel, "ellipsoid")
     doc = w.state.document
-    assert core.surface_key(doc) == "ellipsoid" and core.strategy_name(doc) == "caged"
+    assert workspace.surface_key(doc) == "ellipsoid" and workspace.strategy_name(doc) == "caged"
     assert "not designable" not in w.surface_panel.gallery_message.text()
     lv = w.layout_view
     names = [h.name for h in lv.handles]
@@ -80,7 +80,7 @@ def test_dragging_an_end_handle_keeps_it_on_the_boundary_and_moves_its_partners(
     w = make_window("ellipsoid", solve=False)
     lv = w.layout_view
     before_doc = w.state.document
-    pts = core.sample_points(before_doc)
+    pts = workspace.sample_points(before_doc)
     i = _top_handle(lv, "R2.A1")
     partners = pts.partners[i]
     assert len(partners) == 3  # the ellipsoid's two mirrors: an orbit of four ends
@@ -89,7 +89,7 @@ def test_dragging_an_end_handle_keeps_it_on_the_boundary_and_moves_its_partners(
     drag(lv.viewport(), start, start + QPoint(25, 12), steps=6,
          on_step=lambda _s: moved_during.append([lv.handles[j].yz for j in partners]))
     doc = w.state.document
-    after = core.sample_points(doc)
+    after = workspace.sample_points(doc)
     assert after.names == pts.names
     assert math.dist(after.points[i], pts.points[i]) > 0.5  # it moved by some mm
     assert _on_rim(doc, after.points[i]) < 1e-6  # and stayed on the boundary
@@ -102,7 +102,7 @@ def test_dragging_an_end_handle_keeps_it_on_the_boundary_and_moves_its_partners(
     assert moved_during and not np.allclose(moved_during[-1],
                                             [pts.points[j] for j in partners])
     # mirrors: the partner images of the dragged point through y and z about O
-    c = np.asarray(core.surface_of(doc).domain.center, dtype=float)
+    c = np.asarray(workspace.surface_of(doc).domain.center, dtype=float)
     y, z = after.points[i] - c
     images = {(round(a, 6), round(b, 6)) for a, b in (after.points[list(partners)] - c)}
     assert images == {(round(-y, 6), round(z, 6)), (round(y, 6), round(-z, 6)),
@@ -118,11 +118,11 @@ def test_dragging_an_end_handle_keeps_it_on_the_boundary_and_moves_its_partners(
 def test_dragging_an_inner_handle_moves_it_freely_and_its_partners(make_window, qtbot):
     w = make_window("ellipsoid", solve=False)
     lv = w.layout_view
-    pts = core.sample_points(w.state.document)
+    pts = workspace.sample_points(w.state.document)
     i = _top_handle(lv, "R3.B1")
     start = lv.handle_view_pos(i)
     drag(lv.viewport(), start, start + QPoint(8, -6), steps=4)
-    after = core.sample_points(w.state.document)
+    after = workspace.sample_points(w.state.document)
     assert math.dist(after.points[i], pts.points[i]) > 0.2
     assert _on_rim(w.state.document, after.points[i]) > 1.0  # inside, not pulled to the rim
     for j in pts.partners[i]:
@@ -155,12 +155,12 @@ def test_the_central_errors_dock_has_no_per_ribbon_table(make_window):
 
 def test_a_typed_surface_that_is_not_of_revolution_gets_a_caged_design(make_window):
     w = make_window("hemisphere", solve=False)
-    surface = core.typed_surface("implicit", {"F": "x^2/1.5^2 + y^2 + z^2/0.8^2 - 20^2",
+    surface = workspace.typed_surface("implicit", {"F": "x^2/1.5^2 + y^2 + z^2/0.8^2 - 20^2",
                                               "side": "x > 0"})
-    assert core.design_problem(surface, 8) is None
+    assert workspace.design_problem(surface, 8) is None
     w.set_surface(surface, "typed surface")
     doc = w.state.document
-    assert core.strategy_name(doc) == "caged"
+    assert workspace.strategy_name(doc) == "caged"
     assert "cannot be designed" not in w.surface_panel.gallery_message.text()
     assert len(w.layout_view.handles) == 65
     assert not w.readout.failed or "design failed" not in w.readout.failure_message
@@ -168,21 +168,21 @@ def test_a_typed_surface_that_is_not_of_revolution_gets_a_caged_design(make_wind
 
 def test_best_variables_of_a_caged_problem_map_back_to_a_design(make_window):
     """with_best/best_lines go through the strategy (design_at), not sample point A."""
-    doc = core.preset_document("ellipsoid")
-    problem = core.build_problem(doc, width_variables=True)
+    doc = workspace.preset_document("ellipsoid")
+    problem = workspace.build_problem(doc, width_variables=True)
     x = np.array(problem.start, dtype=float)
     # one end's variable (A or D: its place along the boundary), a small move
     k = next(i for i, n in enumerate(problem.names) if n.split(".")[1][0] in "AD")
     x[k] = x[k] + 0.02 * (problem.upper[k] - problem.lower[k])
-    best = core.with_best(doc, problem.describe(x), tuple(x))
-    np.testing.assert_allclose(core.build_problem(best, True).start, x, atol=1e-9)
+    best = workspace.with_best(doc, problem.describe(x), tuple(x))
+    np.testing.assert_allclose(workspace.build_problem(best, True).start, x, atol=1e-9)
     assert best.design.widths is not None
-    lines = core.best_lines(doc, problem.describe(x), tuple(x))
+    lines = workspace.best_lines(doc, problem.describe(x), tuple(x))
     assert len(lines) == 8
     # variables of another layout are refused in one line naming the mismatch
     try:
-        core.with_best(doc, {}, (1.0, 2.0))
-    except core.DesignProblem as exc:
+        workspace.with_best(doc, {}, (1.0, 2.0))
+    except workspace.DesignProblem as exc:
         assert "2 variables" in str(exc) and "\n" not in str(exc)
     else:
         raise AssertionError("two variables were put into a caged design")
@@ -191,7 +191,7 @@ def test_best_variables_of_a_caged_problem_map_back_to_a_design(make_window):
 def test_the_optimize_panel_runs_a_caged_problem_and_applies_its_best(make_window, qtbot):
     w = make_window("ellipsoid", solve=False)
     # a coarse mesh keeps the run's framework solves cheap (an undoable settings change)
-    w.apply_settings(replace(core.settings_of(w.state.document), elements=32))
+    w.apply_settings(replace(workspace.settings_of(w.state.document), elements=32))
     panel = w.optimize_panel
     panel.population.setValue(2)
     panel.generations.setValue(1)
@@ -209,11 +209,11 @@ def test_the_optimize_panel_runs_a_caged_problem_and_applies_its_best(make_windo
     assert 0.0 < result.best_fitness < 1.0  # a solved framework's δ̄, not the penalty
     # its variables are the caged strategy's, by name (end and inner sample points)
     before = w.state.document
-    assert tuple(result.best_design["variables"]) == core.build_problem(before, False).names
+    assert tuple(result.best_design["variables"]) == workspace.build_problem(before, False).names
     qtbot.mouseClick(panel.apply_button, Qt.MouseButton.LeftButton)
     applied = w.state.document
-    assert core.strategy_name(applied) == "caged" and applied != before
-    np.testing.assert_allclose(core.build_problem(applied, False).start, result.best_x,
+    assert workspace.strategy_name(applied) == "caged" and applied != before
+    np.testing.assert_allclose(workspace.build_problem(applied, False).start, result.best_x,
                                atol=1e-9)
     assert w.undo_stack.undoText() == "Apply best design"
 
@@ -227,11 +227,11 @@ def test_the_numeric_entry_edits_the_selected_caged_handle(make_window, qtbot):
     assert w.state.selection == i
     name = lv.handles[i].name
     assert list(w.point_editor.rows) == [i]
-    before = core.sample_points(w.state.document)
+    before = workspace.sample_points(w.state.document)
     ybox = w.point_editor.findChild(type(w.point_editor.rows[i][1]), f"point.{name}.y")
     typed = round(float(before.points[i][0]) + 0.4, 2)  # mm, as the box holds it
     ybox.setValue(typed)
-    after = core.sample_points(w.state.document)
+    after = workspace.sample_points(w.state.document)
     assert after.points[i][0] == pytest.approx(typed, abs=1e-9)
     assert after.points[i][1] == pytest.approx(before.points[i][1], abs=0.006)
     for j in before.partners[i]:  # its mirror images moved with it
@@ -241,20 +241,20 @@ def test_the_numeric_entry_edits_the_selected_caged_handle(make_window, qtbot):
 
 def test_a_typed_caged_surface_solves_live_and_another_n_restarts_its_layout(make_window):
     w = make_window("hemisphere")
-    surface = core.typed_surface("implicit", {"F": "x^2/1.5^2 + y^2 + z^2/0.8^2 - 20^2",
+    surface = workspace.typed_surface("implicit", {"F": "x^2/1.5^2 + y^2 + z^2/0.8^2 - 20^2",
                                               "side": "x > 0"})
     w.set_surface(surface, "typed surface")
-    assert core.strategy_name(w.state.document) == "caged"
+    assert workspace.strategy_name(w.state.document) == "caged"
     result = w._last_result
     assert result.document is w.state.document and result.solved and not result.solve_error
     assert len(result.ribbons) == 8 and len(w.readout.ribbon_rows()) == 8
     assert w.readout.labels["delta"].text().endswith("%")
     # a moved layout, then 6 ribbons: the 8-ribbon cutting lines cannot carry over
-    pts = core.sample_points(w.state.document)
+    pts = workspace.sample_points(w.state.document)
     i = pts.names.index("R2.B1")
     w._point_typed(i, pts.points[i][0] + 0.3, pts.points[i][1])
     assert w.state.document.design.cuts is not None
-    w.apply_settings(replace(core.settings_of(w.state.document), n_ribbons=6))
+    w.apply_settings(replace(workspace.settings_of(w.state.document), n_ribbons=6))
     assert w.state.document.design.n_ribbons == 6
     assert len(w.layout_view.handles) == 1 + 6 * 8
     assert len(w._last_result.ribbons) == 6 and not w._last_result.solve_error

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from PySide6.QtCore import QEvent, QObject, QPointF
 
-from studio.gui import core
+from studio import workspace
 from studio.gui.view3d import strip_mesh
 
 
@@ -42,7 +42,7 @@ def test_live_updates_move_the_drawn_items_instead_of_recreating_them(make_windo
     w = make_window("hemisphere")
     lv, v3 = w.layout_view, w.view3d
     i = [h.name for h in lv.handles].index("A")
-    a = np.asarray(core.sample_points(w.state.document).points[i], dtype=float)
+    a = np.asarray(workspace.sample_points(w.state.document).points[i], dtype=float)
     line_items = list(lv._line_items)
     scene_count = len(lv.scene().items())
     actors = dict(v3.plotter.renderer.actors)
@@ -84,7 +84,7 @@ def test_the_width_handles_follow_a_moved_ribbon_and_stay_put_for_an_unchanged_o
     assert [h.pos() for h in ed.handles] == before
     # ribbon 0 moved by a drag: the same handles, standing on its new line
     i = [h.name for h in w.layout_view.handles].index("A")
-    a = np.asarray(core.sample_points(w.state.document).points[i], dtype=float)
+    a = np.asarray(workspace.sample_points(w.state.document).points[i], dtype=float)
     _drag_to(w, i, [a + (1.0, 0.5)])
     assert all(x is y for x, y in zip(ed.handles, handles, strict=True))
     assert ed._curve is curve
@@ -112,7 +112,7 @@ class _PaintCounter(QObject):
 def test_an_update_repaints_the_widgets_it_changes_not_the_main_window(make_window, qtbot):
     w = make_window("hemisphere")
     i = [h.name for h in w.layout_view.handles].index("A")
-    a = np.asarray(core.sample_points(w.state.document).points[i], dtype=float)
+    a = np.asarray(workspace.sample_points(w.state.document).points[i], dtype=float)
     assert _drag_to(w, i, [a + (0.3, 0.1)])
     w.view3d.render()
     qtbot.wait(300)  # the window's own paints of the drag and its release are over

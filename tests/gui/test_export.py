@@ -6,7 +6,7 @@ import json
 
 from PySide6.QtWidgets import QFileDialog
 
-from studio.gui import core
+from studio import workspace
 
 
 def test_export_writes_files_in_background(make_window, qtbot, tmp_path, monkeypatch):
@@ -30,7 +30,7 @@ def test_export_writes_files_in_background(make_window, qtbot, tmp_path, monkeyp
     assert entries and list(entries[-1].details) == flags
     if flags:
         assert entries[-1].level == "warning"
-        assert core.flag_summary(flags) in w.statusBar().currentMessage()
+        assert workspace.flag_summary(flags) in w.statusBar().currentMessage()
         assert all("wedge" in f or "prestrain" in f or "site" in f for f in flags)
         named = {wd["name"] for wd in report["wedges"]}
         assert any(name in " ".join(flags) for name in named)
@@ -42,7 +42,7 @@ def test_flag_summary_counts_each_kind():
     flags = [f"wedge {i}L: face at 41.0 deg exceeds the 35.0 deg limit" for i in range(16)]
     flags += [f"wedges {i}L and {i}R overlap by 0.50 mm^2 where they stand after release"
               for i in range(16)]
-    assert core.flag_summary(flags) == "16 steep wedges, 16 overlaps"
+    assert workspace.flag_summary(flags) == "16 steep wedges, 16 overlaps"
 
 
 def test_a_failed_design_is_refused_before_the_folder_is_asked(make_window):

@@ -90,11 +90,11 @@ def test_docks_fit_without_overlap_or_cut_text(make_window, qtbot, size):
 
 
 def test_every_field_has_a_tooltip_with_its_meaning(make_window):
-    from studio.gui import core
+    from studio import workspace
     from studio.gui.settings_dialog import SettingsDialog
 
     w = make_window("hemisphere", solve=False)
-    dialog = SettingsDialog(core.settings_of(w.state.document), w)
+    dialog = SettingsDialog(workspace.settings_of(w.state.document), w)
     try:
         roots = [w.optimize_panel, w.readout, w.surface_panel.expression, w.point_editor,
                  dialog]

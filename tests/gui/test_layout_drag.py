@@ -8,7 +8,7 @@ import numpy as np
 from gui_helpers import drag, save_shot
 from PySide6.QtCore import QPoint, QTimer
 
-from studio.gui import core
+from studio import workspace
 
 
 def _index(w, name):
@@ -20,14 +20,14 @@ def test_drag_moves_point_updates_shape_and_undo_restores(make_window, qtbot):
     lv = w.layout_view
     i = _index(w, "A")
     before_doc = w.state.document
-    before = core.sample_points(before_doc).points.copy()
+    before = workspace.sample_points(before_doc).points.copy()
     lines_before = [p.path().boundingRect() for p in lv._line_items]
     draws_before = w.view3d.draw_count
     start = lv.handle_view_pos(i)
     with qtbot.waitSignal(w.liveApplied, timeout=30_000):
         drag(lv.viewport(), start, start + QPoint(30, 0), steps=8)
     qtbot.waitUntil(lambda: w._last_result.document is w.state.document, timeout=30_000)
-    after = core.sample_points(w.state.document).points
+    after = workspace.sample_points(w.state.document).points
     assert after[i][0] > before[i][0] + 1.0  # moved to +y by some mm
     assert np.isclose(after[i][1], before[i][1], atol=1.0)
     # B = -A follows, L, O, R do not move
@@ -47,11 +47,11 @@ def test_drag_moves_point_updates_shape_and_undo_restores(make_window, qtbot):
     assert w.undo_stack.count() == 1
     w.undo_action.trigger()
     assert w.state.document == before_doc
-    np.testing.assert_allclose(core.sample_points(w.state.document).points, before)
+    np.testing.assert_allclose(workspace.sample_points(w.state.document).points, before)
     np.testing.assert_allclose([h.yz for h in lv.handles], before, atol=1e-6)
     assert not w.isWindowModified()
     w.redo_action.trigger()
-    np.testing.assert_allclose(core.sample_points(w.state.document).points, after)
+    np.testing.assert_allclose(workspace.sample_points(w.state.document).points, after)
 
 
 def test_two_drags_are_two_undo_steps(make_window):
@@ -141,7 +141,7 @@ def test_drag_requests_walk_to_the_mouse_in_short_steps(make_window):
     """Each drag request moves the point one short step from the last request."""
     w = make_window("hemisphere", solve=False)
     i = _index(w, "A")
-    p0 = core.sample_points(w.state.document).points[i].copy()
+    p0 = workspace.sample_points(w.state.document).points[i].copy()
     ren_win = w.view3d.plotter.ren_win
     full = tuple(ren_win.GetSize())
     w._drag_started(i)
@@ -149,15 +149,15 @@ def test_drag_requests_walk_to_the_mouse_in_short_steps(make_window):
     assert step > 0.0
     # while dragging, the 3D view renders fewer pixels (level of detail)
     assert ren_win.GetSize()[0] < full[0]
-    far = core.with_point(w.state.document, i, p0[0] + 5 * step, p0[1])
-    first = core.sample_points(w._drag_step(far)).points[i]
+    far = workspace.with_point(w.state.document, i, p0[0] + 5 * step, p0[1])
+    first = workspace.sample_points(w._drag_step(far)).points[i]
     np.testing.assert_allclose(first, p0 + [step, 0.0], atol=1e-9)
-    second = core.sample_points(w._drag_step(far)).points[i]
+    second = workspace.sample_points(w._drag_step(far)).points[i]
     np.testing.assert_allclose(second, p0 + [2 * step, 0.0], atol=1e-9)
-    near = core.with_point(w.state.document, i, second[0] + 0.5 * step, second[1])
+    near = workspace.with_point(w.state.document, i, second[0] + 0.5 * step, second[1])
     assert w._drag_step(near) is near  # within a step: the design itself
     # much further than the walk is worth: jump there (one full solve)
-    jump = core.with_point(w.state.document, i, p0[0], p0[1] + 40 * step)
+    jump = workspace.with_point(w.state.document, i, p0[0], p0[1] + 40 * step)
     assert w._drag_step(jump) is jump
     w._drag_finished(i)
     assert tuple(ren_win.GetSize()) == full

@@ -7,13 +7,13 @@ from dataclasses import replace
 from gui_helpers import answer_questions, save_shot
 from PySide6.QtCore import Qt
 
-from studio.gui import core
+from studio import workspace
 
 
 def test_tiny_run_from_panel_then_apply_best(make_window, qtbot):
     w = make_window("hemisphere")
     # a coarser mesh keeps the test's 18 solves cheap (an undoable settings change)
-    w.apply_settings(replace(core.settings_of(w.state.document), elements=24))
+    w.apply_settings(replace(workspace.settings_of(w.state.document), elements=24))
     panel = w.optimize_panel
     panel.population.setValue(6)
     panel.generations.setValue(2)
@@ -38,7 +38,7 @@ def test_tiny_run_from_panel_then_apply_best(make_window, qtbot):
 
     before = w.state.document
     qtbot.mouseClick(panel.apply_button, Qt.MouseButton.LeftButton)
-    best = core.sample_points(w.state.document).points[1]
+    best = workspace.sample_points(w.state.document).points[1]
     assert tuple(best) == tuple(result.best_design["points"][0])
     assert w.undo_stack.undoText() == "Apply best design"
     w.undo_action.trigger()
@@ -83,7 +83,7 @@ def test_closing_during_a_run_asks_first(make_window, qtbot, monkeypatch):
 
 def _cheap(w):
     # a coarse mesh: the run's evaluations take ~0.1 s each
-    w.apply_settings(replace(core.settings_of(w.state.document), elements=12))
+    w.apply_settings(replace(workspace.settings_of(w.state.document), elements=12))
 
 
 def _small_run(make_window, population: int, generations: int):

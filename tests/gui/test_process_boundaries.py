@@ -14,7 +14,7 @@ import pytest
 
 def test_live_solve_modules_import_no_qt():
     code = (
-        "import sys, studio.gui.live, studio.gui.core, studio.gui.model;"
+        "import sys, studio.gui.live, studio.workspace;"
         "bad = [m for m in sys.modules if m.split('.')[0] in "
         "('PySide6', 'vtkmodules', 'vtk', 'pyvista', 'pyvistaqt', 'shiboken6')];"
         "print(bad); sys.exit(1 if bad else 0)"
@@ -32,7 +32,7 @@ def test_quitting_with_unsaved_changes_discarded_prints_nothing(qtbot, settings,
     from PySide6.QtCore import QCoreApplication, QEvent
     from PySide6.QtWidgets import QApplication, QMessageBox
 
-    from studio.gui import core
+    from studio import workspace
     from studio.gui.commands import move_point_command
     from studio.gui.main_window import MainWindow
 
@@ -41,7 +41,7 @@ def test_quitting_with_unsaved_changes_discarded_prints_nothing(qtbot, settings,
     w.show()
     qtbot.waitExposed(w)
     w.load_initial("hemisphere")
-    moved = core.with_point(w.state.document, 1, 3.0, -12.0)
+    moved = workspace.with_point(w.state.document, 1, 3.0, -12.0)
     w.undo_stack.push(move_point_command(w.state, moved, "A", 1))
     assert not w.undo_stack.isClean()
     asked: list[str] = []

@@ -9,12 +9,12 @@ import pytest
 from gui_helpers import answer_questions, record_critical
 from PySide6.QtWidgets import QFileDialog, QMessageBox
 
-from studio.gui import core
+from studio import workspace
 
 
 def _moved(w, dy=3.0):
     """Move sample point A by dy mm through the same path a drag takes."""
-    y, z = core.sample_points(w.state.document).points[1]
+    y, z = workspace.sample_points(w.state.document).points[1]
     w._drag_started(1)
     w._point_moved(1, y + dy, z)
     w._drag_finished(1)
@@ -35,7 +35,7 @@ def test_save_reopen_compare(make_window, tmp_path, monkeypatch):
     w2 = make_window(None, solve=False)
     monkeypatch.setattr(QFileDialog, "getOpenFileName", chosen)
     w2.open_action.trigger()
-    assert core.documents_equal(w2.state.document, saved)
+    assert workspace.documents_equal(w2.state.document, saved)
     assert w2.state.document == saved
     assert w2.state.path == path
     assert path.resolve() in w2.recent.paths()
@@ -116,7 +116,7 @@ def test_autosave_timer_writes_recovery_file(make_window, tmp_path, qtbot):
     with qtbot.waitSignal(w.autosave.saved, timeout=5000):
         pass
     wrapper = json.loads(recovery.read_text())
-    assert core.document_from_json(wrapper["document"]) == w.state.document
+    assert workspace.document_from_json(wrapper["document"]) == w.state.document
 
 
 def test_keyboard_undo_redo(make_window, qtbot):

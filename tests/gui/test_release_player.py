@@ -146,9 +146,9 @@ def test_another_design_drops_the_path(player_window, qtbot):
     w = player_window
     p = w.release_player
     pts = w._last_result.document
-    from studio.gui import core
+    from studio import workspace
 
-    sp = core.sample_points(pts)
+    sp = workspace.sample_points(pts)
     i = sp.movable.index(True)
     w._point_typed(i, sp.points[i][0] + 0.5, sp.points[i][1])
     qtbot.waitUntil(lambda: w.shown_document is w.state.document, timeout=30_000)

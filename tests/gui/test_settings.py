@@ -5,7 +5,7 @@ from __future__ import annotations
 from PySide6.QtCore import Qt, QTimer
 from PySide6.QtWidgets import QDialogButtonBox
 
-from studio.gui import core
+from studio import workspace
 from studio.gui.settings_dialog import SettingsDialog
 
 
@@ -30,7 +30,7 @@ def test_settings_dialog_edits_design_and_undo(make_window, qtbot):
 
     QTimer.singleShot(0, fill_and_accept)  # the dialog is modal: act from inside its loop
     w.settings_action.trigger()
-    s = core.settings_of(w.state.document)
+    s = workspace.settings_of(w.state.document)
     assert (s.n_ribbons, s.E, s.central_fraction) == (6, 3000.0, 0.1)
     assert s.thickness_rule == "fixed" and s.thickness == 0.075
     assert (s.w_C, s.w_e3, s.w_e1) == (0.6, 0.2, 0.2)
@@ -83,7 +83,7 @@ def test_weights_must_add_up_to_100_percent(make_window, qtbot):
     assert not seen["ok_enabled"] and seen["still_open"]
     assert seen["values"] == (64.2, 17.9, 17.9)  # in proportion; the rounding goes to δC
     assert "scaled from 90 / 25 / 25 % to" in seen["scaled"]
-    s = core.settings_of(w.state.document)
+    s = workspace.settings_of(w.state.document)
     assert abs(s.w_C + s.w_e3 + s.w_e1 - 1.0) < 1e-9
     assert w.state.document is not before and w.undo_stack.undoText() == "Design settings"
 
@@ -97,7 +97,7 @@ def test_weights_problem_refuses_negative_and_every_field_is_bounded_with_units(
     assert "negative" in weights_problem(110.0, -5.0, -5.0)
     assert "not 100 %" in weights_problem(90.0, 25.0, 25.0)
     w = make_window("hemisphere", solve=False)
-    dialog = SettingsDialog(core.settings_of(w.state.document), w)
+    dialog = SettingsDialog(workspace.settings_of(w.state.document), w)
     try:
         dimensionless = {dialog.nu, dialog.ratio, dialog.a}
         for box in dialog.findChildren(QDoubleSpinBox) + dialog.findChildren(QSpinBox):
@@ -112,7 +112,7 @@ def test_weights_problem_refuses_negative_and_every_field_is_bounded_with_units(
 def test_weights_message_is_shown_whole(qtbot):
     """The refusal wrapped to two lines in a dialog that did not grow: its second
     line ("not 100 %") was cut in half on screen."""
-    from studio.gui.model import DesignSettings
+    from studio.workspace.model import DesignSettings
 
     dialog = SettingsDialog(DesignSettings())
     qtbot.addWidget(dialog)
@@ -142,7 +142,7 @@ def test_settings_keep_what_the_dialog_does_not_show(make_window):
     custom = dataclasses.replace(design, material=dataclasses.replace(design.material,
                                                                       elastic_strain=0.05))
     doc = dataclasses.replace(doc, design=custom)
-    s = dataclasses.replace(core.settings_of(doc), E=3000.0)
-    out = core.with_settings(doc, s)
+    s = dataclasses.replace(workspace.settings_of(doc), E=3000.0)
+    out = workspace.with_settings(doc, s)
     assert out.design.material.E == 3000.0
     assert out.design.material.elastic_strain == 0.05

@@ -5,12 +5,12 @@ from __future__ import annotations
 from gui_helpers import save_shot
 from PySide6.QtWidgets import QDockWidget
 
-from studio.gui import core
+from studio import workspace
 
 
 def test_opens_with_hemisphere_and_draws_it(make_window):
     w = make_window("hemisphere")
-    assert core.surface_key(w.state.document) == "hemisphere"
+    assert workspace.surface_key(w.state.document) == "hemisphere"
     docks = {d.windowTitle() for d in w.findChildren(QDockWidget)}
     assert {"Surface", "Layout (YZ, mm)", "Optimize", "Errors", "Messages"} <= docks
     menus = [a.text() for a in w.menuBar().actions()]
@@ -19,7 +19,7 @@ def test_opens_with_hemisphere_and_draws_it(make_window):
     names = [h.name for h in w.layout_view.handles]
     assert names == ["L", "A", "O", "B", "R"]
     assert [h.movable for h in w.layout_view.handles] == [False, True, False, True, False]
-    assert len(w.layout_view._line_items) == core.settings_of(w.state.document).n_ribbons
+    assert len(w.layout_view._line_items) == workspace.settings_of(w.state.document).n_ribbons
     assert w._last_result is not None
     assert w.view3d.draw_count >= 1
     assert w.readout.labels["delta"].text().endswith("%")

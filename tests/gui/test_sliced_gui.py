@@ -9,7 +9,7 @@ import math
 from gui_helpers import drag
 from PySide6.QtCore import QPoint, Qt
 
-from studio.gui import core
+from studio import workspace
 
 
 def _double_click_preset(qtbot, panel, name):
@@ -32,7 +32,7 @@ def test_the_arch_opens_as_a_sliced_framework_with_every_handle(make_window, qtb
     assert "(not yet)" not in panel.preset_item("general-27").text()
     _double_click_preset(qtbot, panel, "arch")
     doc = w.state.document
-    assert core.surface_key(doc) == "arch" and core.strategy_name(doc) == "sliced"
+    assert workspace.surface_key(doc) == "arch" and workspace.strategy_name(doc) == "sliced"
     lv = w.layout_view
     names = [h.name for h in lv.handles]
     assert len(names) == 70  # 7 slices x 2 cutting lines x (A, B, M, C, D)
@@ -46,7 +46,7 @@ def test_dragging_an_inner_handle_moves_its_mirror_partners(make_window, qtbot):
     w = make_window("arch", solve=False)
     lv = w.layout_view
     before = w.state.document
-    pts = core.sample_points(before)
+    pts = workspace.sample_points(before)
     from studio.gui.layout_view import Handle
 
     # the handle the mouse takes at B1 of slice 2 (neighbouring handles of a
@@ -56,7 +56,7 @@ def test_dragging_an_inner_handle_moves_its_mirror_partners(make_window, qtbot):
     assert lv.handles[i].kind == "inner" and len(pts.partners[i]) == 3
     start = lv.handle_view_pos(i)
     drag(lv.viewport(), start, start + QPoint(8, -6), steps=4)
-    after = core.sample_points(w.state.document)
+    after = workspace.sample_points(w.state.document)
     assert math.dist(after.points[i], pts.points[i]) > 0.1
     y, z = after.points[i]
     for j in pts.partners[i]:
@@ -68,13 +68,13 @@ def test_dragging_an_inner_handle_moves_its_mirror_partners(make_window, qtbot):
 
 
 def test_the_settings_count_the_connector_as_a_ribbon():
-    doc = core.preset_document("arch")
-    s = core.settings_of(doc)
+    doc = workspace.preset_document("arch")
+    s = workspace.settings_of(doc)
     assert s.n_ribbons == 8  # 7 slices and the connector
-    assert core.with_settings(doc, s).design == doc.design
+    assert workspace.with_settings(doc, s).design == doc.design
     from dataclasses import replace
 
-    fewer = core.with_settings(doc, replace(s, n_ribbons=6))
+    fewer = workspace.with_settings(doc, replace(s, n_ribbons=6))
     assert fewer.design.n_slices == 5 and fewer.design.cuts is None
 
 
@@ -83,9 +83,9 @@ def test_a_typed_open_surface_gets_a_sliced_design_and_a_caged_one_stays_caged()
               "y_range": [-0.75, 0.75], "z_range": [-1, 1], "scale": 20.0}
     egg = {"kind": "implicit", "F": "x^2/4 + y^2/9 + (z^2/25)*(1 + 0.3*z/5) - 1",
            "side": "x > 0", "scale": 5.0}
-    doc = core.new_document(saddle)
-    assert core.strategy_name(doc) == "sliced" and doc.design.n_slices == 7
+    doc = workspace.new_document(saddle)
+    assert workspace.strategy_name(doc) == "sliced" and doc.design.n_slices == 7
     from studio.design.surfaces import resolve_surface
 
-    assert core.design_problem(resolve_surface(saddle), 8) is None
-    assert core.strategy_name(core.new_document(egg)) == "caged"
+    assert workspace.design_problem(resolve_surface(saddle), 8) is None
+    assert workspace.strategy_name(workspace.new_document(egg)) == "caged"

@@ -5,7 +5,7 @@ from __future__ import annotations
 from gui_helpers import drag, save_shot
 from PySide6.QtCore import QPoint, Qt
 
-from studio.gui import core
+from studio import workspace
 
 
 def _type(qtbot, edit, text):
@@ -33,14 +33,14 @@ def test_malformed_expression_shows_column_and_keeps_surface(make_window, qtbot)
     panel.tabs.setCurrentIndex(1)  # Expression (the editor sits in a scroll area)
     editor = panel.expression
     assert editor.kind == "implicit"
-    key_before, doc_before = core.surface_key(w.state.document), w.state.document
+    key_before, doc_before = workspace.surface_key(w.state.document), w.state.document
     with qtbot.waitSignal(editor.validationChanged, timeout=5000) as blocker:
         _type(qtbot, editor.fields["implicit"]["F"], "x^2 + y^2 + open(z)")
     assert blocker.args[0] is False
     message = editor.message.text()
     assert "unknown name 'open'" in message and "(column 13)" in message
     assert editor.fields["implicit"]["F"].cursorPosition() == 12  # at the bad token
-    assert core.surface_key(w.state.document) == key_before
+    assert workspace.surface_key(w.state.document) == key_before
     assert w.state.document is doc_before
     save_shot(panel, "05_expression_error")
 
@@ -48,13 +48,13 @@ def test_malformed_expression_shows_column_and_keeps_surface(make_window, qtbot)
     with qtbot.waitSignal(w.state.surfaceChanged, timeout=10_000):
         _type(qtbot, editor.fields["implicit"]["F"], "x^2 + y^2 + z^2 - 20^2")
     assert "valid" in editor.message.text()
-    spec = core._design(w.state.document).surface
+    spec = workspace.design_of(w.state.document).surface
     assert isinstance(spec, dict) and spec["F"] == "x^2 + y^2 + z^2 - 20^2"
-    boundary, _ = core.domain_drawing(spec)
+    boundary, _ = workspace.domain_drawing(spec)
     assert abs(abs(boundary).max() - 20.0) < 0.1
     # one undo step brings the hemisphere back
     w.undo_action.trigger()
-    assert core.surface_key(w.state.document) == key_before
+    assert workspace.surface_key(w.state.document) == key_before
 
 
 def test_bad_side_condition_names_its_field(make_window, qtbot):
@@ -64,7 +64,7 @@ def test_bad_side_condition_names_its_field(make_window, qtbot):
         _type(qtbot, editor.fields["implicit"]["side"], "x >")
     assert blocker.args[0] is False
     assert editor.message.text().startswith("<span") and "side" in editor.message.text()
-    assert core.surface_key(w.state.document) == "hemisphere"
+    assert workspace.surface_key(w.state.document) == "hemisphere"
 
 
 def test_explicit_form_and_range_message(make_window, qtbot):
@@ -76,7 +76,7 @@ def test_explicit_form_and_range_message(make_window, qtbot):
     assert blocker.args[0] is False and "two values" in editor.message.text()
     with qtbot.waitSignal(w.state.surfaceChanged, timeout=10_000):
         _type(qtbot, editor.fields["explicit"]["y_range"], "-24, 24")
-    assert core._design(w.state.document).surface["kind"] == "explicit"
+    assert workspace.design_of(w.state.document).surface["kind"] == "explicit"
 
 
 def test_preset_gallery_loads_preset_with_thumbnails(make_window, qtbot):
@@ -92,7 +92,7 @@ def test_preset_gallery_loads_preset_with_thumbnails(make_window, qtbot):
         # a real double-click: press/release, then the double-click event
         qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
         qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
-    assert core.surface_key(w.state.document) == "paraboloid"
+    assert workspace.surface_key(w.state.document) == "paraboloid"
     save_shot(w, "06_paraboloid")
 
 
@@ -129,7 +129,7 @@ def test_draw_mode_generatrix_edit_and_use(make_window, qtbot):
     save_shot(panel, "07_draw_mode")
     with qtbot.waitSignal(w.state.surfaceChanged, timeout=30_000):
         qtbot.mouseClick(panel.apply_profile, Qt.MouseButton.LeftButton)
-    spec = core._design(w.state.document).surface
+    spec = workspace.design_of(w.state.document).surface
     assert spec["kind"] == "revolution" and len(spec["control_points"]) == n0
 
 
@@ -141,7 +141,7 @@ def test_gallery_says_which_presets_can_be_designed_and_explains_the_others(
     designable = {"hemisphere", "paraboloid", "sinusoid", "drum",  # central
                   "ellipsoid", "ellipsoid-printed", "caged-23", "caged-24",  # caged
                   "arch", "general-26", "general-27", "general-28", "general-29"}  # sliced
-    for name in core.preset_names():
+    for name in workspace.preset_names():
         item = panel.preset_item(name)
         if name in designable:
             assert panel.designable(name) and item.text() == name

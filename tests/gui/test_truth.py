@@ -9,7 +9,7 @@ from gui_helpers import drag
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QFileDialog
 
-from studio.gui import core
+from studio import workspace
 from studio.gui.layout_view import to_scene
 
 FAIL_AT = (24.0, -5.0)  # A near the rim, off its ribbon's line: the centroid leaves D
@@ -20,7 +20,7 @@ def _handles(w):
 
 
 def _points(doc):
-    return core.sample_points(doc).points
+    return workspace.sample_points(doc).points
 
 
 def _keys(qtbot, w, key, modifiers):
@@ -114,7 +114,7 @@ def test_surface_the_strategy_cannot_design_is_shown_failed_not_as_the_old_one(m
     w = make_window("hemisphere")
     assert w.readout.labels["delta"].text().endswith("%")
     w.load_initial("general-27")
-    assert core.surface_key(w.state.document) == "general-27"
+    assert workspace.surface_key(w.state.document) == "general-27"
     assert w.readout.failed
     assert "never meets the assembly plane x = 0" in w.readout.status.text()
     assert w.readout.labels["delta"].text() == "–"
@@ -122,7 +122,7 @@ def test_surface_the_strategy_cannot_design_is_shown_failed_not_as_the_old_one(m
     assert w.layout_view._line_items == []
     # the Expression tab shows the loaded surface's own x, not the hemisphere's F
     x = w.surface_panel.expression.fields["parametric"]["x"].text()
-    assert x == core.preset_spec("general-27")["x"]
+    assert x == workspace.preset_spec("general-27")["x"]
     assert "scaled by 25" in w.surface_panel.expression.message.text()
 
 
@@ -156,7 +156,7 @@ def test_a_slow_solve_shows_the_busy_indicator(make_window, qtbot):
     qtbot.waitUntil(lambda: w.shown_document is w.state.document and not w.live.busy,
                     timeout=60_000)
     assert not w.busy_bar.isVisible()
-    w.apply_settings(replace(core.settings_of(w.state.document), elements=240))
+    w.apply_settings(replace(workspace.settings_of(w.state.document), elements=240))
     qtbot.waitUntil(w.busy_bar.isVisible, timeout=5000)
     assert w.live.busy and w.busy_bar.maximum() == 0  # indeterminate
     qtbot.waitUntil(lambda: not w.live.busy, timeout=60_000)

@@ -12,7 +12,7 @@ import pytest
 from gui_helpers import drag, record_critical, save_shot
 from PySide6.QtCore import Qt
 
-from studio.gui import core
+from studio import workspace
 from studio.gui.layout_view import to_scene
 
 
@@ -98,7 +98,7 @@ def test_moment_button_sets_the_closed_form_profile(make_window, qtbot):
     with qtbot.waitSignal(w.profileComputed, timeout=60_000) as sig:
         qtbot.mouseClick(w.width_bar.moment_button, Qt.MouseButton.LeftButton)
     assert sig.args[0].ok, sig.args[0].error
-    expected = moment_profile(doc.design, core.surface_of(doc), 6)
+    expected = moment_profile(doc.design, workspace.surface_of(doc), 6)
     assert w.state.document.design.width_profile == pytest.approx(expected, abs=1e-12)
     np.testing.assert_allclose(w.width_editor.values, expected)
     assert w.undo_stack.count() == 1
@@ -117,7 +117,7 @@ def test_a_refused_moment_profile_is_one_line_not_a_traceback(make_window, qtbot
     # A off the straight meridian: ribbon 0 leaves its vertical plane, where the
     # moment balance EI kappa = M0 - P X does not hold
     i = [h.name for h in w.layout_view.handles].index("A")
-    y, z = core.sample_points(doc).points[i]
+    y, z = workspace.sample_points(doc).points[i]
     w._point_typed(i, y + 6.0, z)
     assert w.state.document is not doc
     count = w.undo_stack.count()
@@ -138,8 +138,8 @@ def test_a_refused_moment_profile_is_one_line_not_a_traceback(make_window, qtbot
 def test_a_project_with_a_bad_width_profile_is_refused_in_one_line(make_window, tmp_path,
                                                                   monkeypatch):
     w = make_window("hemisphere")
-    doc = core.with_width_profile(w.state.document, (1.0, 0.7, 0.5))
-    data = json.loads(core.document_to_json(doc))
+    doc = workspace.with_width_profile(w.state.document, (1.0, 0.7, 0.5))
+    data = json.loads(workspace.document_to_json(doc))
     data["strategy"]["width_profile"] = [1.0, 1.7, 0.5]  # w-bar above 1
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(data))

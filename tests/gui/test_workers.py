@@ -77,14 +77,15 @@ def test_prestarted_child_answers_the_same_first_design_from_its_result():
     """``studio gui`` starts the child before the window; its first answer is that solve."""
     import time
 
-    from studio.gui import core, live
+    from studio import workspace
+    from studio.gui import live
 
-    doc = core.preset_document("hemisphere")
+    doc = workspace.preset_document("hemisphere")
     live.prestart(doc)
     solver = live.ProcessLiveSolve()
     try:
         time.sleep(0.1)
-        request_doc = core.preset_document("hemisphere")  # equal, not the same object
+        request_doc = workspace.preset_document("hemisphere")  # equal, not the same object
         first = solver(live.LiveRequest(request_doc))
         assert live._PRESTARTED is None  # adopted, not a second child
         # (a copy: the result crossed the process boundary)

@@ -1,7 +1,7 @@
 """Plain data the window's parts exchange: drawings and design settings.
 
-Qt-free on purpose: the live-solve process imports it (through studio.gui.core
-and studio.gui.live) and must start without Qt or VTK.
+Qt-free on purpose: the live-solve process imports it (through
+studio.workspace and studio.gui.live) and must start without Qt or VTK.
 """
 
 from __future__ import annotations

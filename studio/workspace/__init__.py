@@ -1,0 +1,198 @@
+"""The studio's workspace: everything the window does with the core, without Qt.
+
+Every call the GUI makes into studio.geometry, studio.design, studio.assembly,
+studio.optimize and studio.export goes through here and comes back as plain
+arrays and small dataclasses the views draw; the GUI adds no physics or
+geometry of its own and keeps only widgets and signal wiring. No Qt, VTK or
+pyvista here (an import contract says so): the live-solve process and any
+script can drive a design exactly as the window does.
+
+The document the window edits is the design package's document (immutable:
+every edit returns a new one). The core's errors come back as three
+exceptions with a message fit for a status bar or a dialog:
+:class:`SurfaceProblem` (typed surfaces), :class:`DesignProblem` (designs that
+cannot be built) and :class:`DocumentProblem` (project files that cannot be
+read).
+
+Modules: ``surfaces`` (presets, typed and drawn surfaces, which strategy designs
+one), ``documents`` (making and editing documents, project files),
+``profiles`` (width profiles), ``drawing`` (what the views draw), ``solving``
+(assembly, optimization and export of the document), ``model`` (the plain
+data the views exchange), ``errors``.
+"""
+
+from studio.workspace.documents import (
+    SamplePoints,
+    as_document,
+    design_of,
+    document_from_json,
+    document_to_json,
+    documents_equal,
+    new_document,
+    point_inside,
+    preset_document,
+    read_document,
+    sample_points,
+    settings_of,
+    strategy_name,
+    strategy_of,
+    surface_key,
+    surface_of,
+    surface_spec_of,
+    with_design,
+    with_point,
+    with_settings,
+    with_surface,
+)
+from studio.workspace.drawing import (
+    CUT_SAMPLES,
+    build,
+    cutting_lines,
+    design_drawing,
+    is_sandwich,
+    precursor_cut,
+    ribbons_to_draw,
+)
+from studio.workspace.errors import (
+    DesignProblem,
+    DocumentProblem,
+    SurfaceProblem,
+    design_error,
+    refusal_text,
+)
+from studio.workspace.model import (
+    DesignSettings,
+    RibbonDraw,
+    WedgeDraw,
+)
+from studio.workspace.profiles import (
+    cut_widths,
+    min_width_of,
+    moment_profile_document,
+    takes_width_profile,
+    width_profile_of,
+    with_profile_control,
+    with_profile_controls,
+    with_width_profile,
+)
+from studio.workspace.solving import (
+    best_lines,
+    build_of,
+    build_problem,
+    errors_of,
+    export,
+    flag_summary,
+    max_strain_of,
+    ribbon_errors_of,
+    simulate,
+    solution_of,
+    stable_of,
+    warm_start_key,
+    with_best,
+)
+from studio.workspace.surfaces import (
+    DEFAULT_PRESET,
+    EXPRESSION_DEFAULTS,
+    GRID_N,
+    STRATEGY_MISSING,
+    design_problem,
+    domain_drawing,
+    generatrix_curve,
+    preset_description,
+    preset_names,
+    preset_problem,
+    preset_spec,
+    preset_strategy,
+    preset_surface,
+    remember,
+    resolve,
+    revolution_surface,
+    rim_snap,
+    spec_key,
+    strategy_for,
+    surface_grid,
+    surface_spec,
+    typed_surface,
+)
+
+__all__ = [
+    "CUT_SAMPLES",
+    "DEFAULT_PRESET",
+    "DesignProblem",
+    "DesignSettings",
+    "DocumentProblem",
+    "EXPRESSION_DEFAULTS",
+    "GRID_N",
+    "RibbonDraw",
+    "STRATEGY_MISSING",
+    "SamplePoints",
+    "SurfaceProblem",
+    "WedgeDraw",
+    "as_document",
+    "best_lines",
+    "build",
+    "build_of",
+    "build_problem",
+    "cut_widths",
+    "cutting_lines",
+    "design_drawing",
+    "design_error",
+    "design_of",
+    "design_problem",
+    "document_from_json",
+    "document_to_json",
+    "documents_equal",
+    "domain_drawing",
+    "errors_of",
+    "export",
+    "flag_summary",
+    "generatrix_curve",
+    "is_sandwich",
+    "max_strain_of",
+    "min_width_of",
+    "moment_profile_document",
+    "new_document",
+    "point_inside",
+    "precursor_cut",
+    "preset_description",
+    "preset_document",
+    "preset_names",
+    "preset_problem",
+    "preset_spec",
+    "preset_strategy",
+    "preset_surface",
+    "read_document",
+    "refusal_text",
+    "remember",
+    "resolve",
+    "revolution_surface",
+    "ribbon_errors_of",
+    "ribbons_to_draw",
+    "rim_snap",
+    "sample_points",
+    "settings_of",
+    "simulate",
+    "solution_of",
+    "spec_key",
+    "stable_of",
+    "strategy_for",
+    "strategy_name",
+    "strategy_of",
+    "surface_grid",
+    "surface_key",
+    "surface_of",
+    "surface_spec",
+    "surface_spec_of",
+    "takes_width_profile",
+    "typed_surface",
+    "warm_start_key",
+    "width_profile_of",
+    "with_best",
+    "with_design",
+    "with_point",
+    "with_profile_control",
+    "with_profile_controls",
+    "with_settings",
+    "with_surface",
+    "with_width_profile",
+]
