@@ -97,11 +97,9 @@ def render_frames(path: ReleasePath, *, fractions=None, colour: str = "strain",
     if colour not in COLOURS:
         raise StudioInputError(f"animation colour {colour!r} is not one of {', '.join(COLOURS)}")
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-        # no X server: VTK tries X, warns, then falls back to EGL/OSMesa by
-        # itself; the warning is noise for a headless export
-        import vtkmodules.vtkCommonCore as vcc
-
-        vcc.vtkObject.GlobalWarningDisplayOff()
+        # no X server: VTK tries X, logs a warning, then falls back to
+        # EGL/OSMesa by itself; the warning is noise for a headless export
+        pv.vtk_verbosity("off")
     fr = np.linspace(0.0, 1.0, FRAMES) if fractions is None else np.asarray(fractions, float)
     lo, hi = colour_range(path, colour)
     title = "strain (%)" if colour == "strain" else "height above substrate (mm)"
