@@ -29,8 +29,6 @@ from studio.design.centroid import (
     HORIZONTAL_RIM,
     ProjectionPath,
     SurfaceField,
-    _cross,
-    _unit,
     local_geometry,
 )
 
@@ -142,12 +140,21 @@ def _chebval(x: np.ndarray, c: np.ndarray) -> np.ndarray:
 
 
 def _tangent_rates(field: SurfaceField, path: ProjectionPath, u, X):
-    """du/dS and dX/dS at states (m,), from the surface normal alone."""
+    """du/dS and dX/dS at states (m,), from the surface normal alone.
+
+    t = unit(n x c_hat), c_hat = (0, -Z', Y') / |p'|, written out per
+    component: the (m, 3) stacks, crosses and norms of the general helpers
+    cost more than the arithmetic here (a Newton step calls this once)."""
     p, dp, _ = path.evaluate(u)
     n = field.normal(np.column_stack([X, p]))
-    c_hat = _unit(np.column_stack([np.zeros_like(u), -dp[:, 1], dp[:, 0]]))
-    t = _unit(_cross(n, c_hat))
-    return np.einsum("mi,mi->m", t[:, 1:], dp) / np.einsum("mi,mi->m", dp, dp), t[:, 0]
+    dy, dz = dp[:, 0], dp[:, 1]
+    n0, n1, n2 = n[:, 0], n[:, 1], n[:, 2]
+    sp2 = dy * dy + dz * dz
+    sp = np.sqrt(sp2)
+    cy, cz = -dz / sp, dy / sp
+    tx, ty, tz = n1 * cz - n2 * cy, -n0 * cz, n0 * cy
+    tn = np.sqrt(tx * tx + ty * ty + tz * tz)
+    return (ty * dy + tz * dz) / tn / sp2, tx / tn
 
 
 #: points of the lifted projection the collocation's first guess is read from

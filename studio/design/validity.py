@@ -68,13 +68,15 @@ def _segments_cross(p: np.ndarray) -> bool:
     return bool(np.any(proper_crossings(a[i], b[i], a[j], b[j], 1e-12 * scale)))
 
 
-def path_problems(surface, path: ProjectionPath) -> list[str]:
-    """Problems of a projection path whose sample points are already known inside D."""
+def path_problems(surface, path: ProjectionPath, inside=None) -> list[str]:
+    """Problems of a projection path whose sample points are already known
+    inside D; ``inside`` is ``_inside`` of its dense samples, if known."""
     problems = []
     u = np.linspace(0.0, path.length, _SAMPLES + 1)
     p, dp, _ = path.evaluate(u)
-    inner = p[1:-1]
-    if not np.all(_inside(surface, inner)):
+    if inside is None:
+        inside = _inside(surface, p[1:-1])
+    if not np.all(inside):
         problems.append("centroid line leaves D between its sample points")
     speed = np.hypot(*dp.T)
     chords = np.diff(p, axis=0)
@@ -96,17 +98,30 @@ def check_points(surface, sequence: np.ndarray, names: list[str]) -> list[str]:
     seq = np.asarray(sequence, dtype=float)
     problems = []
     checked = [k for k, name in enumerate(names) if name is not None]
-    inside = dict(zip(checked, _inside(surface, seq[checked]), strict=True))
+    path, path_error = None, None
+    try:
+        path = projection_path(seq)
+    except DesignError as exc:
+        path_error = str(exc)
+    except (ValueError, np.linalg.LinAlgError):
+        pass  # non-finite points: they are reported outside D below
+    # the sample points and the path's dense samples in one query of the
+    # surface (pointwise, so the verdicts of two; ~0.4 ms a query)
+    dense = None if path is None else path.evaluate(
+        np.linspace(0.0, path.length, _SAMPLES + 1))[0][1:-1]
+    both = _inside(surface, seq[checked] if dense is None else
+                   np.concatenate([seq[checked], dense]))
+    inside = dict(zip(checked, both[:len(checked)], strict=True))
     for k, name in enumerate(names):
         if name is not None and not inside[k]:
             problems.append(f"sample point {name} ({seq[k, 0]:g}, {seq[k, 1]:g}) lies outside D")
     if problems:
         return problems
-    try:
-        path = projection_path(seq)
-    except DesignError as exc:
-        return [str(exc)]
-    return path_problems(surface, path)
+    if path is None:
+        if path_error is None:  # the points were inside yet gave no path: as before
+            projection_path(seq)
+        return [path_error]
+    return path_problems(surface, path, both[len(checked):])
 
 
 def repair_points(points, surface, margin: float = 0.02) -> tuple[tuple[float, float], ...]:
