@@ -72,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
     from studio.design.profile import manufacturing
     from studio.design.surfaces import resolve_surface
 
+    _check_release_args(args)
     try:
         doc = document_from_args(args)
         surface = resolve_surface(doc.design.surface)
@@ -88,6 +89,18 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_release_args(args: argparse.Namespace) -> None:
+    """Refuse --path-json/--animation targets before anything is solved."""
+    if args.path_json == "-" and args.json in (None, "-"):
+        raise UserError("--path-json -: stdout already carries the "
+                        + ("summary" if args.json is None else "solve document")
+                        + "; give --path-json a file")
+    if args.animation and not args.animation.lower().endswith((".gif", ".mp4")):
+        raise UserError(f"--animation {args.animation!r}: the file must end in .gif or .mp4")
+    if args.frames < 2:
+        raise UserError(f"--frames {args.frames}: an animation needs at least 2")
+
+
 def _release_outputs(args: argparse.Namespace, doc, surface) -> list[str]:
     """--path-json and --animation: the release path's states (one more
     solve along stops), written for scripts and/or rendered; summary lines."""
@@ -96,8 +109,6 @@ def _release_outputs(args: argparse.Namespace, doc, surface) -> list[str]:
     from studio.assembly.path_states import release_path
     from studio.geometry.errors import StudioInputError
 
-    if args.animation and not args.animation.lower().endswith((".gif", ".mp4")):
-        raise UserError(f"--animation {args.animation!r}: the file must end in .gif or .mp4")
     try:
         path = release_path(doc, surface=surface)
     except StudioInputError as exc:

@@ -69,3 +69,12 @@ def test_bad_animation_target_is_one_line(tmp_path, capsys):
     assert main(["solve", "hemisphere", "--animation", str(tmp_path / "a.avi")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--animation" in err[0] and ".gif or .mp4" in err[0]
+
+
+def test_path_json_to_stdout_over_the_summary_is_refused_before_solving(capsys):
+    assert main(["solve", "hemisphere", "--path-json", "-"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--path-json -" in err[0]
+    assert main(["solve", "hemisphere", "--animation", "a.gif", "--frames", "1"]) == 2
+    assert "--frames 1" in capsys.readouterr().err
+
