@@ -154,3 +154,16 @@ def test_another_design_drops_the_path(player_window, qtbot):
     qtbot.waitUntil(lambda: w.shown_document is w.state.document, timeout=30_000)
     assert p.path is None and not p.slider.isEnabled()
     assert w.view3d.plotter.scalar_bars[BAR_NAME].GetTitle() == BAR_NAME
+
+
+def test_cancel_stops_the_computation_and_keeps_nothing(make_window, qtbot):
+    w = make_window("hemisphere")
+    p = w.release_player
+    with qtbot.waitSignal(p.computed, timeout=120_000):
+        p.compute()
+        assert p.progress is not None
+        p.progress.cancel()  # what its Cancel button does
+    assert p.path is None and not p.slider.isEnabled()
+    assert "cancelled" in w.statusBar().currentMessage()
+    assert p._thread is None
+
