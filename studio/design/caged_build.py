@@ -461,7 +461,9 @@ def _ribbon_part(lay: Layout, line, elements: int, n: int, a: float, c: np.ndarr
     S_fine, n_back = _mesh(line, elements, every)
     states = line.state(S_fine)
     nodes = slice(None, None, every)
-    target = target_ribbon(line, S_fine[nodes], states[nodes], n, a)
+    # eq. 8's hold radius is not asked for: the layout's width replaces the
+    # target's below (it cost a dense evaluation of the line per ribbon)
+    target = target_ribbon(line, S_fine[nodes], states[nodes], n, a, rho_hold=0.0)
     Ls, S_O = line.length, line.start_S
     u = states[:, 0]
     w_fine = lay.width(u)

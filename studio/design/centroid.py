@@ -578,13 +578,14 @@ class DenseSolution:
         if not self.ascending:
             seg = self.n_segments - 1 - seg
         x = ((t - self.t_old[seg]) / self.h[seg])[:, None]
+        # one gather of every term's rows and 1 - x once: the same sums and
+        # products as scipy's, so the same bits, at a third of the calls
+        terms = self.F[:, seg]
+        xm = 1 - x
         y = np.zeros((len(t), self.y_old.shape[1]))
-        for i, f in enumerate(self.F):
-            y += f[seg]
-            if i % 2 == 0:
-                y *= x
-            else:
-                y *= 1 - x
+        for i in range(len(terms)):
+            y += terms[i]
+            y *= x if i % 2 == 0 else xm
         y += self.y_old[seg]
         return y.T
 
