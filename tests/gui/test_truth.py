@@ -106,15 +106,22 @@ def test_drag_to_failure_undo_redo_save_reopen_is_what_was_on_screen(
     assert w2.readout.failed  # reopened, it is shown failed again, never as another design
 
 
-def test_surface_the_strategy_cannot_design_is_shown_failed_not_as_the_old_one(make_window):
+def test_surface_the_strategy_cannot_design_is_shown_failed_not_as_the_old_one(
+        make_window, tmp_path):
     """Opened by name (command line, project file), a surface its strategy
-    cannot design (eq. 27 as printed never reaches the platform, so no slice
-    can bond to it) is not drawn with the previous surface's numbers, target
-    lines or arms."""
+    cannot design (eq. 27 as printed, without the preset's plane, never
+    reaches the platform, so no slice can bond to it) is not drawn with the
+    previous surface's numbers, target lines or arms."""
+    from studio.design.document import DesignDocument
+    from studio.design.sliced import SlicedDesign
+
+    printed = {k: v for k, v in workspace.preset_spec("general-27").items() if k != "plane"}
+    path = tmp_path / "eq27-printed.project.json"
+    path.write_text(DesignDocument(design=SlicedDesign(surface=printed)).to_json())
     w = make_window("hemisphere")
     assert w.readout.labels["delta"].text().endswith("%")
-    w.load_initial("general-27")
-    assert workspace.surface_key(w.state.document) == "general-27"
+    w.load_initial(str(path))
+    assert workspace.surface_key(w.state.document) != "hemisphere"
     assert w.readout.failed
     assert "never meets the assembly plane x = 0" in w.readout.status.text()
     assert w.readout.labels["delta"].text() == "–"
@@ -122,7 +129,7 @@ def test_surface_the_strategy_cannot_design_is_shown_failed_not_as_the_old_one(m
     assert w.layout_view._line_items == []
     # the Expression tab shows the loaded surface's own x, not the hemisphere's F
     x = w.surface_panel.expression.fields["parametric"]["x"].text()
-    assert x == workspace.preset_spec("general-27")["x"]
+    assert x == printed["x"]
     assert "scaled by 25" in w.surface_panel.expression.message.text()
 
 
