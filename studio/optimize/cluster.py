@@ -216,7 +216,8 @@ class ClusterEvaluator:
     """Order-preserving batch evaluation on the Dask scheduler at ``address``;
     a context manager that owns its client (not the cluster).
 
-    ``batch`` designs go into one task (default :data:`DEFAULT_BATCH`);
+    At most ``batch`` designs go into one task (default :data:`DEFAULT_BATCH`),
+    fewer when a map call has fewer designs than ``batch`` per worker thread;
     ``connect_timeout`` (s) bounds the connection and a lost scheduler's
     reconnection attempts, ``worker_timeout`` (s) the wait for a first worker.
     """
@@ -258,13 +259,16 @@ class ClusterEvaluator:
             raise ClusterError(f"cannot reach the Dask scheduler at {self.address}: "
                                f"{_one_line(exc)}") from None
         try:
-            self._client.wait_for_workers(1, timeout=self.worker_timeout)
-        except (OSError, TimeoutError):
-            self.close()
-            raise ClusterError(f"no Dask worker joined the scheduler at {self.address} within "
-                               f"{self.worker_timeout:g} s") from None
-        self.check_workers()
-        workers = self._client.scheduler_info(n_workers=-1)["workers"]
+            try:
+                self._client.wait_for_workers(1, timeout=self.worker_timeout)
+            except (OSError, TimeoutError):
+                raise ClusterError(f"no Dask worker joined the scheduler at {self.address} "
+                                   f"within {self.worker_timeout:g} s") from None
+            self.check_workers()
+            workers = self._client.scheduler_info(n_workers=-1)["workers"]
+        except BaseException:
+            self.close()  # __exit__ never runs for a failed __enter__
+            raise
         self.threads = sum(int(w.get("nthreads", 1)) for w in workers.values()) or 1
         log.info("Dask scheduler %s: %d workers, %d threads, %d designs a task, %s",
                  self.address, len(workers), self.threads, self.batch, self._version)
@@ -276,13 +280,11 @@ class ClusterEvaluator:
         except (OSError, TimeoutError) as exc:
             raise ClusterLostError(self._lost(exc)) from None
         for worker, theirs in sorted(versions.items()):
-            if isinstance(theirs, BaseException):
-                self.close()
+            if not isinstance(theirs, CodeVersion):
                 raise ClusterError(
                     f"Dask worker {worker} cannot run the studio's code: {_one_line(theirs)} "
                     "(install buckle-studio[cluster] on the workers)")
             if not theirs.matches(self._version):
-                self.close()
                 raise CodeVersionError(refusal(worker, theirs, self._version))
 
     def close(self) -> None:
@@ -347,7 +349,10 @@ class ClusterEvaluator:
         xs = [tuple(x) for x in xs]
         if not xs:
             return []
-        batches = [xs[i : i + self.batch] for i in range(0, len(xs), self.batch)]
+        # never fewer tasks than worker threads: a large cluster given a small
+        # generation evaluates one design a task rather than leave workers idle
+        per_task = max(1, min(self.batch, math.ceil(len(xs) / max(1, self.threads))))
+        batches = [xs[i : i + per_task] for i in range(0, len(xs), per_task)]
         futures = [self.submit(evaluate_batch, b) for b in batches]
         try:
             outcomes = [self._outcome(future) for future in futures]

@@ -43,7 +43,8 @@ STUDIO_ROOT = str(Path(studio.__file__).resolve().parent.parent)
 GUI = ("PySide6", "vtk", "vtkmodules", "pyvista", "pyvistaqt")
 RUN = {"population": 6, "generations": 2, "seed": 3}
 
-pytestmark = pytest.mark.timeout(300)
+# generous: the first solve in a fresh checkout compiles the numba kernels
+pytestmark = pytest.mark.timeout(600)
 
 
 def same_run(a, b) -> None:
