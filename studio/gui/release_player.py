@@ -232,6 +232,8 @@ class ReleasePlayer(QWidget):
     def _progressed(self, fraction: float, what: str) -> None:
         dialog = self.progress
         if dialog is not None:
+            if dialog.wasCanceled():  # cancel() and Esc reach here, not only the button
+                self._cancel.set()
             dialog.setLabelText(f"Release path: {what}…")
             # below 100: at its maximum the dialog resets and closes itself, before
             # the result is in; a modal dialog's setValue also runs queued events

@@ -13,6 +13,7 @@ import pytest
 from gui_helpers import ARTIFACTS
 from PySide6.QtCore import QPoint
 from PySide6.QtGui import QGuiApplication
+from PySide6.QtWidgets import QPushButton
 from test_screen import capture_screen, capture_widget, changed_share, colour_count, save_png
 
 from studio.gui.release_player import BAR_NAME, DIP_COLOUR, STEPS
@@ -159,11 +160,14 @@ def test_another_design_drops_the_path(player_window, qtbot):
 def test_cancel_stops_the_computation_and_keeps_nothing(make_window, qtbot):
     w = make_window("hemisphere")
     p = w.release_player
-    with qtbot.waitSignal(p.computed, timeout=120_000):
+    with qtbot.waitSignal(p.computed, timeout=120_000) as sig:
         p.compute()
         assert p.progress is not None
-        p.progress.cancel()  # what its Cancel button does
+        button = p.progress.findChild(QPushButton)
+        assert button is not None and button.text() == "Cancel"
+        button.click()
+    # the worker stopped (the solver polls the flag every step), not finished and discarded
+    assert not sig.args[0].ok and "cancelled" in sig.args[0].error
     assert p.path is None and not p.slider.isEnabled()
     assert "cancelled" in w.statusBar().currentMessage()
     assert p._thread is None
-
