@@ -221,3 +221,17 @@ def test_cancel_and_bad_spacing_are_one_line_refusals():
         release_path(load_source("hemisphere"), cancel=lambda: True)
     with pytest.raises(StudioInputError, match="spacing"):
         release_path(load_source("hemisphere"), spacing=0.0)
+
+
+def test_the_dip_flag_fires_on_a_real_path_the_sliced_arch():
+    # its two outer slices roll at their bonded ends: the edge of the wide
+    # section at the first node past each end lies under the substrate
+    rp = release_path(load_source("arch"), max_rounds=0)
+    assert rp.dip_fractions.size == rp.n_states - 1  # every fraction but the flat one
+    last = rp.dips[-1]
+    assert set(last[:, 0].astype(int)) == {0, 6}
+    n = len(rp.points[0][-1])
+    assert set(last[:, 1].astype(int)) == {1, n - 2}
+    assert -0.5 < last[:, 2].min() < -0.2  # mm
+    # the centroids themselves stay above it (the solver enforces that): it is the width
+    assert min(p[:, :, 0].min() for p in rp.points) > -rp.substrate_tol
