@@ -73,6 +73,14 @@ def test_interpolation_between_kept_states_is_within_its_tolerance(hemi):
     got = rp.at(mid)
     err = np.abs(got.points[0] - sim.solution.snapshots[0].positions).max()
     assert 0.0 < err <= rp.interp_tol
+    # next to 0 too, where the ends' turn goes as sqrt(fraction): the
+    # interpolation is linear in fraction ** 0.5 (the solver's rotation factor)
+    assert rp.lead == 0.5 and rp.unresolved == 0
+    lo, hi = rp.fractions[0], rp.fractions[1]
+    mid = 0.5 * (lo + hi)
+    near = simulate(doc, options=Options(stops=(mid,))).solution.snapshots[0].positions
+    err0 = np.abs(rp.at(mid).points[0] - near).max()
+    assert 0.0 < err0 <= rp.interp_tol
     # interpolated frames stay orthonormal
     T = got.triads[2]
     np.testing.assert_allclose(np.einsum("nji,njk->nik", T, T), np.broadcast_to(np.eye(3), T.shape),
@@ -211,7 +219,7 @@ def test_a_caged_framework_path_is_all_its_ribbons():
     for k, r in enumerate(sim.ribbons):
         np.testing.assert_allclose(rp.points[k][-1], r.points, atol=1e-8)
     assert rp.contact_fractions.size == 0 and rp.dip_fractions.size == 0
-    assert rp.unresolved > 0  # one solve, no halving: the midpoints not yet met are counted
+    assert rp.solves == 1 and rp.unresolved == 0  # every midpoint met at the first solve
 
 
 def test_cancel_and_bad_spacing_are_one_line_refusals():
