@@ -7,6 +7,10 @@ box; the error weights must add up to 100 % (δ̄ is a weighted mean: weights
 of 90/25/25 % would inflate every δ̄ by 40 %): OK stays disabled and the
 dialog says why until they do, and "Make them add up to 100 %" scales them
 proportionally, saying so.
+
+"Run on" is not the design's: where optimisations evaluate (this machine, or a
+Dask scheduler, docs/cluster.md) is kept in the studio's settings (the main
+window's QSettings, ``optimize/scheduler``) and given to the Optimize panel.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from PySide6.QtWidgets import (
     QFormLayout,
     QGroupBox,
     QLabel,
+    QLineEdit,
     QPushButton,
     QSpinBox,
     QVBoxLayout,
@@ -48,6 +53,13 @@ TIPS = {
     "w_e3": "weight of δe3* in δ̄, %; the three weights add up to 100 %",
     "w_e1": "weight of δe1* in δ̄, %; the three weights add up to 100 %",
 }
+
+
+#: the studio's setting of where optimisations evaluate (shared with the Optimize panel)
+SCHEDULER_KEY = "optimize/scheduler"
+SCHEDULER_TIP = ("where the Optimize panel's runs evaluate their designs: empty for this "
+                 "machine's worker processes, or a running Dask scheduler (tcp://HOST:8786); "
+                 "the same seed gives the same result either way (docs/cluster.md)")
 
 
 def weights_problem(w_C: float, w_e3: float, w_e1: float) -> str | None:
@@ -136,8 +148,21 @@ class SettingsDialog(QDialog):
         buttons.accepted.connect(self.accept)
         buttons.rejected.connect(self.reject)
         self.ok_button = buttons.button(QDialogButtonBox.StandardButton.Ok)
+        run_on = QGroupBox("Optimisation (this studio's, not the design's)")
+        f = QFormLayout(run_on)
+        self.scheduler = QLineEdit(self._remembered_scheduler())
+        self.scheduler.setObjectName("settings.scheduler")
+        self.scheduler.setPlaceholderText("this machine (or tcp://HOST:8786)")
+        self.scheduler.setClearButtonEnabled(True)
+        self.scheduler.setToolTip(SCHEDULER_TIP)
+        self.scheduler_message = QLabel("")
+        self.scheduler_message.setWordWrap(True)
+        self.scheduler.textChanged.connect(lambda _: self.scheduler_message.setText(""))
+        f.addRow("Run on", self.scheduler)
+        f.addRow(self.scheduler_message)
+
         layout = QVBoxLayout(self)
-        for w in (material, layout_box, weights, buttons):
+        for w in (material, layout_box, weights, run_on, buttons):
             layout.addWidget(w)
         self._rule_changed()
         self._check_weights()
@@ -181,7 +206,38 @@ class SettingsDialog(QDialog):
     def accept(self) -> None:
         # Enter in a spin box presses OK even while it is disabled: refuse here too
         if weights_problem(self.w_C.value(), self.w_e3.value(), self.w_e1.value()) is None:
-            super().accept()
+            if self._store_scheduler():
+                super().accept()
+
+    def _studio_settings(self):
+        """The main window's QSettings, when the dialog is opened from one."""
+        from PySide6.QtCore import QSettings
+
+        settings = getattr(self.parent(), "settings", None)
+        return settings if isinstance(settings, QSettings) else None
+
+    def _remembered_scheduler(self) -> str:
+        settings = self._studio_settings()
+        return str(settings.value(SCHEDULER_KEY, "") or "") if settings is not None else ""
+
+    def _store_scheduler(self) -> bool:
+        """Keep "Run on" in the studio's settings and give it to an idle
+        Optimize panel; False (and why, in the dialog) for a mistyped address."""
+        from studio.optimize.cluster import check_address
+
+        text = self.scheduler.text().strip()
+        try:
+            address = check_address(text) if text else ""
+        except ValueError as exc:
+            self.scheduler_message.setText(f"<span style='color:#b00000'>{exc}</span>")
+            return False
+        settings = self._studio_settings()
+        if settings is not None:
+            settings.setValue(SCHEDULER_KEY, address)
+        panel = getattr(self.parent(), "optimize_panel", None)
+        if panel is not None and hasattr(panel, "scheduler") and not panel.running:
+            panel.scheduler.setText(address)
+        return True
 
     def _rule_changed(self) -> None:
         fixed = self.rule.currentData() == "fixed"
