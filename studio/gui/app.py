@@ -25,6 +25,16 @@ SCREENSHOT_TIMEOUT_MS = 120_000
 DEFAULT_TARGET = "hemisphere"  # studio.workspace.DEFAULT_PRESET, without importing the core
 
 
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"not a positive number of seconds: {text!r}")
+    return value
+
+
 def parse_args(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="studio gui", description="Buckle Studio desktop window")
     p.add_argument("target", nargs="?", metavar="PRESET_OR_PROJECT",
@@ -32,6 +42,12 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--screenshot", metavar="PATH", type=Path,
                    help="wait until the design is assembled and drawn, save a PNG of "
                         "the whole window and exit")
+    # a bundle's first launch compiles the solver's kernels first: minutes on
+    # a loaded machine, where the default would give up on a working window
+    p.add_argument("--timeout", metavar="SECONDS", type=_positive_seconds,
+                   default=SCREENSHOT_TIMEOUT_MS / 1000,
+                   help="with --screenshot: how long to wait for the assembled design "
+                        f"(default {SCREENSHOT_TIMEOUT_MS // 1000} s)")
     return p.parse_args(argv)
 
 
@@ -131,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         window.load_initial(args.target)
     if shooting:
-        drawn = wait_until_drawn(window)
+        drawn = wait_until_drawn(window, round(args.timeout * 1000))
         ok = screenshot(window, args.screenshot)
         result = window._last_result
         window.undo_stack.setClean()  # nothing to save in screenshot mode
@@ -141,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
         live.discard_prestarted()
         if not drawn:
             print("studio: the design was not assembled in time "
-                  f"({SCREENSHOT_TIMEOUT_MS // 1000} s)", file=sys.stderr)
+                  f"({args.timeout:g} s)", file=sys.stderr)
             return 1
         if result is not None and result.solve_error:
             print(f"studio: the design was not assembled: {result.solve_error}",
