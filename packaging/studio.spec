@@ -1,57 +1,48 @@
 # -*- mode: python -*-
-# One-folder PyInstaller bundle of the Buckle Studio window.
-#   .venv/bin/pip install pyinstaller
+# One-folder PyInstaller bundle of Buckle Studio (the window and the CLI).
+#   bash packaging/build-linux.sh          (Linux; see packaging/README.md)
 #   .venv/bin/pyinstaller packaging/studio.spec --noconfirm
-# VTK loads most of its modules dynamically, so PyInstaller's analysis misses
-# them: list the ones pyvista and pyvistaqt need (pyvista's pyvistaqt-exe
-# main.spec does the same). The GA's worker processes are spawned from the
-# bundle's executable; studio/launcher.py calls multiprocessing.freeze_support.
+#
+# VTK: `vtkmodules.all` would pull every VTK module (554 MB here, the
+# VTK-m/viskores filters alone ~150 MB). The bundle lists the compiled VTK
+# modules the running studio imports (pyvista, pyvistaqt, the 3D view and the
+# animation export: read from sys.modules after `studio gui hemisphere
+# --screenshot`); the vtkmodules hooks of pyinstaller-hooks-contrib add the
+# modules each of them links against. Anything else VTK that pyvista's
+# lazily-imported code names is left out: the studio never calls it, and
+# `vtk` (the old all-in-one module pyvista._vtk falls back to) is excluded.
+# The GA's worker processes are spawned from the bundle's executable:
+# studio/launcher.py calls multiprocessing.freeze_support() first thing, and
+# PyInstaller's multiprocessing runtime hook makes that work on Linux/macOS.
+import os
 from pathlib import Path
 
-from PyInstaller.utils.hooks import collect_data_files, collect_submodules
+from PyInstaller.utils.hooks import collect_data_files, collect_submodules, copy_metadata
 
 ROOT = Path(SPECPATH).parent  # noqa: F821 -- defined by PyInstaller
 
-hidden = [
-    "vtkmodules",
-    "vtkmodules.all",
+VTK_MODULES = [
+    "vtkChartsCore", "vtkCommonColor", "vtkCommonCore", "vtkCommonDataModel",
+    "vtkCommonExecutionModel", "vtkCommonMath", "vtkCommonMisc", "vtkCommonSystem",
+    "vtkCommonTransforms", "vtkFiltersCore", "vtkFiltersGeneral", "vtkFiltersGeometry",
+    "vtkFiltersPython", "vtkFiltersSources", "vtkIOCore", "vtkIOImage", "vtkImagingCore",
+    "vtkImagingMath", "vtkImagingSources", "vtkInteractionStyle", "vtkInteractionWidgets",
+    "vtkParallelCore", "vtkPythonContext2D", "vtkRenderingAnnotation",
+    "vtkRenderingContext2D", "vtkRenderingContextOpenGL2", "vtkRenderingCore",
+    "vtkRenderingFreeType", "vtkRenderingHyperTreeGrid", "vtkRenderingLabel",
+    "vtkRenderingMatplotlib", "vtkRenderingOpenGL2", "vtkRenderingUI", "vtkRenderingVolume",
+    "vtkRenderingVolumeOpenGL2", "vtkViewsContext2D", "vtkViewsCore",
+]
+
+hidden = [f"vtkmodules.{m}" for m in VTK_MODULES] + [
     "vtkmodules.util.numpy_support",
     "vtkmodules.util.data_model",
     "vtkmodules.util.execution_model",
     "vtkmodules.numpy_interface.dataset_adapter",
-    "vtkmodules.qt.QVTKRenderWindowInteractor",
-    "vtkmodules.vtkCommonColor",
-    "vtkmodules.vtkCommonCore",
-    "vtkmodules.vtkCommonDataModel",
-    "vtkmodules.vtkCommonExecutionModel",
-    "vtkmodules.vtkCommonMath",
-    "vtkmodules.vtkCommonTransforms",
-    "vtkmodules.vtkFiltersCore",
-    "vtkmodules.vtkFiltersGeneral",
-    "vtkmodules.vtkFiltersGeometry",
-    "vtkmodules.vtkFiltersSources",
-    "vtkmodules.vtkFiltersExtraction",
-    "vtkmodules.vtkFiltersModeling",
-    "vtkmodules.vtkFiltersTexture",
-    "vtkmodules.vtkImagingCore",
-    "vtkmodules.vtkIOCore",
-    "vtkmodules.vtkIOGeometry",
-    "vtkmodules.vtkIOImage",
-    "vtkmodules.vtkIOLegacy",
-    "vtkmodules.vtkIOXML",
-    "vtkmodules.vtkInteractionStyle",
-    "vtkmodules.vtkInteractionWidgets",
-    "vtkmodules.vtkRenderingAnnotation",
-    "vtkmodules.vtkRenderingCore",
-    "vtkmodules.vtkRenderingFreeType",
-    "vtkmodules.vtkRenderingLabel",
-    "vtkmodules.vtkRenderingOpenGL2",
-    "vtkmodules.vtkRenderingUI",
-    "vtkmodules.vtkRenderingVolumeOpenGL2",
     "PySide6.QtCharts",
     "PySide6.QtOpenGL",
     "PySide6.QtOpenGLWidgets",
-    "scipy.special._cdflib",
+    "PySide6.QtSvg",  # the window icon is an SVG
     "numba",
     "deap",
     "ezdxf",
@@ -60,19 +51,50 @@ hidden = [
     "matplotlib.backends.backend_agg",
 ] + collect_submodules("studio")
 
+# the user guide (Help) and the images it shows, found through resource_root()/docs
+guide = [(str(ROOT / "docs" / "gui.md"), "resources/docs")] + [
+    (str(p), "resources/docs/images") for p in sorted((ROOT / "docs" / "images").glob("gui-*"))
+]
 datas = [
     (str(ROOT / "resources" / "presets"), "resources/presets"),
     (str(ROOT / "resources" / "icons"), "resources/icons"),
-] + collect_data_files("pyvista") + collect_data_files("matplotlib")
+] + guide + collect_data_files("pyvista") + copy_metadata("moocore")  # moocore reads its version
+
+# Left out on purpose: the ffmpeg binary of imageio-ffmpeg (172 MB; GIF
+# animations still work through pillow, MP4 needs STUDIO_BUNDLE_FFMPEG=1 at
+# build time), the Dask client (the cluster extra: a lab's headless runs,
+# never the desktop), Qt's QML/Quick stack (pulled only by the virtual-keyboard
+# input plugin) and the test tooling (pyvista imports mypy's plugin API only
+# where mypy is installed, and mypy's compiled core escapes the analysis).
+excludes = ["tkinter", "PyQt5", "PyQt6", "PySide2", "IPython", "pytest", "mypy", "mypyc",
+            "vtk", "vtkmodules.all", "vtkmodules.web", "vtkmodules.test",
+            "dask", "distributed", "PySide6.QtQml", "PySide6.QtQuick"]
+if os.environ.get("STUDIO_BUNDLE_FFMPEG") != "1":
+    excludes.append("imageio_ffmpeg")
 
 a = Analysis(  # noqa: F821
     [str(ROOT / "studio" / "launcher.py")],
     pathex=[str(ROOT)],
     hiddenimports=hidden,
     datas=datas,
-    excludes=["tkinter", "PyQt5", "PyQt6", "PySide2", "IPython"],
+    excludes=excludes,
     noarchive=False,
 )
+
+# Qt plugins the studio never loads, and the libraries only they need.
+UNUSED_QT = ("platforminputcontexts", "libQt6VirtualKeyboard", "libQt6Qml", "libQt6Quick",
+             "imageformats/libqpdf", "libQt6Pdf", "platformthemes/libqgtk3",
+             "egldeviceintegrations", "libQt6EglFs")
+
+
+def wanted(entry) -> bool:
+    dest = entry[0].replace(os.sep, "/")
+    return not any(part in dest for part in UNUSED_QT)
+
+
+a.binaries = [b for b in a.binaries if wanted(b)]
+a.datas = [d for d in a.datas if wanted(d)]
+
 pyz = PYZ(a.pure)  # noqa: F821
 exe = EXE(  # noqa: F821
     pyz,
@@ -80,7 +102,9 @@ exe = EXE(  # noqa: F821
     [],
     exclude_binaries=True,
     name="buckle-studio",
-    console=False,
+    # a console executable: the CLI's output and one-line refusals reach the
+    # terminal (no effect on Linux/macOS; on Windows it opens a console)
+    console=True,
 )
 coll = COLLECT(  # noqa: F821
     exe,
