@@ -24,6 +24,8 @@ PUBLISHED = {
     "caged-23": 6.414,
     "caged-24": 6.947,
     "caged-24-full-frame": 2.160,  # the full-frame wedge reading (docs/results.md)
+    # the sliced open surfaces (issue 13: 7 slices and a connector)
+    "arch": 8.502,  # the AGA's first 50 of 100 generations (docs/results.md)
     # width profiles (issue 12): the closed form, then a short local search
     "hemisphere-profile": 0.103,
     "paraboloid-profile": 0.073,
