@@ -15,6 +15,7 @@
 # studio/launcher.py calls multiprocessing.freeze_support() first thing, and
 # PyInstaller's multiprocessing runtime hook makes that work on Linux/macOS.
 import os
+import sys
 from pathlib import Path
 
 from PyInstaller.utils.hooks import collect_data_files, collect_submodules, copy_metadata
@@ -103,8 +104,9 @@ exe = EXE(  # noqa: F821
     exclude_binaries=True,
     name="buckle-studio",
     # a console executable: the CLI's output and one-line refusals reach the
-    # terminal (no effect on Linux/macOS; on Windows it opens a console)
-    console=True,
+    # terminal. Only Windows shows it as a console window beside the studio's:
+    # STUDIO_BUNDLE_WINDOWED=1 builds a window-only executable there.
+    console=os.environ.get("STUDIO_BUNDLE_WINDOWED") != "1",
 )
 coll = COLLECT(  # noqa: F821
     exe,
@@ -114,3 +116,10 @@ coll = COLLECT(  # noqa: F821
     upx=False,
     name="buckle-studio",
 )
+if sys.platform == "darwin":  # a double-clickable Buckle Studio.app around the folder
+    app = BUNDLE(  # noqa: F821
+        coll,
+        name="Buckle Studio.app",
+        bundle_identifier="org.bucklestudio.studio",
+        info_plist={"NSHighResolutionCapable": True},
+    )
