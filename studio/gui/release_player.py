@@ -304,6 +304,11 @@ class ReleasePlayer(QWidget):
         path = self.path
         if path is None:
             return
+        if self._document() is not self._doc:
+            # the design on screen changed without a drawn result (one that
+            # could not be built): this path is not of it
+            self.drop()
+            return
         st = path.at(fraction)
         values = node_values(path, st, self.colour_by)
         draws = [RibbonDraw(points=p, e2=T[:, :, 1], width=w, u1=v)
