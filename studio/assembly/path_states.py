@@ -558,6 +558,7 @@ def release_path(design, *, surface=None, spacing: float = SPACING,
     todo = [(grid[i], grid[i + 1]) for i in range(len(grid) - 1)]
     tol = interp_tol
     worst, unresolved, unresolved_error, solves = 0.0, 0, 0.0, 0
+    lead = None
     for rnd in range(max_rounds + 1):
         mids = {round(0.5 * (lo + hi), 12): (lo, hi) for lo, hi in todo}
         stops = tuple(sorted(kept | set(mids)))
@@ -580,6 +581,7 @@ def release_path(design, *, surface=None, spacing: float = SPACING,
         pos.update({f: s.positions for f, s in snap.items()})
         if tol is None:
             tol = INTERP_REL * float(np.ptp(sol.positions, axis=0).max())
+        if lead is None:
             lead = PathSolver(sim.model, base).lead  # 1 when no end turns
         nxt, missed = [], 0.0
         for m, (lo, hi) in mids.items():

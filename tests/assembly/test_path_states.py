@@ -243,3 +243,13 @@ def test_the_dip_flag_fires_on_a_real_path_the_sliced_arch():
     assert -0.5 < last[:, 2].min() < -0.2  # mm
     # the centroids themselves stay above it (the solver enforces that): it is the width
     assert min(p[:, :, 0].min() for p in rp.points) > -rp.substrate_tol
+
+
+def test_a_stated_tolerance_and_spacing_are_kept():
+    doc = load_source("hemisphere")
+    rp = release_path(doc, spacing=0.25, interp_tol=0.02)
+    assert rp.interp_tol == 0.02 and rp.lead == 0.5
+    assert {0.25, 0.5, 0.75} <= set(rp.fractions.tolist())
+    assert rp.interp_error <= 0.02
+    assert rp.n_states > 5  # a tighter tolerance keeps more midpoints
+
