@@ -289,31 +289,42 @@ def _schur_solve(lu, bw, B, Ct, D, shift, rhs, x):
 
 @njit(cache=True)
 def _band_ut_solve(c, x):
-    """x <- U^-T x in place (x: (n, k)), U the upper Cholesky factor in
-    LAPACK's band storage (U[i, j] at c[kd + i - j, j]); rows before a
-    column's first nonzero cost nothing."""
+    """x <- U^-T x in place (x: (n, k), C-ordered), U the upper Cholesky
+    factor in LAPACK's band storage (U[i, j] at c[kd + i - j, j]); rows
+    before a column's first nonzero cost nothing. All k columns in one
+    sweep, the factor read once (it was read once per column: 0.44 -> 0.31
+    ms for the final eigenvalue's 4 columns at 2,784 unknowns; each
+    column's operations in the same order, so the same numbers)."""
     kd = c.shape[0] - 1
     n = c.shape[1]
-    for col in range(x.shape[1]):
-        for k in range(n):
+    m = x.shape[1]
+    for k in range(n):
+        p = c[kd, k]
+        for col in range(m):
             if x[k, col] != 0.0:
-                x[k, col] /= c[kd, k]
+                x[k, col] /= p
+        for j in range(k + 1, min(n - 1, k + kd) + 1):
+            u = c[kd + k - j, j]
+            for col in range(m):
                 xk = x[k, col]
-                for j in range(k + 1, min(n - 1, k + kd) + 1):
-                    x[j, col] -= c[kd + k - j, j] * xk
+                if xk != 0.0:
+                    x[j, col] -= u * xk
 
 
 @njit(cache=True)
 def _band_u_solve(c, x):
-    """x <- U^-1 x in place (x: (n, k)), U as in _band_ut_solve."""
+    """x <- U^-1 x in place (x: (n, k), C-ordered), U as in _band_ut_solve."""
     kd = c.shape[0] - 1
     n = c.shape[1]
-    for col in range(x.shape[1]):
-        for k in range(n - 1, -1, -1):
-            x[k, col] /= c[kd, k]
-            xk = x[k, col]
-            for i in range(max(0, k - kd), k):
-                x[i, col] -= c[kd + i - k, k] * xk
+    m = x.shape[1]
+    for k in range(n - 1, -1, -1):
+        p = c[kd, k]
+        for col in range(m):
+            x[k, col] /= p
+        for i in range(max(0, k - kd), k):
+            u = c[kd + i - k, k]
+            for col in range(m):
+                x[i, col] -= u * x[k, col]
 
 
 @njit(cache=True)
@@ -358,7 +369,7 @@ def _bordered_cholesky_solve(c, G, L, X):
     """X <- K_s^-1 X (X: (n0 + nb, k)) from _bordered_cholesky's factors."""
     n0 = c.shape[1]
     nb = L.shape[0]
-    Y = np.asfortranarray(X[:n0])
+    Y = np.ascontiguousarray(X[:n0])
     _band_ut_solve(c, Y)
     mark = np.zeros(n0, dtype=np.bool_)
     for i in range(n0):
