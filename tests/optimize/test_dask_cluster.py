@@ -34,6 +34,7 @@ from studio.optimize.cluster import (
     TASK_PREFIX,
     ClusterEvaluator,
     ClusterLostError,
+    CodeVersionError,
     code_version,
     source_hash,
 )
@@ -150,6 +151,26 @@ def test_a_design_that_kills_every_worker_is_penalised_alone():
     assert [ev.ok for ev in evs] == [True, False, True]
     assert evs[0] == problem.evaluate(xs[0]) and evs[2] == problem.evaluate(xs[2])
     assert evs[1].message == "the worker process died evaluating it"
+
+
+def test_every_task_checks_its_workers_code(cluster):
+    """A worker that joins after the run's check is refused by its first task:
+    here the parent's expected version is another build's, so every worker's
+    answer is a refusal naming it, and the run stops in one line."""
+    from dataclasses import replace
+
+    problem = AnalyticProblem(n=2)
+    with ClusterEvaluator(problem, cluster.scheduler_address) as evaluator:
+        ours = evaluator._version
+        evaluator._version = replace(ours, source="0" * 64)
+        with pytest.raises(CodeVersionError) as err:
+            evaluator.map([(0.1, 0.2), (0.3, 0.4)])
+        workers = set(cluster.scheduler_info["workers"])
+    message = str(err.value)
+    assert "\n" not in message
+    assert any(message.startswith(f"Dask worker {w} runs other code: {ours} there, ")
+               for w in workers)
+    assert "source 000000000000" in message
 
 
 # -- scheduler and workers as separate processes -------------------------------------
