@@ -25,7 +25,11 @@ from studio.workspace.model import RibbonDraw, WedgeDraw
 __all__ = ["RibbonDraw", "View3D", "WedgeDraw"]
 from pyvistaqt import QtInteractor
 
-FAST_SCALE = 0.6  # resolution of the 3D render while a handle is dragged
+#: resolution of the 3D render while a handle is dragged (of the pane's
+#: pixels per side): in software GL a drag frame costs ~18 ms of Qt's
+#: full-size blit, alpha clear and composite plus the scene per pixel; 0.45
+#: instead of 0.6 halves the scene's pixels, ~34 -> ~30 ms CPU a frame
+FAST_SCALE = 0.45
 #: environment variable: "direct" keeps the 3D view an ordinary (alien) child
 #: widget, for a platform whose native child windows misbehave
 EMBED_ENV = "STUDIO_3D_EMBED"
@@ -595,6 +599,14 @@ class View3D(QWidget):
     def close_view(self) -> None:
         """Finalize VTK before the widget goes (pyvistaqt's close order)."""
         self._closed = True
+        # drop the drawn meshes and the numpy views into their arrays, which
+        # hold the VTK arrays: whatever still refers to this view after it
+        # closes must not keep VTK data alive
+        self._ribbon_views = self._thin_views = ()
+        self._ribbon_faces = self._thin_faces = self._target_cells = None
+        self._ribbon_mesh = self._thin_mesh = self._target_mesh = self._wedge_mesh = None
+        self._surface_actor = self._target_actor = self._ribbon_actor = None
+        self._wedge_actor = self._best_actor = self._thin_actor = None
         # a paint still queued by render() must not reach a finalized render
         # window (an intermittent abort in teardown): stop updates and hide
         # the view's window before VTK lets go of its context
