@@ -485,7 +485,8 @@ def comparison_line(fig: dict) -> str:
 
     share = fig["overhead_fraction"]
 
-    return (f"on {fig['scheduler']} ({fig['threads']} worker threads, {fig['batch']} designs a "
+    threads = f"{fig['threads']} worker thread{'s' if fig['threads'] != 1 else ''}"
+    return (f"on {fig['scheduler']} ({threads}, at most {fig['batch']} designs a "
             f"task): {fig['evaluations']} evaluations in {fig['wall_time']:.1f} s = "
             f"{num(fig['evaluations_per_second'], '.2f')} evaluations/s, "
             f"{num(fig['ratio_to_local'], '.2f')} x the local pool's "

@@ -3,6 +3,7 @@ and pause/cancel/checkpoint of a run on a LocalCluster as in a local run."""
 
 from __future__ import annotations
 
+import json
 import socket
 import threading
 
@@ -83,3 +84,25 @@ def test_pause_cancel_and_resume_work_on_a_cluster_as_locally(tmp_path):
     resumed = run(problem, AGASettings(workers=1, **plan), resume=str(ckpt))
     assert deterministic(resumed.history) == deterministic(straight.history)
     assert resumed.best_x == straight.best_x
+
+
+def test_bench_optimize_compares_the_cluster_with_the_local_pool(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None, silence_logs=50) as cluster:
+        rc = main(["bench", "optimize", "--generations", "1", "--population", "4",
+                   "--workers", "1", "--elements", "12", "--quiet", "--json", str(out),
+                   "--scheduler", cluster.scheduler_address, "--batch", "3"])
+    assert rc == 0
+    figures = json.loads(out.read_text())
+    fig = figures["cluster"]
+    assert fig["same_result"] is True
+    assert fig["evaluations"] == figures["evaluations"] > 0
+    assert (fig["threads"], fig["batch"]) == (1, 3)
+    assert fig["task_round_trip"] > 0 and fig["evaluations_per_second"] > 0
+    assert fig["ratio_to_local"] == pytest.approx(
+        fig["evaluations_per_second"] / fig["local_evaluations_per_second"])
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert line.startswith(f"on {cluster.scheduler_address} (1 worker thread, at most 3 "
+                           "designs a task): ")
+    assert "same result" in line
