@@ -80,6 +80,13 @@ a = Analysis(  # noqa: F821
     datas=datas,
     excludes=excludes,
     noarchive=False,
+    # numba caches a kernel beside the file its code names: from the archive
+    # that name is relative ("studio/mechanics/element.py"), so the cache
+    # moved with the working directory (a recompile per folder launched
+    # from, and a launch inside a checkout wrote into the checkout's cache).
+    # As plain files the solver's modules have their absolute path in the
+    # bundle: one cache, in the bundle or, read-only, the user's cache folder.
+    module_collection_mode={"studio.mechanics": "py"},
 )
 
 # Qt plugins the studio never loads, and the libraries only they need.

@@ -131,7 +131,7 @@ def assembled_hemisphere(img: np.ndarray) -> str:
     r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
     packed = (r << 16) | (g << 8) | b
     colours = len(np.unique(packed))
-    if colours < 2000:
+    if colours < 300:  # an X screen of 16 bits a pixel (pytest-xvfb) has ~1500 here
         return f"{colours} colours: a blank window"
     if (rgb.max(axis=2) < 30).mean() > 0.3:
         return "mostly black"
@@ -158,7 +158,8 @@ def _read_png(path: Path) -> np.ndarray:
         return np.asarray(im.convert("RGB"))
 
 
-def _launch_until_screenshot(bundle: Path, env: dict[str, str], shot: Path) -> tuple[float, str]:
+def _launch_until_screenshot(bundle: Path, env: dict[str, str], shot: Path,
+                             cwd: Path) -> tuple[float, str]:
     """(seconds from launch to the screenshot file, stderr) of a frozen ``gui --screenshot``.
 
     The window writes the file right after the first live result is drawn
@@ -167,7 +168,8 @@ def _launch_until_screenshot(bundle: Path, env: dict[str, str], shot: Path) -> t
     start = time.monotonic()
     proc = subprocess.Popen([str(bundle / NAME), "gui", "hemisphere", "--screenshot", str(shot),
                              "--timeout", str(LAUNCH_TIMEOUT_S - 60)],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True,
                             stdin=subprocess.DEVNULL)
     first = None
     while proc.poll() is None and time.monotonic() - start < LAUNCH_TIMEOUT_S:
@@ -188,11 +190,14 @@ def test_frozen_window_draws_the_assembled_hemisphere(bundle, tmp_path):
         pytest.skip("launches the window: needs an X server (pytest-xvfb starts one)")
     env = _env(tmp_path)
     times = []
-    # cold: the first launch compiles the numba kernels into the user's cache
-    # (a frozen app has no source tree to keep them in); warm: it reads them
+    caches = []
+    # cold: the first launch compiles the numba kernels into their cache;
+    # warm: a later one, from another folder, reads the same cache
     for run in ("cold", "warm"):
         shot = tmp_path / f"frozen-{run}.png"
-        seconds, err = _launch_until_screenshot(bundle, env, shot)
+        cwd = tmp_path / f"cwd-{run}"
+        cwd.mkdir()
+        seconds, err = _launch_until_screenshot(bundle, env, shot, cwd)
         assert "not assembled" not in err and "Traceback" not in err, err[-4000:]
         why = assembled_hemisphere(_read_png(shot))
         if why:
@@ -201,7 +206,11 @@ def test_frozen_window_draws_the_assembled_hemisphere(bundle, tmp_path):
             shutil.copy(shot, artifacts / shot.name)
         assert not why, f"{run} start: the screenshot does not show the hemisphere: {why}"
         times.append(seconds)
-        assert list((tmp_path / "cache" / "numba").rglob("*.nbi")), "no numba cache written"
+        caches.append(sorted(str(p) for root in (bundle, tmp_path / "cache")
+                             for p in root.rglob("*.nbi")))
+        assert caches[-1], "no numba cache was written"
+    # one index per kernel whatever the working directory (not one set per folder)
+    assert caches[1] == caches[0], set(caches[1]) - set(caches[0])
     print(f"\nfrozen window, start-up to the first drawn shape: cold {times[0]:.1f} s, "
           f"warm {times[1]:.1f} s")
 
