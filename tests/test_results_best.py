@@ -22,7 +22,7 @@ PUBLISHED = {
     "ellipsoid-fixed-width": 0.762,
     "ellipsoid-printed": 1.233,
     "caged-23": 6.414,
-    "caged-24": 6.947,
+    "caged-24": 6.295,
     "caged-24-full-frame": 2.160,  # the full-frame wedge reading (docs/results.md)
     # the sliced open surfaces (issue 13: 7 slices and a connector)
     "arch": 8.502,  # the AGA's first 50 of 100 generations (docs/results.md)
