@@ -191,6 +191,7 @@ class OptimizePanel(QWidget):
         self.scheduler.setPlaceholderText("this machine (or tcp://HOST:8786)")
         self.scheduler.setClearButtonEnabled(True)
         self._scheduler_restored = False
+        self.scheduler.textChanged.connect(lambda _: self._update_buttons())
         form = QFormLayout()
         for label, box, tip in (("Method", self.method, "method"),
                                 ("Population", self.population, "population"),
@@ -567,3 +568,5 @@ class OptimizePanel(QWidget):
         for w in (self.population, self.generations, self.seed, self.workers, self.scheduler,
                   self.width_variables, self.refine):
             w.setEnabled(not running)
+        # a cluster's size is its own: the local worker count does not apply
+        self.workers.setEnabled(not running and not self.scheduler.text().strip())

@@ -53,6 +53,7 @@ def test_panel_runs_on_a_scheduler_and_remembers_it(qtbot, tmp_path):
         panel = w.optimize_panel
         assert panel.scheduler.text() == ""  # nothing remembered yet: this machine
         panel.scheduler.setText(cluster.scheduler_address)
+        assert not panel.workers.isEnabled()  # the cluster's size is its own
         with qtbot.waitSignal(panel.runFinished, timeout=240_000) as finished:
             panel.start_button.click()
             assert "the Dask cluster at " + cluster.scheduler_address in panel.activity.text()
@@ -66,6 +67,8 @@ def test_panel_runs_on_a_scheduler_and_remembers_it(qtbot, tmp_path):
     # a new window of the studio starts with the remembered choice
     again = _window(qtbot, settings)
     assert again.optimize_panel.scheduler.text() == cluster.scheduler_address
+    again.optimize_panel.scheduler.clear()
+    assert again.optimize_panel.workers.isEnabled()
 
 
 def test_panel_refuses_a_mistyped_scheduler_in_one_line(qtbot, tmp_path):
