@@ -32,7 +32,7 @@ PUBLISHED = {
     "sinusoid-profile": 0.146,
     "drum-profile": 0.709,
     "sinusoid-profile-1mm": 0.836,  # min width 1 mm: its bonded ends fit a wedge
-    "general-29": 2.0904,  # 4 rings + connector, ends in their full frames (docs/strategies.md)
+    "general-29": 2.0030,  # 4 rings + connector, ends in their full frames (docs/strategies.md)
 }
 
 
