@@ -37,6 +37,12 @@ def add_parser(subparsers) -> None:
     p.add_argument("--tolerance", type=float, default=1e-3,
                    help="largest chord error of a cut polyline, mm (default 0.001)")
     p.add_argument("--no-figure", action="store_true", help="skip the report PNG")
+    p.add_argument("--platform", choices=("both", "single", "wedges"), default="both",
+                   help="one merged platform.stl (single), the separate wedges (wedges) or "
+                   "both (default: the wedges are what rides each site on release)")
+    p.add_argument("--platform-faces", choices=("exact", "capped"), default="exact",
+                   help="platform faces steeper than --max-wedge-angle: kept and flagged "
+                   "(exact, default) or turned down to it, with the error reported (capped)")
 
 
 def _read(source: str) -> dict:
@@ -78,6 +84,8 @@ def run(args: argparse.Namespace) -> int:
             min_thickness=args.min_thickness,
             max_wedge_angle=math.radians(args.max_wedge_angle),
             figure=not args.no_figure,
+            platform=args.platform,
+            platform_faces=args.platform_faces,
         )
     except OptionError as exc:
         raise UserError(_flag(exc)) from None

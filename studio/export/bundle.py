@@ -22,10 +22,12 @@ from studio.export.curves import CHORD_TOL
 from studio.export.document import Design, DocumentError, load_design
 from studio.export.outline import BONDING_LENGTH, contours, fused_pairs, joint_centre
 from studio.export.placement import placement, site_records, write_placement
+from studio.export.platform import FACE_CHOICES, PlatformOptions, build_platform, platform_record
 from studio.export.precursor import build_precursor, write_precursor
 from studio.export.report import wedge_records, write_figure
 from studio.export.wedges import (
     WedgeOptions,
+    _stl,
     build_wedges,
     check_mesh,
     overlaps,
@@ -35,6 +37,7 @@ from studio.geometry.errors import StudioInputError
 
 SUMMARY_FORMAT = "buckle-studio-export"
 SUMMARY_VERSION = 1
+PLATFORM_CHOICES = ("both", "single", "wedges")
 
 
 @dataclass(frozen=True)
@@ -50,8 +53,19 @@ class ExportOptions:
     max_wedge_angle: float = float(np.radians(85.0))  # steeper faces are flagged
     bed_spacing: float = 5.0  # between wedges on the print bed
     figure: bool = True  # draw the report PNG
+    #: "both" (default: the one-piece platform.stl and the separate wedges, which
+    #: are what rides a site on the substrate's release), "single" or "wedges"
+    platform: str = "both"
+    #: steep platform faces: "exact" (flagged) or "capped" at max_wedge_angle
+    platform_faces: str = "exact"
 
     def __post_init__(self) -> None:
+        if self.platform not in PLATFORM_CHOICES:
+            raise OptionError("platform", "platform must be one of "
+                              f"{', '.join(PLATFORM_CHOICES)}, got {self.platform!r}")
+        if self.platform_faces not in FACE_CHOICES:
+            raise OptionError("platform_faces", "platform_faces must be one of "
+                              f"{', '.join(FACE_CHOICES)}, got {self.platform_faces!r}")
         for name, (lo, hi, lo_open) in OPTION_BOUNDS.items():
             v = getattr(self, name)
             ok = (isinstance(v, (int, float)) and not isinstance(v, bool)
@@ -227,7 +241,30 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
     for wa, wb, area in clashes:
         flags.append(f"wedges {wa} and {wb} overlap by {area:.2f} mm^2 where they stand after "
                      "release: print them as one block or reduce the margin")
-    files.update(write_wedges(ws, out_dir / "wedges", opt.bed_spacing))
+    if opt.platform in ("both", "wedges"):
+        files.update(write_wedges(ws, out_dir / "wedges", opt.bed_spacing))
+    plat_rec = None
+    if opt.platform in ("both", "single"):
+        plat = build_platform(ws.wedges, wopt, PlatformOptions(faces=opt.platform_faces,
+                                                               max_angle=opt.max_wedge_angle))
+        for problem in plat.problems:
+            flags.append(f"platform: {problem}")
+        for f in plat.faces:
+            if f.error > 0:
+                flags.append(f"platform: face of {f.wedge} capped at {np.degrees(f.angle):.1f} "
+                             f"deg, {np.degrees(f.error):.1f} deg off the design's incline")
+            elif f.angle > np.pi / 2 + 1e-9:
+                flags.append(f"platform: face of {f.wedge} overhangs at "
+                             f"{np.degrees(f.angle):.1f} deg: print it with supports or "
+                             "export with --platform-faces capped")
+            if f.clear < 1.0:
+                flags.append(f"platform: {100 * (1 - f.clear):.0f} % of the bonded region "
+                             f"of {f.wedge} lies in a neighbour's cell and is cut away")
+        path = out_dir / "platform.stl"
+        atomic_write(path, _stl(plat.mesh), "STL file")
+        files["platform"] = path
+        plat_rec = platform_record(plat)
+        plat_rec["faces_choice"] = opt.platform_faces
 
     thick_rings = contours(pre.thick_cut)
     pl = placement(design, ws)
@@ -310,6 +347,7 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
         ],
         "wedge_overlaps": [{"wedges": [a, b], "area": area} for a, b, area in clashes],
         "wedge_lift": ws.lift,
+        "platform": plat_rec,
         "max_wedge_angle_deg": float(np.degrees(opt.max_wedge_angle)),
         "min_thickness": opt.min_thickness,
         "history": len(design.history),
