@@ -7,11 +7,15 @@ printed where they stand. The platform is their boolean union (manifold3d,
 which keeps the result manifold where faces are coplanar, as every wedge's
 base and the ring's underside are) with:
 
+- each wedge clipped to the Voronoi cell of its end point (in Y-Z, grown by
+  10 um): past the ridge where two face planes meet, a neighbour's convex
+  solid rises in front of a face and would bury part of its bonded region.
 - a ring of ``thickness`` (2 mm, below the 5 mm of material under every face,
   so no bonding face is touched) over the convex hull of all wedge footprints
-  grown by a flange that carries the marks; its hole is the hull shrunk past
-  the deepest footprint, so every footprint stands on it whole. When nothing
-  is left to cut out (sites near the centre) it is a plate.
+  grown by a flange that carries the marks; its hole keeps 2 mm from the
+  hull's edge and from every footprint, so each wedge stands on it whole.
+  Where no hole at least 10 mm wide and 100 mm^2 is left (one ribbon, sites
+  near the centre) it is a plate.
 - three plus-shaped marks (the precursor's 6 mm / 0.8 mm plus) raised
   ``mark_height`` on the flange at a quarter and a half of its perimeter from
   the first, so the platform cannot be set down turned; their centres are in
@@ -35,14 +39,20 @@ angles and flags the steep faces.
 
 from __future__ import annotations
 
+import io
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 import trimesh
 
-from studio.export.wedges import TO_PRINTER, XHAT, Wedge, WedgeOptions, _solid, check_mesh
+from studio.export.wedges import TO_PRINTER, XHAT, Wedge, WedgeOptions, _solid, _stl, check_mesh
 
+#: mm, the narrowest hole worth cutting out of the ring, and mm^2 the smallest
+HOLE_WIDTH = 10.0
+HOLE_AREA = 100.0
+#: mm by which neighbouring wedges' cells overlap (see _cells)
+CELL_OVERLAP = 0.01
 #: the face choices for steep ends (module docstring)
 FACE_CHOICES = ("exact", "capped")
 
@@ -112,14 +122,20 @@ def carried_faces(wedges: list[Wedge], opt: PlatformOptions, wopt: WedgeOptions
 def _layout(footprints: list, opt: PlatformOptions):
     """The ring (or plate) polygon, whether it has a hole, and the mark centres."""
     from shapely.geometry import MultiPoint
+    from shapely.ops import unary_union
 
     hull = MultiPoint(np.vstack(footprints)).convex_hull
     outer = hull.buffer(opt.flange, join_style="round")
-    # every footprint point within ``depth`` of the hull's edge stands on the ring
-    depth = max(hull.exterior.distance(_pt(p)) for f in footprints for p in f)
-    inner = hull.buffer(-(depth + 2.0))
-    ring = (not inner.is_empty) and inner.area > 25.0  # keep holes worth the material
-    region = outer.difference(inner) if ring else outer
+    feet = unary_union([MultiPoint(f).convex_hull for f in footprints])
+    # the hole keeps 2 mm from the hull's edge and from every footprint, so each
+    # wedge stands on the ring whole; an opening by HOLE_WIDTH / 2 drops slots
+    # too narrow to save material, and small holes are not cut
+    hole = hull.buffer(-2.0).difference(feet.buffer(2.0))
+    hole = hole.buffer(-0.5 * HOLE_WIDTH).buffer(0.5 * HOLE_WIDTH)
+    hole = unary_union([g for g in getattr(hole, "geoms", [hole])
+                        if not g.is_empty and g.area > HOLE_AREA])
+    ring = not hole.is_empty
+    region = outer.difference(hole) if ring else outer
     # marks on the flange's mid-line, at 0, 1/4 and 1/2 of its length: no turn
     # of the platform maps them onto themselves
     line = hull.buffer(0.5 * opt.flange, join_style="round").exterior
@@ -145,14 +161,10 @@ def _cells(sites: np.ndarray):
             half = Polygon([m + 3 * big * t, m + 3 * big * t - 6 * big * u,
                             m - 3 * big * t - 6 * big * u, m - 3 * big * t])
             cell = cell.intersection(half)
-        cells.append(cell)
+        # grown by 10 um: neighbours that met only along the shared wall would
+        # touch in single points, which an STL (bare triangles) cannot keep apart
+        cells.append(cell.buffer(CELL_OVERLAP, join_style="mitre"))
     return cells
-
-
-def _pt(p):
-    from shapely.geometry import Point
-
-    return Point(float(p[0]), float(p[1]))
 
 
 def _plus(centre: np.ndarray, size: float, arm: float) -> np.ndarray:
@@ -215,8 +227,10 @@ def build_platform(wedges: list[Wedge], wopt: WedgeOptions | None = None,
     mesh = trimesh.Trimesh(np.asarray(m.vert_properties)[:, :3].astype(float),
                            np.asarray(m.tri_verts), process=False)
     seconds = time.process_time() - t0
-    problems = check_mesh(mesh)
-    bodies = len(mesh.split(only_watertight=False))
+    # checked as the slicer reads it: an STL's float32 corners, welded by position
+    written = trimesh.load(io.BytesIO(_stl(mesh)), file_type="stl")
+    problems = check_mesh(written)
+    bodies = len(written.split(only_watertight=False))
     if bodies != 1:
         problems.append(f"{bodies} separate bodies, not one")
     faces = [_with_clear(f, mesh, wopt.margin) for f, _ in carried]
