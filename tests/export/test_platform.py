@@ -54,7 +54,7 @@ def _check_faces(mesh, doc, summary, normal_of):
                 # the ribbon's own width there (the central strategy's narrows inwards)
                 half = 0.49 * np.interp(end.S + step * a * bl, rib.S, width)
                 q = p + a * bl * inward + side * half * end.e2
-                assert on_triangles(TO_PRINTER @ q, tris, tol=2e-5), (rib.index, end.name, a, c)
+                assert on_triangles(TO_PRINTER @ q, tris, tol=2e-5), (rib.index, end.name, a, side)
 
 
 @pytest.mark.parametrize("which, alpha0", [("star_export", np.pi / 3),
