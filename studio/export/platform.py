@@ -229,6 +229,8 @@ def build_platform(wedges: list[Wedge], wopt: WedgeOptions | None = None,
     seconds = time.process_time() - t0
     # checked as the slicer reads it: an STL's float32 corners, welded by position
     written = trimesh.load(io.BytesIO(_stl(mesh)), file_type="stl")
+    if not isinstance(written, trimesh.Trimesh):  # trimesh types it as any Geometry
+        raise TypeError(f"the platform's STL read back as a {type(written).__name__}")
     problems = check_mesh(written)
     bodies = len(written.split(only_watertight=False))
     if bodies != 1:
