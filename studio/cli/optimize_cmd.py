@@ -139,7 +139,7 @@ class _CancelOnInterrupt:
         self.stream = stream
         self._previous = None
 
-    def _handle(self, signum, frame) -> None:
+    def _handle(self, signum, frame) -> None:  # noqa: ARG002 - signal.signal calls it so
         if self.state.cancelled():
             raise KeyboardInterrupt
         self.state.request_cancel()

@@ -178,11 +178,11 @@ class CagedStrategy:
         lo, hi = np.array(lo, float), np.array(hi, float)
         return VariableSpace(tuple(names), lo, hi, np.clip(np.array(start, float), lo, hi))
 
-    def repair(self, design, surface, space: VariableSpace, x: np.ndarray) -> np.ndarray:
+    def repair(self, design, surface, space: VariableSpace, x: np.ndarray) -> np.ndarray:  # noqa: ARG002 - the Strategy protocol
         """Clip to the box: every point of it is a layout (see ``variables``)."""
         return np.clip(np.asarray(x, dtype=float), space.lower, space.upper)
 
-    def design_at(self, design: CagedDesign, surface, space: VariableSpace,
+    def design_at(self, design: CagedDesign, surface, space: VariableSpace,  # noqa: ARG002 - the Strategy protocol
                   x: np.ndarray) -> CagedDesign:
         x = np.asarray(x, dtype=float)
         obs, _ = orbits(design, surface)

@@ -136,7 +136,7 @@ class CentralStrategy:
         return VariableSpace(tuple(names), np.array(lower, float), np.array(upper, float),
                              np.clip(np.array(start, float), lower, upper))
 
-    def repair(self, design, surface, space: VariableSpace, x: np.ndarray) -> np.ndarray:
+    def repair(self, design, surface, space: VariableSpace, x: np.ndarray) -> np.ndarray:  # noqa: ARG002 - the Strategy protocol
         """Clip to the box, then pull the sample point into D (2 % margin)."""
         x = np.clip(np.asarray(x, dtype=float), space.lower, space.upper)
         (y, z), = repair_points([x[:2]], surface)
@@ -144,7 +144,7 @@ class CentralStrategy:
         out[:2] = (y, z)
         return out
 
-    def design_at(self, design: CentralDesign, surface, space: VariableSpace,
+    def design_at(self, design: CentralDesign, surface, space: VariableSpace,  # noqa: ARG002 - the Strategy protocol
                   x: np.ndarray) -> CentralDesign:
         x = np.asarray(x, dtype=float)
         over = {"points": ((float(x[0]), float(x[1])),)}

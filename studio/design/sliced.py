@@ -374,7 +374,7 @@ def slice_offsets(surface, direction: float, n_slices: int) -> tuple[np.ndarray,
     width Delta: the band whose chords end on the plane, cut into n equal strips."""
     found = plane_band(surface, direction)
     if found is None:
-        raise DesignError(plane_problem(surface, direction, n_slices))
+        raise DesignError(plane_problem(surface, direction))
     lo, hi = found
     delta = (hi - lo) / n_slices
     return lo + (np.arange(n_slices) + 0.5) * delta, delta
@@ -389,7 +389,7 @@ def _direction_names(direction: float) -> str:
     return f"at {ang:.0f} deg from Y"
 
 
-def plane_problem(surface, direction: float, n_slices: int) -> str | None:
+def plane_problem(surface, direction: float) -> str | None:
     """Why no slice along ``direction`` can end on the plane x = 0 at both
     ends (naming where the middle chord ends), or None."""
     if plane_band(surface, direction) is not None:
@@ -687,7 +687,7 @@ def direction_of(design: SlicedDesign, surface) -> float:
                 break
             found = plane_band(surface, cand)
             if found is None:
-                first = first or plane_problem(surface, cand, design.n_slices)
+                first = first or plane_problem(surface, cand)
                 continue
             lo, hi = band(surface, cand)
             f = (found[1] - found[0]) / (hi - lo)

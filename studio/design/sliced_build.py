@@ -195,7 +195,7 @@ def check_layout(design: SlicedDesign, surface):
         return [str(exc)], [], None, None
     lines_family = isinstance(sl, LineSlicing)
     if design.direction is not None and not lines_family:
-        problem = plane_problem(surface, sl.direction, design.n_slices)
+        problem = plane_problem(surface, sl.direction)
         if problem:
             return [problem], [], sl, None
     try:

@@ -207,11 +207,11 @@ class SlicedStrategy:
         lo, hi = np.array(lo, float), np.array(hi, float)
         return VariableSpace(tuple(names), lo, hi, np.clip(np.array(start, float), lo, hi))
 
-    def repair(self, design, surface, space: VariableSpace, x: np.ndarray) -> np.ndarray:
+    def repair(self, design, surface, space: VariableSpace, x: np.ndarray) -> np.ndarray:  # noqa: ARG002 - the Strategy protocol
         """Clip to the box (see ``variables``)."""
         return np.clip(np.asarray(x, dtype=float), space.lower, space.upper)
 
-    def design_at(self, design: SlicedDesign, surface, space: VariableSpace,
+    def design_at(self, design: SlicedDesign, surface, space: VariableSpace,  # noqa: ARG002 - the Strategy protocol
                   x: np.ndarray) -> SlicedDesign:
         x = np.asarray(x, dtype=float)
         sl = slicing(design, surface)

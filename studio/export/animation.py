@@ -31,7 +31,7 @@ COLOURS = ("strain", "height")
 FRAMES = 41
 
 
-def node_values(path: ReleasePath, state, colour: str) -> list[np.ndarray]:
+def node_values(state, colour: str) -> list[np.ndarray]:
     """Per ribbon, the value drawn at each node: strain in % (the larger of its
     elements') or the lowest point's height above the substrate in mm."""
     if colour == "height":
@@ -117,7 +117,7 @@ def render_frames(path: ReleasePath, *, fractions=None, colour: str = "strain",
         text = None
         for f in fr:
             st = path.at(float(f))
-            new = strip_polydata(st, path.width, node_values(path, st, colour))
+            new = strip_polydata(st, path.width, node_values(st, colour))
             if mesh is None:
                 mesh = new
                 plotter.add_mesh(mesh, scalars="value", cmap="coolwarm", clim=(lo, hi),

@@ -260,6 +260,15 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
             if f.clear < 1.0:
                 flags.append(f"platform: {100 * (1 - f.clear):.0f} % of the bonded region "
                              f"of {f.wedge} lies in a neighbour's cell and is cut away")
+        steep = [f for f in plat.faces if f.error == 0 and f.angle > opt.max_wedge_angle]
+        if steep:
+            worst = max(f.angle for f in steep)
+            flags.append(f"platform: {len(steep)} faces steeper than "
+                         f"{np.degrees(opt.max_wedge_angle):.1f} deg kept at the design's "
+                         f"angle (up to {np.degrees(worst):.1f} deg; to 90 deg an upright wall "
+                         "prints without supports, beyond it overhangs); --platform-faces "
+                         f"capped turns them to {np.degrees(opt.max_wedge_angle):.1f} deg, "
+                         f"{np.degrees(worst - opt.max_wedge_angle):.1f} deg off their incline")
         path = out_dir / "platform.stl"
         atomic_write(path, _stl(plat.mesh), "STL file")
         files["platform"] = path

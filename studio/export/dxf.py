@@ -231,7 +231,7 @@ def write_dxf(
     """
     doc = _new_doc()
     msp = doc.modelspace()
-    want = (lambda name: True) if layers is None else (lambda name: name in layers)
+    want = (lambda _name: True) if layers is None else (lambda name: name in layers)
     for name, rings in drawing.loops.items():
         if not want(name):
             continue

@@ -132,7 +132,7 @@ class ExplicitSurface(GraphSurface):
         fy, fz = (d.scalar for d in self._df)
         fyy, fyz, fzz = (d.scalar for d in self._d2f)
 
-        def derivatives(x: float, y: float, z: float):
+        def derivatives(x: float, y: float, z: float):  # noqa: ARG001 - the implicit form F(x, y, z)
             p = (y / s, z / s)
             return ([1.0 / s, -fy(p) / s, -fz(p) / s],
                     [0.0, 0.0, 0.0, -fyy(p) / s2, -fyz(p) / s2, -fzz(p) / s2])

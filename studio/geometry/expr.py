@@ -197,10 +197,10 @@ class Const(Node):
         self.free = frozenset()
         self.size = 1
 
-    def ev(self, env):
+    def ev(self, env):  # noqa: ARG002 - a constant of every Node
         return self.value
 
-    def d(self, var):
+    def d(self, var):  # noqa: ARG002 - a constant of every Node
         return ZERO
 
     def show(self):
@@ -603,7 +603,7 @@ def _scalar_closure(node: Node, index: dict[str, int]):
     """A function of the tuple of variable values computing ``node`` in floats."""
     if isinstance(node, Const):
         value = float(node.value)
-        return lambda a: value
+        return lambda _a: value
     if isinstance(node, Var):
         i = index[node.name]
         return lambda a: a[i]

@@ -232,7 +232,7 @@ def _split_comparisons(text: str):
     return parts, ops
 
 
-def _padded(text: str, start: int, part: str) -> str:
+def _padded(start: int, part: str) -> str:
     # keep the user's columns: blank out everything before the part
     return "(" + " " * max(start - 1, 0) + part + ")" if start else part
 
@@ -244,7 +244,7 @@ def compile_inequalities(text: str, variables: tuple[str, ...]) -> list[Expressi
         raise SurfaceError(f"a region must be text like 'y^2 + z^2 <= 1', got {shown(text)}")
     try:
         parts, ops = _split_comparisons(text)
-        exprs = [compile_expression(_padded(text, s, p), variables) for s, p in parts]
+        exprs = [compile_expression(_padded(s, p), variables) for s, p in parts]
         if not ops:
             return exprs
         out = []

@@ -525,7 +525,7 @@ class ParametricSurface(Surface):
             charge_evaluations(used)
             raise ArithmeticError("no convergence")
 
-        def derivatives(x: float, y: float, z: float):
+        def derivatives(x: float, y: float, z: float):  # noqa: ARG001 - the implicit form F(x, y, z)
             ty, tz = y / s, z / s
             try:
                 if not abs(ty - last[0]) + abs(tz - last[1]) <= cell:

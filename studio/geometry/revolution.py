@@ -88,10 +88,10 @@ class RevolutionSurface(GraphSurface):
         b = self.rim_radius * np.column_stack([np.cos(a), np.sin(a)])
         return Domain(boundary=b, center=np.zeros(2))
 
-    def is_revolution(self, tol: float = 1e-9) -> bool:
+    def is_revolution(self, tol: float = 1e-9) -> bool:  # noqa: ARG002 - exact by construction
         return True
 
-    def rotational_symmetry_order(self, tol: float = 1e-9, max_order: int = 64) -> int:
+    def rotational_symmetry_order(self, tol: float = 1e-9, max_order: int = 64) -> int:  # noqa: ARG002 - exact by construction
         return int(max_order)
 
     # -- implicit form ----------------------------------------------------------

@@ -33,10 +33,10 @@ class SetDocumentCommand(QUndoCommand):
     def undo(self) -> None:
         self._state.set_document(self.before)
 
-    def id(self) -> int:  # noqa: A003 -- Qt's name
+    def id(self) -> int:
         return _MERGE_ID if self.merge_key is not None else -1
 
-    def mergeWith(self, other: QUndoCommand) -> bool:  # noqa: N802 -- Qt's name
+    def mergeWith(self, other: QUndoCommand) -> bool:
         if not isinstance(other, SetDocumentCommand) or other.merge_key != self.merge_key:
             return False
         self.after = other.after

@@ -120,7 +120,7 @@ class HelpWindow(QDialog):
             cursor.setPosition(position + length, QTextCursor.MoveMode.KeepAnchor)
             cursor.setCharFormat(image)
 
-    def resizeEvent(self, event) -> None:  # noqa: N802
+    def resizeEvent(self, event) -> None:
         super().resizeEvent(event)
         # the browser's viewport takes its new width after this event: fit then
         QTimer.singleShot(0, self, self.fit_images)
@@ -148,7 +148,7 @@ def about_text() -> str:
         from vtkmodules.vtkCommonCore import vtkVersion
 
         vtk_version = vtkVersion.GetVTKVersion()
-    except Exception:  # VTK missing or broken: About still opens
+    except Exception:  # noqa: BLE001 - VTK missing or broken: About still opens
         vtk_version = "not available"
     return (
         f"<h3>Buckle Studio {studio.__version__}</h3>"

@@ -99,7 +99,7 @@ class Handle(QGraphicsEllipseItem):
         p = self.pos()
         return float(p.x()), -float(p.y())
 
-    def itemChange(self, change, value):  # noqa: N802 -- Qt's name
+    def itemChange(self, change, value):
         if change == QGraphicsItem.GraphicsItemChange.ItemPositionChange and self._view.clamp:
             if not self._view.syncing:
                 if self.kind == "end" and self._view.rim is not None:
@@ -114,12 +114,12 @@ class Handle(QGraphicsEllipseItem):
                 self._view.pointMoved.emit(self.index, *self.yz)
         return super().itemChange(change, value)
 
-    def mousePressEvent(self, event) -> None:  # noqa: N802
+    def mousePressEvent(self, event) -> None:
         super().mousePressEvent(event)
         if self.movable:
             self._view.dragStarted.emit(self.index)
 
-    def mouseReleaseEvent(self, event) -> None:  # noqa: N802
+    def mouseReleaseEvent(self, event) -> None:
         super().mouseReleaseEvent(event)
         if self.movable:
             self._view.dragFinished.emit(self.index)
@@ -361,6 +361,6 @@ class LayoutView(QGraphicsView):
         self.setSceneRect(rect)
         self.fitInView(rect, Qt.AspectRatioMode.KeepAspectRatio)
 
-    def resizeEvent(self, event) -> None:  # noqa: N802
+    def resizeEvent(self, event) -> None:
         super().resizeEvent(event)
         self._fit()

@@ -91,7 +91,7 @@ class LiveSolve:
             sim = workspace.simulate(doc, start)  # DesignProblem: the design itself is bad
         except workspace.DesignProblem:
             raise
-        except Exception as exc:  # the solver failed: draw the target, keep the last shape
+        except Exception as exc:  # noqa: BLE001 - the solver failed: draw the target, keep the last shape
             drawing = workspace.design_drawing(workspace.build(doc))
             return LiveResult(document=doc, **drawing, solve_error=str(exc) or type(exc).__name__,
                               solve_seconds=time.perf_counter() - t0)
@@ -112,7 +112,7 @@ class LiveSolve:
 def _same_document(a: Any, b: Any) -> bool:
     try:
         return bool(a is b or a == b)
-    except Exception:  # a document whose fields do not compare plainly: not the same
+    except Exception:  # noqa: BLE001 - a document whose fields do not compare plainly: not the same
         return False
 
 

@@ -179,7 +179,7 @@ class LogHandler(logging.Handler):
             return
         try:
             text = record.getMessage()
-        except Exception:  # a bad format string must not raise inside logging
+        except Exception:  # noqa: BLE001 - a bad format string must not raise inside logging
             text = str(record.msg)
         details: list[str] = []
         if record.exc_info:

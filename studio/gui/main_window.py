@@ -589,6 +589,7 @@ class MainWindow(QMainWindow):
         try:
             doc = workspace.preset_document(name)
         except Exception as exc:
+            logging.getLogger(__name__).error("cannot load %r", name, exc_info=exc)
             QMessageBox.warning(self, APP_NAME, f"Cannot load {name!r}: {exc}")
             doc = workspace.preset_document(workspace.DEFAULT_PRESET)
             name = workspace.DEFAULT_PRESET
@@ -675,7 +676,7 @@ class MainWindow(QMainWindow):
         index = self._drag_index
         try:
             target = np.asarray(workspace.sample_points(doc).points[index], dtype=float)
-        except Exception:
+        except Exception:  # noqa: BLE001 - a design without that point: the solve says why
             return doc
         last = self._posted_point
         self._posted_point = target
@@ -711,7 +712,7 @@ class MainWindow(QMainWindow):
         """Handles and the numeric entry at the document's sample points."""
         try:
             pts = workspace.sample_points(doc)
-        except Exception:  # a design that cannot even place its points: none shown
+        except Exception:  # noqa: BLE001 - a design that cannot even place its points: none shown
             self.layout_view.set_points(np.zeros((0, 2)), [], [])
             self.point_editor.set_points(np.zeros((0, 2)), [], [])
             return
@@ -819,7 +820,7 @@ class MainWindow(QMainWindow):
                         listed = [sel, *pts.partners[sel]] if sel in listed else []
                     details += [f"{pts.names[i]} = ({pts.points[i][0]:.3f}, "
                                 f"{pts.points[i][1]:.3f}) mm" for i in listed]
-                except Exception:  # the points themselves may be what failed
+                except Exception:  # noqa: BLE001 - the points themselves may be what failed
                     pass
             self.messages.add("error", "solve", message, details)
 
@@ -923,7 +924,7 @@ class MainWindow(QMainWindow):
             # end handle shows where the strategy put it (on the boundary)
             self._sync_points(new)
 
-    def _drag_finished(self, index: int) -> None:
+    def _drag_finished(self, index: int) -> None:  # noqa: ARG002 - the signal's argument
         self._move_timer.stop()
         self._flush_move()  # the released position is the design, not the last one applied
         self._dragging = False
@@ -939,7 +940,7 @@ class MainWindow(QMainWindow):
         if self.shown_document is not self.state.document and not self.readout.failed:
             self.readout.set_stale(True)
 
-    def _profile_drag_started(self, control: int) -> None:
+    def _profile_drag_started(self, control: int) -> None:  # noqa: ARG002 - the signal's argument
         self._drag_id += 1
         self._profile_dragging = True
         self._apply_times = []
@@ -960,7 +961,7 @@ class MainWindow(QMainWindow):
         self.undo_stack.push(SetDocumentCommand(self.state, new, f"Width control {control}",
                                                 merge_key=("profile", self._drag_id)))
 
-    def _profile_drag_finished(self, control: int) -> None:
+    def _profile_drag_finished(self, control: int) -> None:  # noqa: ARG002 - the signal's argument
         self._profile_dragging = False
         self.view3d.set_fast(False)
         if self._pending_doc is not None and not self.throttle.isActive():
@@ -1297,7 +1298,7 @@ class MainWindow(QMainWindow):
                 self.state.status(f"cannot write the screenshot {path}")
 
     # -- closing -------------------------------------------------------------
-    def closeEvent(self, event: QCloseEvent) -> None:  # noqa: N802
+    def closeEvent(self, event: QCloseEvent) -> None:
         if self.optimize_panel.running:
             answer = QMessageBox.question(
                 self, APP_NAME, "An optimization is running. Stop it and close?",

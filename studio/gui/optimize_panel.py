@@ -369,7 +369,7 @@ class OptimizePanel(QWidget):
         if settings is not None:
             settings.setValue("optimize/scheduler", address or "")
 
-    def showEvent(self, event) -> None:  # noqa: N802 - Qt's name
+    def showEvent(self, event) -> None:
         # the window's settings are reachable only once the panel is in it
         if not self._scheduler_restored:
             self._scheduler_restored = True

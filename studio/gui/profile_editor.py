@@ -42,7 +42,7 @@ class _ControlPoint(QGraphicsEllipseItem):
     def rho_x(self) -> tuple[float, float]:
         return float(self.pos().x()), -float(self.pos().y())
 
-    def itemChange(self, change, value):  # noqa: N802
+    def itemChange(self, change, value):
         if change == QGraphicsItem.GraphicsItemChange.ItemPositionChange:
             # ρ >= 0 and x >= 0: the generatrix stays in the upper half plane
             value = QPointF(max(0.0, value.x()), min(0.0, value.y()))
@@ -50,7 +50,7 @@ class _ControlPoint(QGraphicsEllipseItem):
             self._editor._redraw_curve()
         return super().itemChange(change, value)
 
-    def mouseReleaseEvent(self, event) -> None:  # noqa: N802
+    def mouseReleaseEvent(self, event) -> None:
         super().mouseReleaseEvent(event)
         self._editor._emit_changed()
 
@@ -119,21 +119,21 @@ class ProfileEditor(QGraphicsView):
         return self.mapFromScene(self._points[int(order[index])].pos())
 
     # -- mouse and keys ------------------------------------------------------
-    def mouseDoubleClickEvent(self, event) -> None:  # noqa: N802
+    def mouseDoubleClickEvent(self, event) -> None:
         pos = self.mapToScene(event.position().toPoint())
         if not isinstance(self.itemAt(event.position().toPoint()), _ControlPoint):
             self.add_point(max(0.0, pos.x()), max(0.0, -pos.y()))
             return
         super().mouseDoubleClickEvent(event)
 
-    def mousePressEvent(self, event) -> None:  # noqa: N802
+    def mousePressEvent(self, event) -> None:
         item = self.itemAt(event.position().toPoint())
         if event.button() == Qt.MouseButton.RightButton and isinstance(item, _ControlPoint):
             self.remove_point(item)
             return
         super().mousePressEvent(event)
 
-    def keyPressEvent(self, event) -> None:  # noqa: N802
+    def keyPressEvent(self, event) -> None:
         if event.key() in (Qt.Key.Key_Delete, Qt.Key.Key_Backspace):
             removed = False
             for item in list(self.scene().selectedItems()):
@@ -176,7 +176,7 @@ class ProfileEditor(QGraphicsView):
         self.setSceneRect(rect)
         self.fitInView(rect, Qt.AspectRatioMode.KeepAspectRatio)
 
-    def resizeEvent(self, event) -> None:  # noqa: N802
+    def resizeEvent(self, event) -> None:
         super().resizeEvent(event)
         rect = self.sceneRect()
         if not rect.isEmpty():

@@ -76,7 +76,7 @@ class FlagSlider(QSlider):
         span = groove.width() - handle.width()
         return groove.x() + handle.width() // 2 + round(fraction * span)
 
-    def paintEvent(self, event) -> None:  # noqa: N802 -- Qt's name
+    def paintEvent(self, event) -> None:
         super().paintEvent(event)
         if not self.flags:
             return
@@ -111,7 +111,7 @@ class ReleasePlayer(QWidget):
         self._document = document
         self._messages = messages
         self._redraw = redraw
-        self._status = status or (lambda text: None)
+        self._status = status or (lambda _text: None)
         self.path = None  # the ReleasePath on the slider
         self._doc = None  # the document it belongs to
         self._thread: TaskThread | None = None
@@ -310,7 +310,7 @@ class ReleasePlayer(QWidget):
             self.drop()
             return
         st = path.at(fraction)
-        values = node_values(path, st, self.colour_by)
+        values = node_values(st, self.colour_by)
         draws = [RibbonDraw(points=p, e2=T[:, :, 1], width=w, u1=v)
                  for p, T, w, v in zip(st.points, st.triads, path.width, values, strict=True)]
         self.view.set_ribbons(draws, (), render=False)
@@ -387,7 +387,7 @@ class ReleasePlayer(QWidget):
         progress.setWindowModality(Qt.WindowModality.WindowModal)
         progress.setMinimumDuration(300)
 
-        def on_frame(done: int, total: int) -> bool:
+        def on_frame(done: int, total: int) -> bool:  # noqa: ARG001 - the writer's callback
             progress.setValue(done)
             QApplication.processEvents()  # the dialog's Cancel, and the window, stay alive
             return not progress.wasCanceled()

@@ -97,11 +97,11 @@ class _WrappedLabel(QLabel):
         if need != self.minimumHeight():
             self.setMinimumHeight(max(0, need))
 
-    def setText(self, text: str) -> None:  # noqa: N802
+    def setText(self, text: str) -> None:
         super().setText(text)
         self._fit()
 
-    def resizeEvent(self, event) -> None:  # noqa: N802
+    def resizeEvent(self, event) -> None:
         super().resizeEvent(event)
         self._fit()
 
@@ -401,7 +401,7 @@ class SurfacePanel(QWidget):
             self.gallery_message.setToolTip("")
             try:
                 spec_dict = workspace.preset_spec(spec)
-            except Exception:  # an unknown preset never gets this far; stay quiet if so
+            except Exception:  # noqa: BLE001 - an unknown preset never gets this far; stay quiet if so
                 return
             self.expression.show_surface(spec_dict, f"preset {spec}")
         elif isinstance(spec, dict):
@@ -434,7 +434,7 @@ class SurfacePanel(QWidget):
                 argb, tip = future.result()
                 _THUMBNAILS[name] = (_argb_image(argb), tip)
                 self._set_thumbnail(item, *_THUMBNAILS[name])
-            except Exception as exc:  # a broken preset must not break the panel
+            except Exception as exc:  # noqa: BLE001 - a broken preset must not break the panel
                 item.setToolTip(f"cannot load: {exc}")
         self._pending_thumbs = still
         if not still:

@@ -34,7 +34,7 @@ def height_map_argb(surface: Any, size: int = THUMB) -> np.ndarray:
     with np.errstate(all="ignore"):
         try:
             X = np.asarray(surface.lift(Y.ravel(), Z.ravel()), dtype=float).reshape(Y.shape)
-        except Exception:  # a surface that cannot lift everywhere: no thumbnail
+        except Exception:  # noqa: BLE001 - a surface that cannot lift everywhere: no thumbnail
             X = np.full(Y.shape, np.nan)
     ok = np.isfinite(X)
     if not ok.any():

@@ -365,7 +365,7 @@ class View3D(QWidget):
         self.draw_count = 0  # redraws of the assembled shape (tests, rate measurement)
         self.in_place_count = 0  # of which updated existing PolyData in place
 
-    def showEvent(self, event: QShowEvent) -> None:  # noqa: N802 -- Qt's name
+    def showEvent(self, event: QShowEvent) -> None:
         # native on first show, not in __init__: a native child created before
         # the main window has laid out its docks makes Qt create the top-level
         # early, and the docks then ignore the window's resizeDocks sizes
@@ -373,7 +373,7 @@ class View3D(QWidget):
             self.setAttribute(Qt.WidgetAttribute.WA_NativeWindow)
         super().showEvent(event)
 
-    def sizeHint(self) -> QSize:  # noqa: N802 -- Qt's name
+    def sizeHint(self) -> QSize:
         return QSize(720, 640)  # the central pane gets the room the docks leave
 
     @property

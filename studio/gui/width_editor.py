@@ -85,7 +85,7 @@ class WidthHandle(QGraphicsEllipseItem):
         y, z = self.anchor + value * self._editor.height * self.normal
         self.setPos(to_scene(y, z))
 
-    def itemChange(self, change, value):  # noqa: N802 -- Qt's name
+    def itemChange(self, change, value):
         ed = self._editor
         if change == QGraphicsItem.GraphicsItemChange.ItemPositionChange and not ed.syncing:
             # only along the normal: the offset is w-bar, the arc length is fixed
@@ -98,11 +98,11 @@ class WidthHandle(QGraphicsEllipseItem):
             ed._handle_moved(self, self.value_at(p.x(), -p.y()))
         return super().itemChange(change, value)
 
-    def mousePressEvent(self, event) -> None:  # noqa: N802
+    def mousePressEvent(self, event) -> None:
         super().mousePressEvent(event)
         self._editor.dragStarted.emit(self.control)
 
-    def mouseReleaseEvent(self, event) -> None:  # noqa: N802
+    def mouseReleaseEvent(self, event) -> None:
         super().mouseReleaseEvent(event)
         self._editor.dragFinished.emit(self.control)
 
@@ -371,7 +371,7 @@ class ElidedLabel(QWidget):
     One line is always as tall, so nothing around needs to know.
     """
 
-    def __init__(self, role: str, objectName: str = "") -> None:  # noqa: N803 -- Qt's name
+    def __init__(self, role: str, objectName: str = "") -> None:
         super().__init__(objectName=objectName)
         self._role = role
         self.full_text = ""
@@ -381,10 +381,10 @@ class ElidedLabel(QWidget):
         self.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
         self.setMinimumWidth(1)
 
-    def sizeHint(self) -> QSize:  # noqa: N802 -- Qt's name
+    def sizeHint(self) -> QSize:
         return QSize(1, self._label.sizeHint().height())
 
-    def minimumSizeHint(self) -> QSize:  # noqa: N802 -- Qt's name
+    def minimumSizeHint(self) -> QSize:
         return self.sizeHint()
 
     def text(self) -> str:
@@ -398,7 +398,7 @@ class ElidedLabel(QWidget):
         self.setToolTip(f"{text}\n({self._role})" if text else self._role)
         self._elide()
 
-    def resizeEvent(self, event) -> None:  # noqa: N802 -- Qt's name
+    def resizeEvent(self, event) -> None:
         super().resizeEvent(event)
         self._label.setGeometry(self.rect())
         self._elide()

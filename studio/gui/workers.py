@@ -18,6 +18,7 @@ fixtures can fail a test that leaves one running.
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 import traceback
@@ -27,6 +28,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from PySide6.QtCore import QObject, QThread, Signal, Slot
+
+from studio.workspace.errors import is_refusal
+
+_log = logging.getLogger(__name__)
 
 #: threads started by the GUI that may still be running (weak: finished and
 #: collected threads drop out by themselves)
@@ -90,7 +95,9 @@ def _compute(fn: Callable[[Any], Any], request_id: int, request: Any) -> Outcome
     t0 = time.perf_counter()
     try:
         result = fn(request)
-    except Exception as exc:  # the message goes to the status bar, the app lives on
+    except Exception as exc:  # noqa: BLE001 - to the status bar; a bug's traceback to the log
+        if not is_refusal(exc):
+            _log.error("a background computation failed", exc_info=exc)
         msg = str(exc) or type(exc).__name__
         return Outcome(request_id, request, error=msg, seconds=time.perf_counter() - t0)
     return Outcome(request_id, request, result=result, seconds=time.perf_counter() - t0)
@@ -204,7 +211,9 @@ class TaskThread(QThread):
         t0 = time.perf_counter()
         try:
             result = self._fn()
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 - to the caller; a bug's traceback to the log
+            if not is_refusal(exc):
+                _log.error("a background task failed", exc_info=exc)
             detail = "".join(traceback.format_exception_only(exc)).strip()
             self.done.emit(Outcome(0, None, error=detail, seconds=time.perf_counter() - t0))
             return

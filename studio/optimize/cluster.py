@@ -193,7 +193,7 @@ def evaluate_batch(expected: CodeVersion, digest: str, blob: bytes,
         return [evaluate_safely(problem, x) for x in xs]
 
 
-def noop_batch(expected: CodeVersion, digest: str, blob: bytes,
+def noop_batch(expected: CodeVersion, digest: str, blob: bytes,  # noqa: ARG001 - as evaluate_batch
                xs: Sequence[tuple[float, ...]]) -> int:
     """A task as :func:`evaluate_batch`'s, without the evaluations: its round
     trip is the scheduling overhead (``studio bench optimize --scheduler``)."""

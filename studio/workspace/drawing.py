@@ -46,7 +46,7 @@ def cutting_lines(design: Any, surface: Any = None) -> list[np.ndarray]:
     surface = surface_of(design) if surface is None else surface
     try:
         _, layouts = check_layout(design, surface)
-    except Exception:  # a layout that cannot even be interpolated: its build says why
+    except Exception:  # noqa: BLE001 - a layout that cannot even be interpolated: its build says why
         return []
     out = []
     for lay in layouts:

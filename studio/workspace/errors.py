@@ -32,6 +32,15 @@ def refusal_text(error: str) -> str:
     return re.sub(r"^studio(?:\.\w+)+:\s*", "", error.strip())
 
 
+def is_refusal(exc: BaseException) -> bool:
+    """Whether ``exc`` is the core or the workspace refusing the user's input
+    (one plain line says it all) rather than a bug, whose traceback belongs in
+    the log."""
+    from studio.geometry.errors import StudioInputError
+
+    return isinstance(exc, (StudioInputError, SurfaceProblem, DesignProblem, DocumentProblem))
+
+
 def design_error() -> type[Exception]:
     """The design package's DesignError (imported late: the window starts
     before the core is loaded)."""

@@ -131,7 +131,7 @@ def export(doc: Any, folder: Path):
         data = solve_document(doc, sim, surface)
         # the report's narrowest width, strain and ends, as `studio solve --json` has them
         data["manufacturing"] = manufacturing(sim.build, sim.max_strain)
-    except Exception:  # export the flat design even when the assembly fails
+    except Exception:  # noqa: BLE001 - export the flat design even when the assembly fails
         data = design_document(doc, surface)
     return export_all(data, Path(folder))
 

@@ -284,7 +284,7 @@ def strategy_for(surface_spec_value: Any, n_ribbons: int = 8) -> str:
 
     try:
         central = symmetry_problem(_as_surface(surface_spec_value), int(n_ribbons)) is None
-    except Exception:  # a surface whose rim or lift cannot be evaluated: its build says so
+    except Exception:  # noqa: BLE001 - a surface whose rim or lift cannot be evaluated: its build says so
         central = True
     if central:
         return "central"
@@ -292,7 +292,7 @@ def strategy_for(surface_spec_value: Any, n_ribbons: int = 8) -> str:
 
     try:
         return "sliced" if is_open(_as_surface(surface_spec_value)) else "caged"
-    except Exception:  # as above: the caged build then says why
+    except Exception:  # noqa: BLE001 - as above: the caged build then says why
         return "caged"
 
 
@@ -322,6 +322,6 @@ def design_problem(surface: Any, n_ribbons: int) -> str | None:
         problems = strategy.check(design, _as_surface(surface))
     except DesignProblem as exc:
         return str(exc)
-    except Exception as exc:  # a surface whose rim or lift cannot be evaluated
+    except Exception as exc:  # noqa: BLE001 - a surface whose rim or lift cannot be evaluated
         return f"its rim or lift cannot be evaluated ({exc})"
     return f"the {name} strategy: {problems[0]}" if problems else None

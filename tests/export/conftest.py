@@ -11,9 +11,9 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-import synthetic as sy  # noqa: E402
+import synthetic as sy
 
-from studio.export import ExportOptions, export_all  # noqa: E402
+from studio.export import ExportOptions, export_all
 
 
 @pytest.fixture(scope="session")

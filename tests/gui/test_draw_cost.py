@@ -102,7 +102,7 @@ class _PaintCounter(QObject):
         super().__init__()
         self.paints = 0
 
-    def eventFilter(self, obj, event):  # noqa: N802 -- Qt's name
+    def eventFilter(self, obj, event):
         if event.type() == QEvent.Type.Paint:
             self.paints += 1
 

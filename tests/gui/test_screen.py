@@ -21,8 +21,8 @@ from PySide6.QtWidgets import QApplication, QMessageBox, QWidget
 
 # a hard import: python-xlib is in the test extra, and a missing one must not
 # quietly skip the only tests that look at the screen
-from Xlib import X  # noqa: E402
-from Xlib import display as xlib_display  # noqa: E402
+from Xlib import X
+from Xlib import display as xlib_display
 
 
 @pytest.fixture(autouse=True)
@@ -201,7 +201,7 @@ class _PaintCounter(QObject):
         super().__init__()
         self.count = 0
 
-    def eventFilter(self, obj, event) -> bool:  # noqa: N802 -- Qt's name
+    def eventFilter(self, obj, event) -> bool:
         if event.type() == QEvent.Type.Paint:
             self.count += 1
         return False

@@ -8,14 +8,14 @@ import pytest
 
 pytest.importorskip("PySide6")
 
-from distributed import LocalCluster  # noqa: E402
-from PySide6.QtCore import QSettings  # noqa: E402
-from PySide6.QtWidgets import QMainWindow  # noqa: E402
+from distributed import LocalCluster
+from PySide6.QtCore import QSettings
+from PySide6.QtWidgets import QMainWindow
 
-from studio.gui.optimize_panel import OptimizePanel  # noqa: E402
-from studio.gui.settings_dialog import DesignSettings, SettingsDialog  # noqa: E402
-from studio.optimize import AGASettings, run  # noqa: E402
-from studio.optimize.analytic import AnalyticProblem  # noqa: E402
+from studio.gui.optimize_panel import OptimizePanel
+from studio.gui.settings_dialog import DesignSettings, SettingsDialog
+from studio.optimize import AGASettings, run
+from studio.optimize.analytic import AnalyticProblem
 
 pytestmark = pytest.mark.timeout(300)
 
