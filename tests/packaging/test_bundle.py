@@ -270,5 +270,4 @@ def test_frozen_optimize_runs_a_generation_in_spawned_workers(bundle, tmp_path):
     assert frozen["best"]["x"] == source["best"]["x"]
     assert frozen["best"]["evaluation"]["fitness"] == source["best"]["evaluation"]["fitness"]
     assert [h["best"] for h in frozen["history"]] == [h["best"] for h in source["history"]]
-    print(f"\noptimize 4 x 1, 2 workers: frozen {frozen_s:.1f} s (cold numba cache), "
-          f"source tree {source_s:.1f} s")
+    print(f"\noptimize 4 x 1, 2 workers: frozen {frozen_s:.1f} s, source tree {source_s:.1f} s")
