@@ -240,7 +240,8 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
     clashes = overlaps(ws.wedges)
     for wa, wb, area in clashes:
         flags.append(f"wedges {wa} and {wb} overlap by {area:.2f} mm^2 where they stand after "
-                     "release: print them as one block or reduce the margin")
+                     "release: print platform.stl (--platform single or both), which merges them, "
+                     "or reduce the margin")
     if opt.platform in ("both", "wedges"):
         files.update(write_wedges(ws, out_dir / "wedges", opt.bed_spacing))
     plat_rec = None
