@@ -24,6 +24,8 @@ PUBLISHED = {
     "caged-23": 6.414,
     "caged-24": 6.295,
     "caged-24-full-frame": 2.160,  # the full-frame wedge reading (docs/results.md)
+    "general-26": 5.1259,  # 7 slices + connector, widths (AGA 50 x 26, cancelled at 1 h 12 min)
+    "general-27": 4.8642,  # on its plane x = 0.5, 7 slices + connector, widths (AGA 50 x 36)
     # the sliced open surfaces (issue 13: 7 slices and a connector)
     "arch": 8.502,  # the AGA's first 50 of 100 generations (docs/results.md)
     # width profiles (issue 12): the closed form, then a short local search
