@@ -134,44 +134,119 @@ def _thin(pts: np.ndarray, max_points: int, seed: int) -> np.ndarray:
 # ---------------------------------------------------------------- geometry
 
 
+def _lattice(tri: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points on every triangle (T, 3, 3) no farther than ``spacing`` from any
+    point of it (a barycentric lattice fine enough for its longest edge), and
+    the triangle each belongs to."""
+    edges = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(axis=1)
+    steps = np.clip(np.ceil(edges / spacing), 1, 256).astype(int)
+    pts, owner = [], []
+    for n in np.unique(steps):
+        sel = np.flatnonzero(steps == n)
+        i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+        keep = i + j <= n
+        u, v = i[keep] / n, j[keep] / n
+        w = np.stack([1 - u - v, u, v], axis=1)  # (L, 3) barycentric weights
+        pts.append(np.einsum("lk,tkd->tld", w, tri[sel]).reshape(-1, 3))
+        owner.append(np.repeat(sel, len(w)))
+    return np.concatenate(pts), np.concatenate(owner)
+
+
 class TriangleSurface:
-    """Triangles (T, 3, 3), mm, with exact point-to-surface distances."""
+    """Triangles (T, 3, 3), mm, with exact point-to-surface distances.
 
-    def __init__(self, triangles: np.ndarray, k: int = 8):
+    Candidate triangles come from a k-d tree of points sown on them at most
+    ``spacing`` apart: a triangle none of whose points is among a query's k
+    nearest is then at least (k-th distance - spacing) away, which proves
+    the nearest candidate exact or asks for more."""
+
+    def __init__(self, triangles: np.ndarray, spacing: float | None = None, k: int = 12):
         self.triangles = np.asarray(triangles, float)
-        self.centres = self.triangles.mean(axis=1)
-        self._tree = cKDTree(self.centres)
-        self._k = min(k, len(self.triangles))
+        if spacing is None:
+            size = float(np.ptp(self.triangles.reshape(-1, 3), axis=0).max())
+            spacing = size / 100.0
+        self.spacing = float(spacing)
+        self._k = k
+        self._lattice_tree = None
+        self._centres = cKDTree(self.triangles.mean(axis=1))
 
-    def closest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Closest surface points (M, 3) and distances (M,), mm."""
+    @property
+    def _tree(self) -> cKDTree:
+        # built on the first exact query: ICP's many approximate ones do without
+        if self._lattice_tree is None:
+            seeds, self._owner = _lattice(self.triangles, self.spacing)
+            self._lattice_tree = cKDTree(seeds)
+        return self._lattice_tree
+
+    def closest(self, points: np.ndarray, exact: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Closest surface points (M, 3) and distances (M,), mm. ``exact=False``
+        takes the nearest of the triangles with the 8 nearest centres, without
+        proof: what ICP's correspondences need, at a fraction of the cost."""
+        points = np.asarray(points, float)
+        if not exact:
+            k = min(8, len(self.triangles))
+            _, idx = self._centres.query(points, k=k)
+            idx = np.asarray(idx).reshape(len(points), -1)
+            rows = np.repeat(np.arange(len(points)), idx.shape[1])
+            return self._nearest_of(points, rows, idx.ravel())
+        q, d, bound = self._closest_among(points, min(self._k, self._tree.n))
+        todo = np.flatnonzero(d > bound)
+        if len(todo):
+            # the rest: every triangle with a seed within d + spacing is a
+            # candidate, since the nearest point has a seed that close
+            balls = self._tree.query_ball_point(points[todo], d[todo] + self.spacing)
+            sizes = np.fromiter((len(b) for b in balls), int, len(balls))
+            rows = np.repeat(np.arange(len(todo)), sizes)
+            tri = self._owner[np.concatenate([np.asarray(b, int) for b in balls])]
+            key = np.unique(rows * len(self.triangles) + tri)
+            q[todo], d[todo] = self._nearest_of(points[todo], key // len(self.triangles),
+                                                key % len(self.triangles))
+        return q, d
+
+    def _nearest_of(self, points: np.ndarray, rows: np.ndarray, tri: np.ndarray):
+        """The nearest of the candidate pairs (rows into points, triangle)."""
         from trimesh.triangles import closest_point
 
-        points = np.asarray(points, float)
-        # the exact nearest triangle is among the k with the nearest centres
-        # once triangles are small and near-isotropic (the strips are cut so)
-        _, idx = self._tree.query(points, k=self._k)
-        idx = idx.reshape(len(points), -1)
-        rep = np.repeat(points, idx.shape[1], axis=0)
-        cand = closest_point(self.triangles[idx.ravel()], rep).reshape(len(points), -1, 3)
-        d2 = np.sum((cand - points[:, None, :]) ** 2, axis=2)
-        best = np.argmin(d2, axis=1)
-        rows = np.arange(len(points))
-        return cand[rows, best], np.sqrt(d2[rows, best])
+        cand = closest_point(self.triangles[tri], points[rows])
+        d2 = np.sum((cand - points[rows]) ** 2, axis=1)
+        order = np.lexsort((d2, rows))
+        rows_o = rows[order]
+        pick = order[np.r_[True, rows_o[1:] != rows_o[:-1]]]
+        return cand[pick], np.sqrt(d2[pick])
+
+    def _closest_among(self, points: np.ndarray, k: int):
+        """Nearest point on the triangles owning the k nearest seeds, its
+        distance, and the distance below which it is proven the nearest."""
+        dist, idx = self._tree.query(points, k=k)
+        dist = np.asarray(dist, float).reshape(len(points), -1)
+        tri = self._owner[np.asarray(idx).reshape(len(points), -1)]
+        # a triangle usually owns several of the k seeds: measure each once
+        tri.sort(axis=1)
+        first = np.ones_like(tri, bool)
+        first[:, 1:] = tri[:, 1:] != tri[:, :-1]
+        rows, cols = np.nonzero(first)
+        q, d = self._nearest_of(points, rows, tri[rows, cols])
+        return q, d, dist[:, -1] - self.spacing
 
 
 def _strip(points: np.ndarray, e2: np.ndarray, width: np.ndarray) -> np.ndarray:
-    """Triangles of one ribbon's mid-surface: the centroid +- width/2 along e2,
-    cut across so each triangle is about as wide as long."""
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    h = max(float(np.median(seg)), 1e-9)
-    m = int(np.clip(np.ceil(float(np.max(width)) / h), 1, 24))
-    s = np.linspace(-0.5, 0.5, m + 1)
-    grid = points[:, None, :] + s[None, :, None] * (width[:, None, None] * e2[:, None, :])
-    a, b = grid[:-1, :-1], grid[1:, :-1]
-    c, d = grid[1:, 1:], grid[:-1, 1:]
-    tri = np.concatenate([np.stack([a, b, c], axis=2), np.stack([a, c, d], axis=2)], axis=1)
-    return tri.reshape(-1, 3, 3)
+    """Triangles of one ribbon's mid-surface: the centroid +- width/2 along e2.
+    Each element is cut across into cells about as wide as long, on its own
+    (the cells need not meet those of the next element: only the union is
+    measured), so that the nearest-centre search of TriangleSurface holds."""
+    seg = np.maximum(np.linalg.norm(np.diff(points, axis=0), axis=1), 1e-12)
+    tris = []
+    for m in np.unique(np.clip(np.ceil(np.maximum(width[:-1], width[1:]) / seg), 1, 64)):
+        sel = np.flatnonzero(np.clip(np.ceil(np.maximum(width[:-1], width[1:]) / seg), 1, 64)
+                             == m)
+        s = np.linspace(-0.5, 0.5, int(m) + 1)
+        lo = points[sel, None, :] + s[None, :, None] * (width[sel, None, None] * e2[sel, None, :])
+        hi = (points[sel + 1, None, :]
+              + s[None, :, None] * (width[sel + 1, None, None] * e2[sel + 1, None, :]))
+        a, b, c, d = lo[:, :-1], hi[:, :-1], hi[:, 1:], lo[:, 1:]
+        tris.append(np.stack([a, b, c], axis=2).reshape(-1, 3, 3))
+        tris.append(np.stack([a, c, d], axis=2).reshape(-1, 3, 3))
+    return np.concatenate(tris)
 
 
 def ribbon_triangles(solve_doc: dict) -> np.ndarray:
@@ -185,15 +260,31 @@ def ribbon_triangles(solve_doc: dict) -> np.ndarray:
     return np.concatenate(tris)
 
 
-def surface_triangles(surface, n: int = 64) -> np.ndarray:
-    """Triangles of the target surface from its drawing grid (rows from O to
-    the rim), mm; cells with an undefined corner are dropped."""
-    X, Y, Z = surface.grid(n)
-    P = np.stack([X, Y, Z], axis=-1)
-    a, b = P[:-1, :-1], P[1:, :-1]
-    c, d = P[1:, 1:], P[:-1, 1:]
-    tri = np.concatenate([np.stack([a, b, c], axis=2), np.stack([a, c, d], axis=2)]).reshape(
-        -1, 3, 3)
+def surface_triangles(surface, rings: int = 48) -> np.ndarray:
+    """Triangles of the target surface, mm: rings from the centre O to the rim
+    of D, each cut around into about square cells (so the innermost are not
+    slivers), the angle counts doubling outwards so every ring's angles are
+    among the rim's. Cells with an undefined corner are dropped."""
+    finest = 8 * 2 ** int(np.ceil(np.log2(max(np.pi * rings / 4, 1))))
+    angles = np.linspace(0.0, 2.0 * np.pi, finest + 1)
+    rim = surface.rim_points(angles[:-1])
+    rim = np.vstack([rim, rim[:1]])
+    c = np.asarray(surface.domain.center, float)
+    s = np.linspace(0.0, 1.0, rings + 1)
+    tris = []
+    for j in range(rings):
+        count = 8
+        while count < finest and count < 2 * np.pi * s[j + 1] * rings:
+            count *= 2
+        cols = rim[:: finest // count]
+        yz0 = c + s[j] * (cols - c)
+        yz1 = c + s[j + 1] * (cols - c)
+        p0 = np.column_stack([surface.lift(yz0[:, 0], yz0[:, 1]), yz0])
+        p1 = np.column_stack([surface.lift(yz1[:, 0], yz1[:, 1]), yz1])
+        a, b, cc, d = p0[:-1], p1[:-1], p1[1:], p0[1:]
+        tris.append(np.stack([a, b, cc], axis=1))
+        tris.append(np.stack([a, cc, d], axis=1))
+    tri = np.concatenate(tris)
     ok = np.all(np.isfinite(tri), axis=(1, 2))
     tri = tri[ok]
     area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
@@ -227,7 +318,7 @@ def _plane_step(pts: np.ndarray, target: TriangleSurface, trim: float):
     direction to its edge beyond it), so sliding along a ribbon, which
     point-to-point ICP corrects only slowly through the edges, is solved in
     a step. Returns (dR, dt, trimmed RMS before the step, mm)."""
-    q, d = target.closest(pts)
+    q, d = target.closest(pts, exact=False)
     keep = d <= np.quantile(d, trim)
     p, q, d = pts[keep], q[keep], d[keep]
     n = (p - q) / np.maximum(d, 1e-300)[:, None]
@@ -259,7 +350,7 @@ def icp(points: np.ndarray, target: TriangleSurface, R0: np.ndarray, t0: np.ndar
         # the step is a motion of the scan: stop when it moves no point by tol x size
         if np.linalg.norm(dR - np.eye(3)) * scale + np.linalg.norm(dt) < tol * scale:
             break
-    _, d = target.closest(points @ R.T + t)
+    _, d = target.closest(points @ R.T + t, exact=False)
     keep = d <= np.quantile(d, trim)
     return R, t, float(np.sqrt(np.mean(d[keep] ** 2)))
 
@@ -346,6 +437,83 @@ def align(scan: np.ndarray, ribbons: TriangleSurface, model_points: np.ndarray,
     return Alignment(R, t, rms, len(trials))
 
 
+# ---------------------------------------------------------------- the design
+
+
+def check_solve_document(doc, where: str = "design") -> dict:
+    """``doc`` if it is a solve document whose ribbons carry what the
+    comparison reads (assembled points and triads, width, target points, the
+    centre); ScanError naming the first missing or malformed field otherwise."""
+    if not isinstance(doc, dict) or doc.get("format") != "buckle-studio-solve":
+        fmt = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
+        raise ScanError(f"{where}: format {fmt!r} is not a solve document (buckle-studio-solve)")
+    ribbons = doc.get("ribbons")
+    if not isinstance(ribbons, list) or not ribbons:
+        raise ScanError(f"{where}: ribbons must be a non-empty list")
+    try:
+        center = np.asarray(doc.get("center"), float)
+    except (TypeError, ValueError):
+        center = np.zeros(0)
+    if center.shape != (3,) or not np.all(np.isfinite(center)):
+        raise ScanError(f"{where}: center must be 3 finite numbers")
+    for k, rib in enumerate(ribbons):
+        fields = {"assembled.points": (-1, 3), "assembled.triads": (-1, 3, 3),
+                  "target.points": (-1, 3), "width": (-1,)}
+        n = None
+        for name, shape in fields.items():
+            value = rib
+            for part in name.split("."):
+                value = value.get(part) if isinstance(value, dict) else None
+            try:
+                arr = np.asarray(value, float)
+            except (TypeError, ValueError):
+                arr = np.zeros((0,))
+            ok = arr.ndim == len(shape) and arr.shape[1:] == shape[1:] and len(arr) >= 2
+            if not ok or not np.all(np.isfinite(arr)):
+                raise ScanError(f"{where}: ribbons[{k}].{name} must be an array of finite "
+                                f"numbers of shape (N+1{''.join(f', {d}' for d in shape[1:])})")
+            if n is not None and len(arr) != n:
+                raise ScanError(f"{where}: ribbons[{k}].{name} has {len(arr)} nodes, "
+                                f"assembled.points {n}")
+            n = len(arr)
+    return doc
+
+
+def solved_design(source: str):
+    """(solve document, target Surface) of ``source``: a ``studio solve --json``
+    file is read as it is; a project file or a preset name is solved first.
+    DesignError / SimulationError / ScanError with one line on bad input."""
+    import os
+
+    from studio.assembly.report import SOLVE_FORMAT, solve_document
+    from studio.assembly.simulate import simulate
+    from studio.design.document import DesignDocument, load_source
+    from studio.design.errors import DesignError
+    from studio.design.fileio import FileError, read_json
+    from studio.design.surfaces import resolve_surface
+
+    data = None
+    if source.lower().endswith(".json") or os.sep in source:
+        try:
+            data = read_json(source, "design")
+        except FileError as exc:
+            raise ScanError(str(exc)) from None
+    if isinstance(data, dict) and data.get("format") == SOLVE_FORMAT:
+        doc = check_solve_document(data, f"design {source}")
+        return doc, resolve_surface(doc["surface"]) if "surface" in doc else None
+    if data is not None:
+        try:
+            design = DesignDocument.from_dict(data)
+        except DesignError as exc:
+            raise ScanError(f"design {source}: neither a solve document nor a project file "
+                            f"({exc})") from None
+    else:
+        design = load_source(source)
+    surface = resolve_surface(design.design.surface)
+    sim = simulate(design, surface=surface)
+    return solve_document(design, sim, surface), surface
+
+
 # ---------------------------------------------------------------- figures
 
 
@@ -383,26 +551,52 @@ class Comparison:
         }
 
 
-def _scan_delta_C(solve_doc: dict, tree: cKDTree, gates: list) -> tuple[float, float, list]:
-    """delta_C (eq. 9) with the scan's point nearest each assembled centroid
-    node standing in for the built centroid; nodes without a scan point
-    within the ribbon's half width (a partial scan) are left out."""
+#: scan points a centroid node needs within half the width to be measured
+MIN_NEAR = 6
+
+
+def _height_at_node(off: np.ndarray, triad: np.ndarray) -> float:
+    """Height (mm, along e1) of the scanned surface above a centroid node:
+    a quadric h(u, v) fitted to the nearby points in the section frame
+    (u along e2, v along e3) taken at u = v = 0. A plain mean of the points
+    would sit the ball's sagitta (r^2 / 4R, a quarter of a mm on the
+    hemisphere) inside a curved part."""
+    h = off @ triad[:, 0]
+    u, v = off @ triad[:, 1], off @ triad[:, 2]
+    A = np.column_stack([np.ones_like(u), u, v, u * u, u * v, v * v])
+    coef, *_ = np.linalg.lstsq(A, h, rcond=None)
+    return float(coef[0])
+
+
+def _scan_delta_C(solve_doc: dict, tree: cKDTree) -> tuple[float, float, list]:
+    """delta_C (eq. 9) with the built centroid taken from the scan: at each
+    assembled centroid node, the scanned surface's point along the section
+    normal e1, from the scan points within half the ribbon's width (the
+    points nearest the centroid). Where along the ribbon a node lies is its
+    arc length, as eq. 9 compares, so only the offset off the ribbon counts.
+    A single nearest point would carry the sampling spacing into delta_C.
+    Nodes with fewer than MIN_NEAR points near (a partial scan) are left
+    out; the mean over the ribbons is eq. 21's."""
     center = np.asarray(solve_doc["center"], float)
     per, covered, total = [], 0, 0
-    for rib, gate in zip(solve_doc["ribbons"], gates, strict=True):
+    for rib in solve_doc["ribbons"]:
         model = np.asarray(rib["assembled"]["points"], float)
+        triads = np.asarray(rib["assembled"]["triads"], float)
+        radius = np.maximum(0.5 * np.asarray(rib["width"], float), 1e-9)
         target = np.asarray(rib["target"]["points"], float)
-        d, idx = tree.query(model, distance_upper_bound=gate)
-        ok = np.isfinite(d)
+        built = np.full_like(model, np.nan)
+        for i, near in enumerate(tree.query_ball_point(model, radius)):
+            if len(near) >= MIN_NEAR:
+                built[i] = model[i] + triads[i][:, 0] * _height_at_node(
+                    tree.data[near] - model[i], triads[i])
+        ok = np.all(np.isfinite(built), axis=1)
         covered += int(ok.sum())
         total += len(ok)
         entry = {"index": int(rib["index"]), "nodes_covered": int(ok.sum()),
                  "nodes": len(ok), "delta_C": None}
-        if ok.sum() >= 2:
-            built = tree.data[idx[ok]]
-            den = np.linalg.norm(target[ok] - center)
-            if den > 0:
-                entry["delta_C"] = float(np.linalg.norm(built - target[ok]) / den)
+        den = np.linalg.norm(target[ok] - center)
+        if ok.sum() >= 2 and den > 0:
+            entry["delta_C"] = float(np.linalg.norm(built[ok] - target[ok]) / den)
         per.append(entry)
     vals = [p["delta_C"] for p in per if p["delta_C"] is not None]
     return (float(np.mean(vals)) if vals else float("nan")), covered / max(total, 1), per
@@ -413,9 +607,7 @@ def compare(scan: np.ndarray, solve_doc: dict, surface=None, seed: int = 0) -> C
     measure it; ``surface`` (the target Surface) adds the distances to it.
     Refuses (ScanError) a scan that does not overlap the design."""
     scan = _check_points(scan, "points")
-    if solve_doc.get("format") != "buckle-studio-solve":
-        raise ScanError(f"design: format {solve_doc.get('format')!r} is not a solve "
-                        "document (buckle-studio-solve)")
+    check_solve_document(solve_doc)
     ribbons = TriangleSurface(ribbon_triangles(solve_doc))
     model_cloud = ribbons.triangles.reshape(-1, 3)
     size = float(np.ptp(model_cloud, axis=0).max())
@@ -431,7 +623,6 @@ def compare(scan: np.ndarray, solve_doc: dict, surface=None, seed: int = 0) -> C
     d_target = None
     if surface is not None:
         _, d_target = TriangleSurface(surface_triangles(surface)).closest(moved)
-    gates = [0.5 * float(np.max(r["width"])) for r in solve_doc["ribbons"]]
-    dC, coverage, per = _scan_delta_C(solve_doc, cKDTree(moved), gates)
+    dC, coverage, per = _scan_delta_C(solve_doc, cKDTree(moved))
     model_dC = (solve_doc.get("errors") or {}).get("delta_C")
     return Comparison(al, moved, d_design, d_target, dC, model_dC, coverage, per)

@@ -30,6 +30,7 @@ COMMANDS = {
     "export": "studio.cli.export_cmd",
     "bench": "studio.cli.bench_cmd",
     "presets": "studio.cli.presets_cmd",
+    "compare": "studio.cli.compare_cmd",
 }
 
 
