@@ -64,6 +64,9 @@ FIELD_TIPS = {
     "z": "z(α, β) in the platform plane, mm",
     "alpha_range": "low, high of the parameter α (radians; pi allowed)",
     "beta_range": "low, high of the parameter β (radians; pi allowed)",
+    "plane": "optional: the surface stands on the platform where it crosses x = this value "
+             "(equation units): the part below is cut away and the rest lowered onto x = 0; "
+             "empty: as written",
 }
 
 

@@ -100,9 +100,14 @@ EXPRESSION_DEFAULTS: dict[str, list[tuple[str, str, str]]] = {
         ("z", "z(α, β)", "25*sin(alpha)*sin(beta)"),
         ("alpha_range", "α range", "0, pi/2"),
         ("beta_range", "β range", "0, 2*pi"),
+        ("plane", "assembly plane x =", ""),
     ],
 }
 
+
+#: fields that may stay empty (then the spec has no such key): the assembly
+#: plane a parametric surface is trimmed to and lowered from (eq. 27's x = 0.5)
+OPTIONAL_FIELDS = frozenset({"plane"})
 
 #: variables of each expression field (fields not listed are not expressions)
 _FIELD_VARIABLES = {
@@ -125,6 +130,8 @@ def typed_surface(kind: str, fields: dict[str, str]):
     spec: dict[str, Any] = {"kind": kind}
     for name, text in fields.items():
         text = text.strip()
+        if not text and name in OPTIONAL_FIELDS:
+            continue
         variables = _FIELD_VARIABLES.get((kind, name))
         if variables is not None:
             try:
@@ -181,7 +188,9 @@ def _build_surface(spec: dict, first_field: str):
 def _field_named(message: str, fields: list[str], default: str) -> str:
     """The field a core message is about (it quotes spec keys), else ``default``."""
     for name in fields:
-        if f"'{name}'" in message or f"{name} " in message.split(":")[0]:
+        head = message.split(":")[0]
+        if (f"'{name}'" in message or f"{name} " in head or head.strip() == name
+                or f" {name} '" in message):  # "plane '2' lies above ...": the value quoted
             return name
     if "side" in fields and "side condition" in message:
         return "side"

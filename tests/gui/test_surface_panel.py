@@ -222,3 +222,24 @@ def test_draw_tab_hint_is_not_cut_at_1280_x_720(make_window, qtbot):
     assert hint.y() >= 0
     # and the generatrix editor still has room under it
     assert panel.profile.isVisible() and panel.profile.height() >= 100
+
+
+def test_a_trimmed_parametric_surface_keeps_its_plane_in_the_editor(make_window, qtbot):
+    """The Expression tab had no field for a parametric surface's assembly plane:
+    eq. 27's fields typed back floated the surface off the platform again."""
+    w = make_window("general-27", solve=False)
+    panel = w.surface_panel
+    panel.tabs.setCurrentIndex(1)
+    editor = panel.expression
+    assert editor.kind == "parametric"
+    plane = editor.fields["parametric"]["plane"]
+    assert plane.text() == "0.5"
+    assert "plane" not in editor.message.text()  # in its field, not listed as missing from them
+    # a plane above the whole surface is refused on the plane field, the target kept
+    key_before = workspace.surface_key(w.state.document)
+    with qtbot.waitSignal(editor.validationChanged, timeout=20_000) as blocker:
+        _type(qtbot, plane, "2")
+    assert blocker.args[0] is False
+    assert editor.last_error is not None and editor.last_error.field == "plane"
+    assert "nothing stands above it" in editor.message.text()
+    assert workspace.surface_key(w.state.document) == key_before
