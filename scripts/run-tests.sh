@@ -46,5 +46,8 @@ if [ "$status" -ge 128 ]; then
 fi
 [ "$status" -eq 0 ] || exit "$status"
 # The core's tests once more, in an environment without Qt/VTK (.venv-core):
-# what GA and cluster workers run on must not need the GUI stack.
-bash scripts/core-tests.sh
+# what GA and cluster workers run on must not need the GUI stack. Only for the
+# whole suite (no paths given): a run of some tests runs just those.
+if [ "$paths" -eq 0 ]; then
+    bash scripts/core-tests.sh
+fi
