@@ -163,7 +163,10 @@ def _cells(sites: np.ndarray):
             cell = cell.intersection(half)
         # grown by 10 um: neighbours that met only along the shared wall would
         # touch in single points, which an STL (bare triangles) cannot keep apart
-        cells.append(cell.buffer(CELL_OVERLAP, join_style="mitre"))
+        # (simplified first: where many bisectors meet in one point, as at a
+        # symmetric design's centre, the cuts leave 1e-13 mm zigzags there
+        # that GEOS's mitred buffer cannot join)
+        cells.append(cell.simplify(1e-6).buffer(CELL_OVERLAP, join_style="mitre"))
     return cells
 
 

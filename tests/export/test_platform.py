@@ -213,3 +213,17 @@ def test_bad_platform_options_are_refused():
     with pytest.raises(OptionError) as exc:
         ExportOptions(platform_faces="tilted")
     assert exc.value.field == "platform_faces"
+
+
+@pytest.mark.parametrize("n", [2, 3, 4])
+def test_few_ribbon_hemispheres_without_geometry_warnings(n, tmp_path):
+    import warnings
+
+    doc = sy.star_design(n=n, alpha0=np.pi / 2, name="hemisphere")
+    with warnings.catch_warnings():
+        # n = 4 once left zigzags in the Voronoi cells that GEOS's buffer warned on
+        warnings.simplefilter("error", RuntimeWarning)
+        summary = export_all(doc, tmp_path / "h", ExportOptions(figure=False, platform="single"))
+    mesh = _body(tmp_path / "h" / "platform.stl")
+    _check_faces(mesh, doc, summary, lambda k, end: -analytic_e1(k, n, np.pi / 2, end.name))
+    assert summary.data["platform"]["problems"] == []
