@@ -32,6 +32,9 @@ TRIM = 0.9
 #: OVERLAP_GATE x the design's size after alignment
 MIN_OVERLAP = 0.3
 OVERLAP_GATE = 0.05
+#: ... and this fraction of the ribbons' centroid nodes have a scan point as near
+#: (a quadrant of a central design sees about 35 %)
+MIN_SEEN = 0.25
 #: file endings read as point clouds of whitespace/comma separated x y z
 CLOUD_SUFFIXES = (".xyz", ".txt", ".pts", ".csv", ".asc")
 MESH_SUFFIXES = (".stl", ".ply", ".obj", ".off", ".glb", ".gltf")
@@ -620,9 +623,20 @@ def compare(scan: np.ndarray, solve_doc: dict, surface=None, seed: int = 0) -> C
         raise ScanError(f"scan does not overlap the design: after the best alignment only "
                         f"{100 * near:.0f} % of its points lie within {gate:.3g} mm of the "
                         f"ribbons (at least {100 * MIN_OVERLAP:.0f} % are needed)")
+    # and the design must meet the scan: a scan in inches read as mm fits
+    # snugly on a corner of the part but covers none of it
+    tree = cKDTree(moved)
+    nodes = np.concatenate([np.asarray(r["assembled"]["points"], float)
+                            for r in solve_doc["ribbons"]])
+    seen = float(np.mean(np.isfinite(tree.query(nodes, distance_upper_bound=gate)[0])))
+    if seen < MIN_SEEN:
+        raise ScanError(f"scan does not overlap the design: after the best alignment it comes "
+                        f"within {gate:.3g} mm of only {100 * seen:.0f} % of the ribbons' "
+                        f"centroid nodes (at least {100 * MIN_SEEN:.0f} % are needed; is the "
+                        "scan in mm?)")
     d_target = None
     if surface is not None:
         _, d_target = TriangleSurface(surface_triangles(surface)).closest(moved)
-    dC, coverage, per = _scan_delta_C(solve_doc, cKDTree(moved))
+    dC, coverage, per = _scan_delta_C(solve_doc, tree)
     model_dC = (solve_doc.get("errors") or {}).get("delta_C")
     return Comparison(al, moved, d_design, d_target, dC, model_dC, coverage, per)
