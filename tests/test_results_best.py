@@ -28,6 +28,7 @@ PUBLISHED = {
     "general-27": 4.8642,  # on its plane x = 0.5, 7 slices + connector, widths (AGA 50 x 36)
     # the sliced open surfaces (issue 13: 7 slices and a connector)
     "arch": 8.502,  # the AGA's first 50 of 100 generations (docs/results.md)
+    "general-28": 18.800,  # the best of CMA-ES's first population only (docs/results.md)
     # width profiles (issue 12): the closed form, then a short local search
     "hemisphere-profile": 0.103,
     "paraboloid-profile": 0.073,
