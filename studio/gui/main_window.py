@@ -42,6 +42,7 @@ from studio import workspace
 from studio.gui import help as studio_help
 from studio.gui.capture import screenshot
 from studio.gui.commands import SetDocumentCommand, move_point_command
+from studio.gui.compare_dialog import open_compare_dialog
 from studio.gui.layout_view import LayoutView
 from studio.gui.live import LiveRequest, LiveResult, LiveSolve, ProcessLiveSolve
 from studio.gui.log_dock import LogView, MessageLog
@@ -503,6 +504,8 @@ class MainWindow(QMainWindow):
                                            QKeySequence.StandardKey.SaveAs)
         export = f.addMenu("&Export")
         self.export_action = self._action(export, "DXF, STL and report…", self.file_export)
+        self.compare_action = self._action(f, "&Compare with scan…",
+                                           lambda _=False: open_compare_dialog(self))
         f.addSeparator()
         self._action(f, "&Quit", self.close, QKeySequence.StandardKey.Quit)
 
