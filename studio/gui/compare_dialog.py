@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from PySide6.QtCore import Signal
+from PySide6.QtCore import QEvent, QObject, Signal
 from PySide6.QtWidgets import (
     QComboBox,
     QDialog,
@@ -195,12 +195,29 @@ class CompareDialog(QDialog):
                 plotter.remove_scalar_bar(title, render=False)
 
 
+class _OnClose(QObject):
+    """Closes the dialog (waiting for its worker, taking its points out of
+    the view) when the main window closes, so that no thread outlives it and
+    no actor outlives the view; main_window.py need not know of it."""
+
+    def __init__(self, dialog: CompareDialog, parent: QObject) -> None:
+        super().__init__(parent)
+        self._dialog = dialog
+
+    def eventFilter(self, _watched: QObject, event: QEvent) -> bool:
+        if event.type() == QEvent.Type.Close:
+            self._dialog.close()
+            self._dialog._cleanup()
+        return False
+
+
 def open_compare_dialog(window) -> CompareDialog:
     """Open (or raise) the window's Compare with scan dialog."""
     dialog = getattr(window, "compare_dialog", None)
     if dialog is None:
         dialog = CompareDialog(window.view3d, lambda: window.shown_document, window)
         window.compare_dialog = dialog
+        window.installEventFilter(_OnClose(dialog, window))
     dialog.show()
     dialog.raise_()
     return dialog

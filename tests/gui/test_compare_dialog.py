@@ -73,3 +73,16 @@ def test_compare_with_scan_colours_the_scan_by_distance(make_window, qtbot, tmp_
     assert ACTOR_NAME not in plotter.actors
     assert not any(t in plotter.scalar_bars for t in ("distance to the design (mm)",
                                                       "distance to the target (mm)"))
+
+
+def test_closing_the_window_mid_comparison_waits_for_the_worker(make_window, qtbot, tmp_path):
+    w = make_window("hemisphere")
+    scan = tmp_path / "built.stl"
+    _scan_of(w.shown_document, scan)
+    w.compare_action.trigger()
+    dialog = w.compare_dialog
+    dialog.path_edit.setText(str(scan))
+    dialog.compare_button.click()
+    assert dialog._thread is not None and dialog._thread.isRunning()
+    w.close()  # the fixture's teardown checks that no thread or VTK object is left
+    assert dialog._thread is None and not dialog.isVisible()
