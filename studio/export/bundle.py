@@ -264,7 +264,7 @@ def _export_into(design: Design, out_dir: Path, opt: ExportOptions) -> ExportSum
         steep = [f for f in plat.faces if f.error == 0 and f.angle > opt.max_wedge_angle]
         if steep:
             worst = max(f.angle for f in steep)
-            flags.append(f"platform: {len(steep)} faces steeper than "
+            flags.append(f"platform: {len(steep)} wedge faces steeper than "
                          f"{np.degrees(opt.max_wedge_angle):.1f} deg kept at the design's "
                          f"angle (up to {np.degrees(worst):.1f} deg; to 90 deg an upright wall "
                          "prints without supports, beyond it overhangs); --platform-faces "

@@ -79,9 +79,10 @@ def test_cap_platform_is_one_body_with_every_face_at_its_incline(which, alpha0, 
     assert (out / "wedges" / "wedges_bed.stl").exists()
     steep = [f for f in summary.flags if f.startswith("platform: ") and "kept at" in f]
     if alpha0 > np.radians(85.0):
-        assert steep == ["platform: 16 faces steeper than 85.0 deg kept at the design's angle "
-                         "(up to 90.0 deg; to 90 deg an upright wall prints without supports, "
-                         "beyond it overhangs); --platform-faces capped turns them to 85.0 deg, "
+        assert steep == ["platform: 16 wedge faces steeper than 85.0 deg kept at the design's "
+                         "angle (up to 90.0 deg; to 90 deg an upright wall prints without "
+                         "supports, beyond it overhangs); --platform-faces capped turns them to "
+                         "85.0 deg, "
                          "5.0 deg off their incline"]
     else:
         assert steep == []
