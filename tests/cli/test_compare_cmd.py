@@ -95,3 +95,26 @@ def test_bad_designs_and_far_scans_are_refused_in_one_line(files, capsys):
     assert "does not overlap the design" in err and len(err.splitlines()) == 1
     assert main(["compare", str(files["scan"]), str(files["solved"]), "--points", "3"]) == 2
     assert "--points 3" in capsys.readouterr().err
+
+
+def test_scan_out_writes_the_aligned_scan_coloured_by_distance(files):
+    ply = files["tmp"] / "aligned.ply"
+    cmp_json = files["tmp"] / "cmp2.json"
+    assert main(["compare", str(files["scan"]), str(files["solved"]), "--points", "2000",
+                 "--scan-out", str(ply), "--colour", "target", "--json", str(cmp_json)]) == 0
+    cloud = trimesh.load(ply)
+    raw = cloud.metadata["_ply_raw"]["vertex"]["data"]
+    out = json.loads(cmp_json.read_text())
+    # the points are in the design's frame: on the ribbons, off the target
+    assert len(cloud.vertices) == 2000
+    assert float(np.max(raw["distance_design"])) < 1e-3
+    assert float(np.sqrt(np.mean(raw["distance_target"].astype(float) ** 2))) == pytest.approx(
+        out["distance_to_target"]["rms"], rel=1e-4)
+    # coloured by the target distance: the farthest point is the reddest
+    far = int(np.argmax(raw["distance_target"]))
+    assert raw["red"][far] == 255 and raw["blue"][far] == 0
+    # and it is a scan itself: read back, it needs no motion
+    assert main(["compare", str(ply), str(files["solved"]), "--json", str(cmp_json)]) == 0
+    assert json.loads(cmp_json.read_text())["alignment"]["angle"] < 1e-4
+    assert main(["compare", str(files["scan"]), str(files["solved"]),
+                 "--scan-out", str(files["tmp"] / "aligned.stl")]) == 2
