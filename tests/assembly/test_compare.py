@@ -200,3 +200,17 @@ def test_a_malformed_solve_document_names_the_field(hemi):
     ribbons[2] = {k: v for k, v in doc["ribbons"][2].items() if k != "assembled"}
     with pytest.raises(ScanError, match=r"ribbons\[2\]\.assembled\.points"):
         check_solve_document({**doc, "ribbons": ribbons})
+
+
+def test_a_caged_framework_scanned_in_another_frame():
+    """Not a star: eight ribbons of a caged framework (caged-23), the scan
+    turned 2.5 rad and moved 55 mm, with noise."""
+    doc, surface = _solved("caged-23", elements=20)
+    truth = _sample(doc, 5000, seed=8)
+    R, t = _rotation([0.2, 1.0, 0.3], 2.5), np.array([50.0, -20.0, 10.0])
+    rng = np.random.default_rng(9)
+    res = compare((truth + rng.normal(0, 0.05, truth.shape)) @ R.T + t, doc, surface)
+    _offset_check(res, truth, R, t)
+    d = res.to_dict()
+    assert 0.04 < d["distance_to_design"]["rms"] < 0.06
+    assert d["delta_C"] == pytest.approx(d["delta_C_model"], abs=0.005)
