@@ -45,11 +45,23 @@ def test_flag_summary_counts_each_kind():
     assert workspace.flag_summary(flags) == "16 steep wedges, 16 overlaps"
 
 
-def test_a_failed_design_is_refused_before_the_folder_is_asked(make_window):
+def _printed_eq27(tmp_path):
+    """A project on eq. 27 as printed (without its preset's plane): it never
+    reaches the platform, so its design fails at once (a quick failure)."""
+    from studio.design.document import DesignDocument
+    from studio.design.sliced import SlicedDesign
+
+    printed = {k: v for k, v in workspace.preset_spec("general-27").items() if k != "plane"}
+    path = tmp_path / "eq27-printed.project.json"
+    path.write_text(DesignDocument(design=SlicedDesign(surface=printed)).to_json())
+    return str(path)
+
+
+def test_a_failed_design_is_refused_before_the_folder_is_asked(make_window, tmp_path):
     """The folder dialog opened for a design that does not exist, and the export
     then failed with 'studio.design….DesignProblem: …' in a message box."""
     w = make_window("hemisphere")
-    w.load_initial("general-27")  # loaded by name, no strategy designs it: shown as failed
+    w.load_initial(_printed_eq27(tmp_path))  # no strategy designs it: shown as failed
     assert w.readout.failed and w.readout.failure_message.startswith("design failed")
     # conftest fails the test if a folder dialog opens
     w.export_action.trigger()
@@ -67,7 +79,7 @@ def test_an_export_failure_is_one_plain_line_and_no_progress_window_stays(
     from PySide6.QtWidgets import QMessageBox, QProgressDialog
 
     w = make_window("hemisphere")
-    w.load_initial("general-27")  # its design fails at once: a quick failure
+    w.load_initial(_printed_eq27(tmp_path))  # its design fails at once: a quick failure
     seen = {}
 
     def critical(parent, title, text, *args, **kwargs):

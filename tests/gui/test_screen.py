@@ -46,9 +46,12 @@ def capture_screen(x: int, y: int, w: int, h: int) -> np.ndarray:
         if image.depth == 24 and data.size == rows * cols * 4:
             # 32 bits per pixel, little-endian: B, G, R, pad
             return data.reshape(rows, cols, 4)[..., 2::-1].copy()
-        if image.depth == 16 and data.size == rows * cols * 2:
-            # RGB565 (pytest-xvfb's default screen), widened to 8 bits a channel
-            v = data.view("<u2").reshape(rows, cols).astype(np.uint32)
+        if image.depth == 16 and data.size % rows == 0 and data.size // rows >= 2 * cols:
+            # RGB565 (pytest-xvfb's default screen), widened to 8 bits a channel; X pads
+            # each row to 32 bits, so an odd width has 2 bytes more a row
+            stride = data.size // rows
+            v = (data.reshape(rows, stride)[:, : 2 * cols].copy().view("<u2")
+                 .astype(np.uint32))
             rgb = np.stack([(v >> 11) & 31, (v >> 5) & 63, v & 31], axis=-1)
             return (rgb * 255 // np.array([31, 63, 31])).astype(np.uint8)
         raise AssertionError(f"X image of depth {image.depth}, {data.size} bytes: not read here")
