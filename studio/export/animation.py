@@ -20,6 +20,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -103,7 +104,9 @@ def render_frames(path: ReleasePath, *, fractions=None, colour: str = "strain",
     fr = np.linspace(0.0, 1.0, FRAMES) if fractions is None else np.asarray(fractions, float)
     lo, hi = colour_range(path, colour)
     title = "strain (%)" if colour == "strain" else "height above substrate (mm)"
-    plotter = pv.Plotter(off_screen=True, window_size=list(size))
+    # Any: pyvista's decorated methods (set_background, view_vector,
+    # reset_camera) type as unbound wrappers to mypy
+    plotter: Any = pv.Plotter(off_screen=True, window_size=list(size))
     try:
         plotter.set_background("white")
         allp = np.vstack([p.reshape(-1, 3) for p in path.points])
