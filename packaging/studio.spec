@@ -48,6 +48,7 @@ hidden = [f"vtkmodules.{m}" for m in VTK_MODULES] + [
     "deap",
     "ezdxf",
     "shapely",
+    "manifold3d",  # trimesh's boolean engine for the export's platform.stl (imported lazily)
     "trimesh",
     "matplotlib.backends.backend_agg",
 ] + collect_submodules("studio")
