@@ -76,8 +76,14 @@ def test_optimize_and_export_the_typed_open_surface(project, tmp_path):
     assert len(list((folder / "wedges").glob("wedge_*.stl"))) == 10  # two per slice
 
 
-def test_a_surface_that_never_meets_the_plane_is_refused_in_one_line(capsys):
-    assert main(["design", "general-27"]) != 0
+def test_a_surface_that_never_meets_the_plane_is_refused_in_one_line(capsys, tmp_path):
+    # eq. 27 as printed, without its preset's plane x = 0.5, floats above the platform
+    from studio.geometry.presets import preset_info
+
+    printed = {k: v for k, v in dict(preset_info("general-27").spec).items() if k != "plane"}
+    path = tmp_path / "eq27-printed.project.json"
+    path.write_text(DesignDocument(design=SlicedDesign(surface=printed)).to_json())
+    assert main(["design", str(path)]) != 0
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "Traceback" not in err
     assert "never meets the assembly plane x = 0" in err and "mm above it" in err

@@ -99,7 +99,8 @@ def test_a_bad_file_in_the_window_opens_the_hemisphere_behind_one_message(
     """What ``studio gui BAD.json`` does without --screenshot, driven in-process."""
     from PySide6.QtWidgets import QMessageBox
 
-    from studio.gui import app, core
+    from studio import workspace
+    from studio.gui import app
 
     shown: list[str] = []
     monkeypatch.setattr(QMessageBox, "warning",
@@ -115,7 +116,7 @@ def test_a_bad_file_in_the_window_opens_the_hemisphere_behind_one_message(
     w = make_window(None)
     app.show_problem(w, str(bad), problem)
     assert w._last_result is not None and w._last_result.ribbons, "no shape behind the message"
-    assert core.documents_equal(w.state.document, core.preset_document("hemisphere"))
+    assert workspace.documents_equal(w.state.document, workspace.preset_document("hemisphere"))
     assert w.state.path is None  # the bad file is not the window's file
     from PySide6.QtCore import QCoreApplication
     QCoreApplication.processEvents()
