@@ -36,6 +36,17 @@ def drag(widget: QWidget, start: QPoint, end: QPoint, steps: int = 10, on_step=N
     _send(widget, QMouseEvent.Type.MouseButtonRelease, end, left, Qt.MouseButton.NoButton)
 
 
+def double_click_preset(qtbot, panel, name: str) -> None:
+    """Click, then double-click preset ``name``'s thumbnail in the gallery, as a user does."""
+    gallery = panel.gallery
+    item = panel.preset_item(name)
+    gallery.doItemsLayout()
+    gallery.scrollToItem(item)
+    rect = gallery.visualItemRect(item)
+    qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+    qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+
+
 def save_shot(widget: QWidget, name: str) -> Path:
     """Save a PNG of ``widget`` under artifacts/gui/ (looked at by a human)."""
     ARTIFACTS.mkdir(parents=True, exist_ok=True)

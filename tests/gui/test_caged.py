@@ -10,21 +10,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from gui_helpers import drag, save_shot
+from gui_helpers import double_click_preset, drag, save_shot
 from PySide6.QtCore import QPoint, Qt
 from PySide6.QtWidgets import QFileDialog
 
 from studio import workspace
-
-
-def _double_click_preset(qtbot, panel, name):
-    gallery = panel.gallery
-    item = panel.preset_item(name)
-    gallery.doItemsLayout()
-    gallery.scrollToItem(item)
-    rect = gallery.visualItemRect(item)
-    qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
-    qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
 
 
 def _on_rim(doc, yz) -> float:
@@ -58,7 +48,7 @@ def test_gallery_offers_the_caged_presets_and_the_sliced_ones(make_window, qtbot
 
 def test_ellipsoid_from_the_gallery_is_a_caged_framework_with_every_handle(make_window, qtbot):
     w = make_window("hemisphere", solve=False)
-    _double_click_preset(qtbot, w.surface_panel, "ellipsoid")
+    double_click_preset(qtbot, w.surface_panel, "ellipsoid")
     doc = w.state.document
     assert workspace.surface_key(doc) == "ellipsoid" and workspace.strategy_name(doc) == "caged"
     assert "not designable" not in w.surface_panel.gallery_message.text()

@@ -6,20 +6,10 @@ from __future__ import annotations
 
 import math
 
-from gui_helpers import drag
-from PySide6.QtCore import QPoint, Qt
+from gui_helpers import double_click_preset, drag
+from PySide6.QtCore import QPoint
 
 from studio import workspace
-
-
-def _double_click_preset(qtbot, panel, name):
-    gallery = panel.gallery
-    item = panel.preset_item(name)
-    gallery.doItemsLayout()
-    gallery.scrollToItem(item)
-    rect = gallery.visualItemRect(item)
-    qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
-    qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
 
 
 def test_the_arch_opens_as_a_sliced_framework_with_every_handle(make_window, qtbot):
@@ -30,7 +20,7 @@ def test_the_arch_opens_as_a_sliced_framework_with_every_handle(make_window, qtb
     # eq. 27 stands on its plane x = 0.5 (docs/surfaces.md, trimmed surfaces)
     assert panel.designable("general-27")
     assert "(not yet)" not in panel.preset_item("general-27").text()
-    _double_click_preset(qtbot, panel, "arch")
+    double_click_preset(qtbot, panel, "arch")
     doc = w.state.document
     assert workspace.surface_key(doc) == "arch" and workspace.strategy_name(doc) == "sliced"
     lv = w.layout_view

@@ -4,19 +4,9 @@ and D astride the seam) and cutting lines; with real widgets."""
 
 from __future__ import annotations
 
-from PySide6.QtCore import Qt
+from gui_helpers import double_click_preset
 
 from studio import workspace
-
-
-def _double_click_preset(qtbot, panel, name):
-    gallery = panel.gallery
-    item = panel.preset_item(name)
-    gallery.doItemsLayout()
-    gallery.scrollToItem(item)
-    rect = gallery.visualItemRect(item)
-    qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
-    qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
 
 
 def test_the_cone_band_opens_as_four_rings_with_their_handles(make_window, qtbot):
@@ -25,7 +15,7 @@ def test_the_cone_band_opens_as_four_rings_with_their_handles(make_window, qtbot
     qtbot.waitUntil(lambda: not panel.thumb_timer.isActive(), timeout=60_000)
     assert panel.designable("general-29")
     assert "(not yet)" not in panel.preset_item("general-29").text()
-    _double_click_preset(qtbot, panel, "general-29")
+    double_click_preset(qtbot, panel, "general-29")
     doc = w.state.document
     assert workspace.surface_key(doc) == "general-29" and workspace.strategy_name(doc) == "sliced"
     assert doc.design.family == "lines" and doc.design.n_slices == 4

@@ -16,16 +16,6 @@ def _type(qtbot, edit, text):
     qtbot.keyClicks(edit, text)
 
 
-def _double_click_preset(qtbot, panel, name):
-    """Click, then double-click preset ``name``'s thumbnail in the gallery, as a user does."""
-    gallery = panel.gallery
-    item = panel.preset_item(name)
-    gallery.doItemsLayout()
-    gallery.scrollToItem(item)
-    rect = gallery.visualItemRect(item)
-    qtbot.mouseClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
-    qtbot.mouseDClick(gallery.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
-
 
 def test_malformed_expression_shows_column_and_keeps_surface(make_window, qtbot):
     w = make_window("hemisphere", solve=False)
