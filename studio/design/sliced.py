@@ -353,20 +353,30 @@ def plane_band(surface, direction: float) -> tuple[float, float] | None:
     ok = _on_plane(surface, direction, b)
     out = None
     if ok.any():
-        edges = np.diff(np.concatenate([[0], ok.astype(int), [0]]))
-        starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
-        k = int(np.argmax(stops - starts))
-        i0, i1 = int(starts[k]), int(stops[k])
         # bisect each edge between the last good and the first bad chord (or D's edge)
-        good = np.array([b[i0], b[i1]])
-        bad = np.array([b[i0 - 1] if i0 > 0 else lo, b[i1 + 1] if i1 < len(b) - 1 else hi])
-        for _ in range(14):
-            mid = 0.5 * (good + bad)
-            m = _on_plane(surface, direction, mid)
-            good, bad = np.where(m, mid, good), np.where(m, bad, mid)
+        good, _, _ = _widest_run(b, ok, lo, hi, lambda v: _on_plane(surface, direction, v), 14)
         out = (float(good[0]), float(good[1]))
     memo[key] = out
     return out
+
+
+def _widest_run(b: np.ndarray, ok: np.ndarray, lo: float, hi: float,
+                inside, steps: int) -> tuple[np.ndarray, int, int]:
+    """The longest run of ``ok`` among the sorted samples ``b`` of [lo, hi]:
+    its two edges, each bisected ``steps`` times by ``inside`` (values ->
+    bool array) between the run's last sample and the next one outside it
+    (or the range's end), and the run's first and last sample indices."""
+    edges = np.diff(np.concatenate([[0], ok.astype(int), [0]]))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    k = int(np.argmax(stops - starts))
+    i0, i1 = int(starts[k]), int(stops[k])
+    good = np.array([b[i0], b[i1]])
+    bad = np.array([b[i0 - 1] if i0 > 0 else lo, b[i1 + 1] if i1 < len(b) - 1 else hi])
+    for _ in range(steps):
+        mid = 0.5 * (good + bad)
+        m = inside(mid)
+        good, bad = np.where(m, mid, good), np.where(m, bad, mid)
+    return good, i0, i1
 
 
 def slice_offsets(surface, direction: float, n_slices: int) -> tuple[np.ndarray, float]:
@@ -525,16 +535,8 @@ def line_band(surface, gap: float) -> tuple[int, float, float] | None:
         ok = _lines_on_plane(surface, across, b, gap)
         if not ok.any():
             continue
-        edges = np.diff(np.concatenate([[0], ok.astype(int), [0]]))
-        starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
-        k = int(np.argmax(stops - starts))
-        i0, i1 = int(starts[k]), int(stops[k])
-        good = np.array([b[i0], b[i1]])
-        bad = np.array([b[i0 - 1] if i0 > 0 else lo, b[i1 + 1] if i1 < len(b) - 1 else hi])
-        for _ in range(30):
-            mid = 0.5 * (good + bad)
-            m = _lines_on_plane(surface, across, mid, gap)
-            good, bad = np.where(m, mid, good), np.where(m, bad, mid)
+        good, i0, i1 = _widest_run(
+            b, ok, lo, hi, lambda v, a=across: _lines_on_plane(surface, a, v, gap), 30)
         # a run reaching the range's end keeps it: the lines there are D's edge
         b_lo = lo if i0 == 0 and _lines_on_plane(surface, across, [lo], gap)[0] else good[0]
         b_hi = hi if i1 == len(b) - 1 and _lines_on_plane(surface, across, [hi], gap)[0] \
