@@ -332,18 +332,8 @@ class CentroidLine:
             return out
         if (~back).any():
             out[~back] = self.forward(s[~back]).T
-        if back.any():
-            if self.symmetric:
-                y = self.forward(-s[back]).T
-                y[:, 0] = 2.0 * self.start_u - y[:, 0]
-                if self.half_map == (-1.0, -1.0):
-                    y[:, 3:] = 2.0 * self.start_yz - y[:, 3:]
-                else:
-                    _map_flat(y, self.half_map, self.start_psi, self.start_psi, self.start_yz,
-                              reverse=True)
-                out[back] = y
-            else:
-                out[back] = self.backward(s[back]).T
+        if back.any():  # not symmetric (the branch above returned): its own back half
+            out[back] = self.backward(s[back]).T
         return out
 
     def geometry(self, S) -> LocalGeometry:
